@@ -1,0 +1,302 @@
+"""A parsed scene, compiled once, asked for its state at any time T.
+
+:class:`Animation` resolves every def, checks every name, compiles every motion, and then
+answers, as plain data:
+- :meth:`Animation.state`: the transformation list (own transforms, then each motion's) and
+  visibility of every instance and array at T, and the camera's parameters;
+- :meth:`Animation.scope_at`: the contents of a def at T (meval/mexecute defs are rebuilt from
+  their compiled templates; the others are resolved once and shared);
+- :meth:`Animation.frame`: the flattened frame (:mod:`.flatten`).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import model as m
+from .errors import LimitError, UfoError
+from .execute import ExecNotAllowed, run_command
+from .limits import DEFAULT_LIMITS, Limits
+from .model import Transform
+from .motion import MotionTable, Use, Visibility, evaluate_uses
+from .scene import Scope, check_names, declare, resolve
+from .template import render
+
+CAMERA_TARGETS = ("-ep", "-vc", "-ud", "-va", "-fs", "-fl", "-cl")
+MAX_TRANSFORMS = 100_000
+
+
+@dataclass
+class InstanceState:
+    """An instance's (or array's) transformation lists and visibility at one time."""
+
+    transforms: list[Transform]
+    increment: list[Transform]  # arrays: the increment list, motions appended (DECISIONS 14)
+    visible: bool
+
+
+@dataclass
+class CameraState:
+    """The camera's parameters at one time (None where neither file nor motion gives one)."""
+
+    eye: tuple[float, float, float] | None = None  # -ep
+    center: tuple[float, float, float] | None = None  # -vc
+    up: tuple[float, float, float] | None = None  # -ud
+    view_angle: tuple[float, ...] | None = None  # -va
+    options: dict[str, tuple[float, ...]] = field(default_factory=dict)  # everything else
+    name: str | None = None
+    node: m.Camera | None = None
+
+
+@dataclass
+class State:
+    T: float
+    instances: dict[m.Instance, InstanceState]
+    camera: CameraState | None
+
+
+class Animation:
+    def __init__(
+        self,
+        scene: m.Scene,
+        *,
+        limits: Limits = DEFAULT_LIMITS,
+        allow_exec: bool = False,
+        skip_exec: bool = False,
+        cwd: str | None = None,
+        search_path=None,
+    ) -> None:
+        """``allow_exec``: run mexecute commands. Otherwise a mexecute raises
+        :class:`ExecNotAllowed`, or with ``skip_exec`` contributes nothing (and is listed in
+        :attr:`skipped_exec`)."""
+        self.scene = scene
+        self.limits = limits
+        self.allow_exec = allow_exec
+        self.skip_exec = skip_exec
+        self.search_path = search_path
+        here = os.path.dirname(os.path.abspath(scene.source.filename))
+        self.cwd = cwd if cwd is not None else here
+        self.skipped_exec: list[m.Template] = []
+        self.frame_index: int | None = None
+        self._motions = MotionTable(limits.max_motion_depth)
+        self.uses: dict[m.Instance, list[Use | Visibility]] = {}
+        self.camera_uses: dict[str, list[Use | Visibility]] = {}
+        self._scopes: dict[m.Definition, Scope] = {}
+        self._dynamic_cache: dict[m.Definition, tuple[str, Scope]] = {}
+        self.root = self._compile_scope(scene.block, None, None)
+        self._check_cycles()
+        self.camera_node = next(iter(self.root.cameras), None)
+
+    # --- compilation ------------------------------------------------------------------------
+    def _compile_scope(self, block: m.Block, parent: Scope | None, defn: m.Definition | None,
+                       depth: int = 0) -> Scope:
+        sc = declare(block, parent, defn.name if defn else None)
+        if not sc.is_dynamic:
+            resolve(sc)
+        check_names(sc)
+        for d in sc.defs.values():
+            self._scopes[d] = self._compile_scope(d.block, sc, d, depth + 1)
+        self._compile_motions(sc)
+        return sc
+
+    def _compile_motions(self, sc: Scope) -> None:
+        for mdef in sc.motions.values():  # compile unused ones too, so their errors show
+            self._motions.motion(mdef, sc)
+        for st in sc.moves:
+            if isinstance(st, m.Move):
+                entries: list[Use | Visibility] = [self._motions.move(st, sc)]
+            else:
+                entries = [self._motions.use(r, sc) for r in st.components]
+            if st.target.startswith("-"):
+                if st.target not in CAMERA_TARGETS:
+                    raise st.error(f"'{st.target}' is not a camera parameter that can move "
+                                   f"({', '.join(CAMERA_TARGETS)})")
+                self.camera_uses.setdefault(st.target, []).extend(entries)
+                continue
+            targets = [i for i in sc.instances if i.name == st.target]
+            if not targets:
+                where = f"def '{sc.name}'" if sc.name else "the file"
+                raise st.error(f"no instance or array named '{st.target}' in {where}")
+            for inst in targets:
+                self.uses.setdefault(inst, []).extend(entries)
+
+    def _check_cycles(self) -> None:
+        """A def may not instance itself, directly or through others."""
+        state: dict[m.Definition, int] = {}  # 1 visiting, 2 done
+
+        def visit(d: m.Definition, sc: Scope, chain: list[m.Definition]) -> None:
+            state[d] = 1
+            for inst in sc.instances:
+                target = sc.lookup("defs", inst.def_name)
+                if state.get(target) == 1:
+                    names = " -> ".join(x.name for x in (*chain[chain.index(target):], target))
+                    raise inst.error(f"def '{target.name}' instances itself: {names}")
+                if state.get(target) is None:
+                    visit(target, self._scopes[target], [*chain, target])
+            state[d] = 2
+
+        for d, sc in self._scopes.items():
+            if d not in state:
+                visit(d, sc, [d])
+
+    # --- queries ------------------------------------------------------------------------------
+    def def_scope(self, d: m.Definition) -> Scope:
+        return self._scopes[d]
+
+    def scope_at(self, sc: Scope, defn: m.Definition | None, T: float) -> Scope:
+        """The contents of a scope at time T (a new scope per frame for meval/mexecute defs)."""
+        if not sc.is_dynamic:
+            return sc
+        texts: list[str] = []
+        blocks: list[list[m.Statement]] = []
+        for tpl in sc.templates:
+            text = render(tpl.parts, T)
+            if tpl.kind == "mexecute":
+                text = self._execute(tpl, text, T)
+            texts.append(text)
+        key = "\x00".join(texts)
+        cached = self._dynamic_cache.get(defn) if defn is not None else None
+        if cached is not None and cached[0] == key and not any(
+            t.kind == "mexecute" for t in sc.templates
+        ):
+            return cached[1]
+        from .parser import parse_text  # the parser imports nothing from here: no cycle
+
+        for tpl, text in zip(sc.templates, texts, strict=True):
+            filename, line, column = tpl.source.where(tpl.text_offset)
+            label = filename if tpl.kind == "meval" else f"{filename}:{line} (mexecute output)"
+            try:
+                sub = parse_text(text, label, base_dir=self.cwd, search_path=self.search_path,
+                                 limits=self.limits, line=line if tpl.kind == "meval" else 1,
+                                 column=column if tpl.kind == "meval" else 1)
+            except UfoError as e:
+                raise _at_frame(e, T, self.frame_index) from None
+            blocks.append(sub.block.statements)
+        statements: list[m.Statement] = []
+        it = iter(blocks)
+        for st in sc.block.statements:
+            if isinstance(st, m.Template):
+                statements.extend(next(it))
+            else:
+                statements.append(st)
+        try:
+            live = declare(m.Block(statements), sc.parent, sc.name)
+            resolve(live)
+            check_names(live)
+            for d in live.defs.values():
+                if d not in self._scopes:
+                    self._scopes[d] = self._compile_scope(d.block, live, d)
+            self._compile_motions_live(live)
+        except UfoError as e:
+            raise _at_frame(e, T, self.frame_index) from None
+        if defn is not None:
+            self._dynamic_cache[defn] = (key, live)
+        return live
+
+    def _compile_motions_live(self, live: Scope) -> None:
+        for st in live.moves:  # motions written in the def's static part, on its new instances
+            entries = ([self._motions.move(st, live)] if isinstance(st, m.Move)
+                       else [self._motions.use(r, live) for r in st.components])
+            for inst in live.instances:
+                if inst.name == st.target:
+                    self.uses[inst] = entries
+
+    def _execute(self, tpl: m.Template, command: str, T: float) -> str:
+        if not self.allow_exec:
+            if self.skip_exec:
+                if tpl not in self.skipped_exec:
+                    self.skipped_exec.append(tpl)
+                return ""
+            raise ExecNotAllowed(
+                "mexecute runs a shell command; allow it with --allow-exec "
+                "(or the 'Allow mexecute' import option)", *tpl.source.where(tpl.offset))
+        return run_command(tpl, command, T=T, cwd=self.cwd, timeout=self.limits.exec_timeout,
+                           max_output=self.limits.max_text_bytes, frame=self.frame_index)
+
+    def instance_state(self, inst: m.Instance, T: float) -> InstanceState:
+        uses = self.uses.get(inst)
+        if not uses:
+            return InstanceState(inst.transforms, inst.increment, True)
+        extra, visible = evaluate_uses(uses, T, MAX_TRANSFORMS)
+        if inst.is_array:
+            return InstanceState(inst.transforms, [*inst.increment, *extra], visible)
+        return InstanceState([*inst.transforms, *extra], inst.increment, visible)
+
+    def state(self, T: float) -> State:
+        """Every moving instance's lists and visibility at T (static ones are as written)."""
+        states = {inst: self.instance_state(inst, T) for inst in self.uses}
+        return State(T, states, self.camera_state(T))
+
+    def camera_state(self, T: float) -> CameraState | None:
+        node = self.camera_node
+        if node is None and not self.camera_uses:
+            return None
+        cs = CameraState(name=node.name if node else None, node=node)
+        opts = {o.op: o.args for o in node.options} if node else {}
+        for flag in ("-og", "-ps"):
+            if flag in opts:
+                cs.options[flag] = ()
+        for flag, args in opts.items():
+            if flag not in ("-ep", "-vc", "-ud", "-va", "-og", "-ps"):
+                cs.options[flag] = args
+        cs.eye = self._camera_point("-ep", opts.get("-ep"), T)
+        cs.center = self._camera_point("-vc", opts.get("-vc"), T)
+        cs.up = self._camera_point("-ud", opts.get("-ud"), T, direction=True)
+        va = opts.get("-va")
+        if "-va" in self.camera_uses:
+            # report App. C §8: a scalar is moved by scaling; it starts at 1 if not given
+            base = (va or (1.0,)) if va is None or len(va) == 1 else va
+            p = self._camera_point("-va", (base[0], base[-1], 0.0), T)
+            cs.view_angle = (p[0],) if len(base) == 1 else (p[0], p[1])
+        else:
+            cs.view_angle = va
+        return cs
+
+    def _camera_point(self, flag: str, base, T: float, direction: bool = False):
+        uses = self.camera_uses.get(flag)
+        if not uses:
+            return tuple(base) if base is not None else None
+        from .transforms import compose  # local: keeps this module's import list short
+
+        transforms, _ = evaluate_uses(uses, T, MAX_TRANSFORMS)
+        mtx, _ = compose(transforms)
+        p = np.array(base if base is not None else (0.0, 0.0, 0.0), dtype=float)
+        q = mtx[:3, :3] @ p + (0.0 if direction else mtx[:3, 3])
+        return (float(q[0]), float(q[1]), float(q[2]))
+
+    def frame(self, T: float, frame_index: int | None = None):
+        """The flattened frame at T (see :mod:`.flatten`)."""
+        from .flatten import flatten
+
+        self.frame_index = frame_index
+        try:
+            return flatten(self, T)
+        except UfoError as e:
+            raise _at_frame(e, T, frame_index) from None
+
+    def time_extent(self) -> tuple[float, float] | None:
+        """The span of global time over which anything moves (for a default frame range)."""
+        lo, hi = np.inf, -np.inf
+        for uses in (*self.uses.values(), *self.camera_uses.values()):
+            for u in uses:
+                lo = min(lo, u.start)
+                hi = max(hi, u.start + u.duration * u.repetitions)
+        for sc in self._scopes.values():
+            for tpl in sc.templates:
+                if any(not isinstance(p, str) and p.uses_time for p in tpl.parts):
+                    lo, hi = min(lo, 0.0), max(hi, 1.0)
+        return None if lo == np.inf else (float(lo), float(hi))
+
+
+def _at_frame(e: UfoError, T: float, frame_index: int | None) -> UfoError:
+    tag = f"T={T:g}" if frame_index is None else f"frame {frame_index}, T={T:g}"
+    if tag not in e.message and "T=" not in e.message:
+        e.message = f"{e.message} (at {tag})"
+        e.args = (e.message,)
+    return e
+
+
+__all__ = ["Animation", "CameraState", "ExecNotAllowed", "InstanceState", "LimitError", "State"]

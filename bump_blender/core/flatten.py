@@ -1,0 +1,168 @@
+"""Flattening: a scene at time T as world-space geometry (what ``bump -p`` writes per frame).
+
+The instance tree is walked from the file: each instance's list (own transformations, then its
+motions) is composed into a matrix, each array copy k gets its list and then the increment k
+times (DECISIONS 4), mirrors flip face winding (DECISIONS 2), a hidden instance hides its whole
+subtree, and a face's colour is its own, else the innermost instance or array colour (DECISIONS
+5). Geometry stays per placed def (:class:`Piece`: a def's arrays plus one matrix), so nothing
+is copied until a consumer asks for world coordinates.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from . import model as m
+from .errors import LimitError
+from .scene import Geometry, Scope
+from .transforms import apply, compose
+
+if TYPE_CHECKING:
+    from .animation import Animation, CameraState, InstanceState
+
+
+@dataclass(eq=False)
+class Piece:
+    """One placed copy of a def's own geometry."""
+
+    scope: Scope
+    matrix: np.ndarray
+    flip: bool  # an odd number of mirrors: face winding reversed
+    inherited: m.Color | None  # the colour faces without one of their own take
+    path: tuple[m.Instance, ...]  # the instances leading here, outermost first
+    copies: tuple[int, ...]  # the array copy index at each level (0 for instances)
+
+    def world_coords(self) -> np.ndarray:
+        return apply(self.matrix, self.scope.coords)
+
+    def face_color(self, k: int, geo: Geometry | None = None) -> m.Color | None:
+        geo = geo or self.scope.faces
+        name = geo.colors[k]
+        if name is None:
+            return self.inherited
+        return self.scope.lookup("colors", name)
+
+
+@dataclass
+class PlacedLight:
+    light: m.Light
+    matrix: np.ndarray
+    color: m.Color | None
+
+    @property
+    def is_ambient(self) -> bool:
+        return len(self.light.values) == 1
+
+    @property
+    def intensity(self) -> float:
+        return self.light.values[0]
+
+    def direction(self) -> tuple[float, float, float] | None:
+        """World direction toward the light (DECISIONS 6), or None for ambient light."""
+        if self.is_ambient:
+            return None
+        d = self.matrix[:3, :3] @ np.array(self.light.values[1:4], dtype=float)
+        return (float(d[0]), float(d[1]), float(d[2]))
+
+
+@dataclass
+class Frame:
+    T: float
+    pieces: list[Piece] = field(default_factory=list)
+    lights: list[PlacedLight] = field(default_factory=list)
+    camera: CameraState | None = None
+    states: dict[m.Instance, InstanceState] = field(default_factory=dict)
+
+    def faces(self, wires: bool = False):
+        """Yield (colour, [contour (k, 3) arrays in world coordinates], piece) per visible face
+        (or wire), contours in the order that shows the front (mirrors reversed)."""
+        for piece in self.pieces:
+            geo = piece.scope.wires if wires else piece.scope.faces
+            if geo is None or geo.face_count == 0:
+                continue
+            world = piece.world_coords()
+            for k in range(geo.face_count):
+                contours = [world[c[::-1] if piece.flip else c] for c in geo.contours(k)]
+                yield piece.face_color(k, geo), contours, piece
+
+    def face_count(self) -> int:
+        return sum(p.scope.faces.face_count for p in self.pieces if p.scope.faces)
+
+    def colors(self) -> list[m.Color]:
+        """Every colour a visible face or light uses, each once, in first-use order."""
+        seen: dict[int, m.Color] = {}
+        for piece in self.pieces:
+            for geo in (piece.scope.faces, piece.scope.wires):
+                if geo is None:
+                    continue
+                for k in range(geo.face_count):
+                    c = piece.face_color(k, geo)
+                    if c is not None:
+                        seen.setdefault(id(c), c)
+        for pl in self.lights:
+            if pl.color is not None:
+                seen.setdefault(id(pl.color), pl.color)
+        return list(seen.values())
+
+
+def flatten(anim: Animation, T: float) -> Frame:
+    limits = anim.limits
+    frame = Frame(T, camera=anim.camera_state(T))
+    states = frame.states
+    counts = {"copies": 0, "faces": 0}
+
+    def state_of(inst: m.Instance) -> InstanceState:
+        st = states.get(inst)
+        if st is None:
+            st = states[inst] = anim.instance_state(inst, T)
+        return st
+
+    def walk(sc: Scope, mtx: np.ndarray, flip: bool, color: m.Color | None,
+             path: tuple[m.Instance, ...], copies: tuple[int, ...]) -> None:
+        if len(path) > limits.max_nesting:
+            raise path[-1].error(f"instances nested more than {limits.max_nesting} deep "
+                                 "(max_nesting)")
+        n = (sc.faces.face_count if sc.faces else 0) + (sc.wires.face_count if sc.wires else 0)
+        if n:
+            counts["faces"] += n
+            if counts["faces"] > limits.max_faces:
+                raise LimitError(f"the flattened frame has over {limits.max_faces} faces "
+                                 "(max_faces)", *path[-1].source.where(path[-1].offset))
+            frame.pieces.append(Piece(sc, mtx, flip, color, path, copies))
+        for light in sc.lights:
+            lc = sc.lookup("colors", light.color) if light.color else None
+            frame.lights.append(PlacedLight(light, mtx, lc))
+        for inst in sc.instances:
+            st = state_of(inst)
+            if not st.visible:
+                continue
+            d = sc.lookup("defs", inst.def_name)
+            child = anim.scope_at(anim.def_scope(d), d, T)
+            inner_color = sc.lookup("colors", inst.color) if inst.color else color
+            base, base_flip = compose(st.transforms)
+            if not inst.is_array:
+                _count(counts, 1, limits, inst)
+                walk(child, mtx @ base, flip ^ base_flip, inner_color, (*path, inst),
+                     (*copies, 0))
+                continue
+            _count(counts, inst.count, limits, inst)
+            step, step_flip = compose(st.increment)
+            acc = base
+            for k in range(inst.count):
+                walk(child, mtx @ acc, flip ^ base_flip ^ (step_flip and k % 2 == 1),
+                     inner_color, (*path, inst), (*copies, k))
+                acc = step @ acc
+
+    root = anim.scope_at(anim.root, None, T)
+    walk(root, np.eye(4), False, None, (), ())
+    return frame
+
+
+def _count(counts: dict[str, int], n: int, limits, inst: m.Instance) -> None:
+    counts["copies"] += n
+    if counts["copies"] > limits.max_copies:
+        raise LimitError(f"the flattened frame has over {limits.max_copies} instance and array "
+                         "copies (max_copies)", *inst.source.where(inst.offset))

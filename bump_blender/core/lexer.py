@@ -1,0 +1,335 @@
+"""The lexer of the extended UFO language, plugged into lark's LALR parser.
+
+Why hand-written: UFO is context-sensitive in three ways a regular lexer cannot see.
+1. A keyword is a keyword only where a statement starts: real files name colours ``f`` and
+   faces ``end`` (corpus/real-ug/csb5.macro.ug).
+2. ``( … )`` at a statement start is an escape; its text is raw (meval holds UFO text with
+   ``$…$`` fields, mexecute a shell line), except for the three LISP-like bump statements.
+3. Comments ``{ … }`` nest and may stand between any two tokens.
+
+And for speed: the bulk of a big file is plain ``v`` and ``f`` statements. A run of them is
+recognised and read with a few whole-run regex passes and numpy, and handed to the parser as
+one BULK token, so a 10 MB mesh costs no parse-tree node (and no Python loop) per token.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+
+import numpy as np
+from lark import Token
+from lark.lexer import Lexer
+
+from .errors import UfoError
+from .model import FaceChunk, Source, VertexChunk
+
+NAME = r"[A-Za-z_:#][A-Za-z0-9_:#.\-]*"
+NUMBER = r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"
+
+_NUMBER_RE = re.compile(NUMBER + r"\Z")
+_TOKEN_RE = re.compile(
+    rf"(?P<FLAG>-[A-Za-z][A-Za-z0-9]*)"
+    rf"|(?P<NUMBER>[+\-.0-9][0-9A-Za-z_.+\-]*)"
+    rf"|(?P<NAME>{NAME})"
+    rf"|(?P<PUNCT>[;()])"
+)
+_SPACE_RE = re.compile(r"\s+")
+_NAME_RE = re.compile(NAME)
+_LINE_MARKER_RE = re.compile(r'#[ \t]*(\d+)(?:[ \t]+"([^"\n]*)")?[^\n]*')
+_BRACES_RE = re.compile(r"[{}]")
+_FILENAME_RE = re.compile(r"[^\s;{}]+")
+
+STATEMENT_KEYWORDS = frozenset(
+    ("v", "f", "w", "c", "c_rgb", "l", "i", "a", "def", "end", "include", "execute", "cam")
+)
+BUMP_KEYWORDS = frozenset(("move", "mdef", "mapply"))
+TEXT_KEYWORDS = frozenset(("meval", "mexecute"))
+
+# --- the bulk path ------------------------------------------------------------------------------
+# A run ends at the first ';' after which a statement starts that is not a plain v or f.
+_RUN_END_RE = re.compile(r";\s*(?!v\s|f[\s(])(?=\S)")
+# Each pattern starts at the ';' before its statement and stops before the ';' after it, so with
+# a ';' prefixed to the run, every statement is matched exactly once if and only if the number of
+# matches equals the number of statements: that count is the whole validation.
+_BULK_V_RE = re.compile(rf";\s*v\s+({NAME})\s+({NUMBER})\s+({NUMBER})\s+({NUMBER})(?=\s*;)")
+_BULK_F_RE = re.compile(
+    rf";\s*f(?:\s+({NAME}))?\s*\(\s*([^();{{}}$\"]*?)\s*\)(?:\s*({NAME}))?(?=\s*;)"
+)
+_BAD_CONTOUR_RE = re.compile(rf"(?:^|\s)(?!{NAME}(?:\s|$))\S")
+_BULK_MIN_STATEMENTS = 16  # below this the ordinary path is as fast and simpler
+
+
+@dataclass
+class LexInput:
+    """What the parser hands the lexer: the source, and a place for the bulk chunks it reads."""
+
+    source: Source
+    bulk: dict[int, list[VertexChunk | FaceChunk]] = field(default_factory=dict)
+    text_starts: dict[int, int] = field(default_factory=dict)  # meval/mexecute: '(' -> text
+
+
+class UfoLexer(Lexer):
+    """A custom lexer for lark; it is handed our :class:`LexInput` and yields Tokens."""
+
+    def __init__(self, lexer_conf) -> None:
+        # lark names the grammar's literal strings itself ("v" -> V, ";" -> SEMICOLON): find them
+        self.literal = {t.pattern.value: t.name for t in lexer_conf.terminals}
+
+    def lex(self, inp: LexInput) -> Iterator[Token]:  # lark's custom-lexer interface 0
+        return _Scanner(inp, self.literal).tokens()
+
+
+def _token(kind: str, value: str, offset: int) -> Token:
+    return Token(kind, value, start_pos=offset)
+
+
+class _Scanner:
+    def __init__(self, inp: LexInput, literal: dict[str, str]) -> None:
+        self.inp = inp
+        self.src = inp.source
+        self.text = inp.source.text
+        self.literal = literal
+        self.no_bulk_before = 0
+
+    def error(self, message: str, offset: int) -> UfoError:
+        return self.src.error(message, offset)
+
+    def skip(self, pos: int) -> int:
+        """Skip white space and (nested) comments."""
+        text, n = self.text, len(self.text)
+        while pos < n:
+            m = _SPACE_RE.match(text, pos)
+            if m:
+                pos = m.end()
+                continue
+            ch = text[pos]
+            if ch == "{":
+                pos = self.comment_end(pos)
+            elif ch == "}":
+                raise self.error("'}' closes no comment", pos)
+            else:
+                break
+        return pos
+
+    def comment_end(self, start: int) -> int:
+        depth = 0
+        for m in _BRACES_RE.finditer(self.text, start):
+            depth += 1 if m.group() == "{" else -1
+            if depth == 0:
+                return m.end()
+        raise self.error("comment '{' is never closed", start)
+
+    def tokens(self) -> Iterator[Token]:
+        text, lit = self.text, self.literal
+        n = len(text)
+        pos = 0
+        at_start = True  # a statement may start here
+        depth = 0  # parenthesis depth inside a move/mdef/mapply
+        want_filename = False
+        while True:
+            pos = self.skip(pos)
+            if pos >= n:
+                return
+            ch = text[pos]
+            if want_filename:
+                want_filename = False
+                pos = yield from self.filename(pos)
+                continue
+            if at_start and depth == 0:
+                if ch == ";":  # an empty statement: the report ends mapplys with one
+                    pos += 1
+                    continue
+                if ch in "vf" and pos >= self.no_bulk_before:
+                    end = self.bulk(pos)
+                    if end:
+                        yield _token("BULK", "", pos)
+                        pos = end
+                        continue
+                if ch == "(":
+                    kind, end, value = self.escape(pos)
+                    if kind in BUMP_KEYWORDS:
+                        yield _token(lit["("], "(", pos)
+                        yield _token(lit[kind], kind, end - len(kind))
+                        depth, at_start = 1, False
+                    else:
+                        yield _token(kind, value, pos)
+                    pos = end
+                    continue
+                if ch == "#":
+                    m = _LINE_MARKER_RE.match(text, pos)
+                    if m:
+                        nl = text.find("\n", m.end())
+                        after = n if nl < 0 else nl + 1
+                        self.src.add_marker(after, m.group(2) or self.src.where(pos)[0],
+                                            int(m.group(1)))
+                        pos = m.end()
+                        continue
+                m = _NAME_RE.match(text, pos)
+                if m and m.group() in STATEMENT_KEYWORDS:
+                    word = m.group()
+                    yield _token(lit[word], word, pos)
+                    at_start = False
+                    want_filename = word in ("include", "execute")
+                    pos = m.end()
+                    continue
+                if m:
+                    raise self.error(f"unknown statement '{m.group()}'", pos)
+                if ch not in ";()":
+                    raise self.error(f"expected a statement, found {_show(text, pos)}", pos)
+            m = _TOKEN_RE.match(text, pos)
+            if not m:
+                if ch == "$":
+                    raise self.error("'$…$' fields are only evaluated inside meval or mexecute",
+                                     pos)
+                raise self.error(f"unexpected character {ch!r}", pos)
+            kind, value = m.lastgroup, m.group()
+            if kind == "NUMBER" and not _NUMBER_RE.match(value):
+                raise self.error(f"bad number '{value}'", pos)
+            if kind == "PUNCT":
+                if value == ";":
+                    at_start = depth == 0
+                elif value == "(" and depth:
+                    depth += 1
+                elif value == ")" and depth:
+                    depth -= 1
+                    at_start = depth == 0
+                kind = lit[value]
+            yield _token(kind, value, pos)
+            pos = m.end()
+
+    def filename(self, pos: int):
+        text = self.text
+        if text[pos] == '"':
+            end = text.find('"', pos + 1)
+            if end < 0 or "\n" in text[pos:end]:
+                raise self.error("file name '\"' is never closed", pos)
+            yield _token("FILENAME", text[pos + 1 : end], pos)
+            return end + 1
+        m = _FILENAME_RE.match(text, pos)
+        if not m:
+            raise self.error("expected a file name", pos)
+        yield _token("FILENAME", m.group(), pos)
+        return m.end()
+
+    # --- escapes --------------------------------------------------------------------------------
+    def escape(self, start: int) -> tuple[str, int, str]:
+        """Classify the escape at ``start`` ('('): a bump keyword, MEVAL/MEXECUTE or ESCAPE.
+
+        Returns (kind, end, value): for bump keywords ``end`` is just after the keyword; for the
+        others it is after the closing parenthesis and ``value`` the raw text.
+        """
+        pos = self.skip(start + 1)
+        m = _NAME_RE.match(self.text, pos)
+        word = m.group() if m else ""
+        if word in BUMP_KEYWORDS:
+            return word, m.end(), word
+        if word in TEXT_KEYWORDS:
+            body_start = m.end()
+            close = self.matching_paren(start, body_start, dollars=True)
+            self.inp.text_starts[start] = body_start
+            return word.upper(), close + 1, _blank_comments(self.text[body_start:close])
+        close = self.matching_paren(start, start + 1, dollars=False)
+        return "ESCAPE", close + 1, self.text[start : close + 1]
+
+    def matching_paren(self, open_at: int, pos: int, *, dollars: bool) -> int:
+        """Offset of the ')' closing the '(' at ``open_at``; comments and, in meval and mexecute
+        text, ``$…$`` fields (whose parentheses belong to the expression) are skipped."""
+        text, n = self.text, len(self.text)
+        depth = 1
+        while pos < n:
+            ch = text[pos]
+            if ch == "{":
+                pos = self.comment_end(pos)
+                continue
+            if ch == "$" and dollars:
+                close = text.find("$", pos + 1)
+                if close >= 0:
+                    pos = close + 1
+                    continue
+            elif ch == "(":
+                depth += 1
+            elif ch == ")":
+                depth -= 1
+                if depth == 0:
+                    return pos
+            pos += 1
+        raise self.error("'(' is never closed", open_at)
+
+    # --- the bulk path ----------------------------------------------------------------------------
+    def bulk(self, pos: int) -> int:
+        """Read a run of plain v/f statements at ``pos``; return its end, or 0 to fall back."""
+        text = self.text
+        m = _RUN_END_RE.search(text, pos)
+        end = m.start() + 1 if m else text.rfind(";") + 1
+        for stop in ("{", "}", "$", '"'):  # never inside a comment or anything unusual
+            k = text.find(stop, pos, end)
+            if k >= 0:
+                end = text.rfind(";", pos, k) + 1
+        if end <= pos:
+            self.no_bulk_before = pos + 1
+            return 0
+        run = ";" + text[pos:end]
+        count = run.count(";") - 1
+        if count < _BULK_MIN_STATEMENTS:
+            self.no_bulk_before = end
+            return 0
+        vs = _BULK_V_RE.findall(run)
+        fs = _BULK_F_RE.findall(run)
+        if len(vs) + len(fs) != count or _BAD_CONTOUR_RE.search("\n".join(f[1] for f in fs)):
+            self.no_bulk_before = end  # something unusual: let the ordinary path find it
+            return 0
+        chunks: list[VertexChunk | FaceChunk] = []
+        if vs:
+            names, xs, ys, zs = zip(*vs, strict=True)
+            coords = np.empty((len(vs), 3))
+            coords[:, 0] = np.array(xs, dtype=float)
+            coords[:, 1] = np.array(ys, dtype=float)
+            coords[:, 2] = np.array(zs, dtype=float)
+            chunks.append(VertexChunk(self.src, pos, list(names), coords, None, (pos, end)))
+        if fs:
+            fnames, contours, colors = zip(*fs, strict=True)
+            chunks.append(
+                FaceChunk(
+                    self.src, pos, "f", [x or None for x in fnames], list(contours),
+                    [x or None for x in colors], None, (pos, end),
+                )
+            )
+        self.inp.bulk[pos] = chunks
+        return end
+
+
+def bulk_statement_offsets(text: str, span: tuple[int, int], kind: str) -> list[int]:
+    """Offsets of the ``kind`` statements of a bulk run (only called to report an error)."""
+    run = ";" + text[span[0] : span[1]]
+    pattern = _BULK_V_RE if kind == "v" else _BULK_F_RE
+    out = []
+    for m in pattern.finditer(run):
+        k = m.start() + 1
+        while run[k].isspace():
+            k += 1
+        out.append(span[0] + k - 1)
+    return out
+
+
+def _blank_comments(text: str) -> str:
+    """Replace comments by spaces (newlines kept), so offsets and lines stay where they were."""
+    if "{" not in text:
+        return text
+    out = []
+    depth = 0
+    for ch in text:
+        if ch == "{":
+            depth += 1
+        if depth:
+            out.append("\n" if ch == "\n" else " ")
+        else:
+            out.append(ch)
+        if ch == "}" and depth:
+            depth -= 1
+    return "".join(out)
+
+
+def _show(text: str, pos: int) -> str:
+    return repr(text[pos : pos + 12].split("\n")[0])

@@ -1,0 +1,309 @@
+"""The parsed form of an extended UFO file: plain data, in source order.
+
+A :class:`Block` is the contents of a ``def`` or of a whole file: a list of statements, each
+remembering where it came from (its :class:`Source` and character offset), so that every later
+stage can report ``file:line:col``. Vertices and faces of big files arrive in bulk chunks (numpy
+coordinates, lists of names) rather than one object per statement, which is what keeps a 10 MB
+mesh fast.
+
+Names are resolved later (:mod:`.scope`), not here, so forward references and the keyword-named
+identifiers of real files (``c_rgb f …;``, ``f end (…) nb;``) need nothing special.
+"""
+
+from __future__ import annotations
+
+import bisect
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import UfoError
+
+
+class Source:
+    """One text that was parsed: a file, an include, or the evaluated text of a meval.
+
+    Offsets are character indices into ``text``. ``# line "file"`` markers (cpp output) change
+    what an offset is reported as, so positions go through :meth:`where`.
+    """
+
+    def __init__(self, text: str, filename: str = "<input>", *, line: int = 1, column: int = 1):
+        self.text = text
+        self.filename = filename
+        self._line0 = line  # where this text starts in its file (for meval text)
+        self._column0 = column
+        self._line_starts: list[int] | None = None
+        self._markers: list[tuple[int, str, int]] = []  # (offset after marker, file, line there)
+
+    def add_marker(self, offset: int, filename: str, line: int) -> None:
+        self._markers.append((offset, filename, line))
+
+    def where(self, offset: int) -> tuple[str, int, int]:
+        """(filename, line, column), 1-based, of a character offset."""
+        if self._line_starts is None:
+            starts = [0]
+            find = self.text.find
+            i = find("\n")
+            while i >= 0:
+                starts.append(i + 1)
+                i = find("\n", i + 1)
+            self._line_starts = starts
+        starts = self._line_starts
+        offset = max(0, min(offset, len(self.text)))
+        row = bisect.bisect_right(starts, offset) - 1
+        column = offset - starts[row] + 1
+        filename, line = self.filename, self._line0 + row
+        if row == 0:
+            column += self._column0 - 1
+        k = bisect.bisect_right(self._markers, (offset, "\U0010ffff", 0)) - 1
+        if k >= 0:
+            moff, mfile, mline = self._markers[k]
+            mrow = bisect.bisect_right(starts, moff) - 1
+            filename, line = mfile, mline + (row - mrow)
+        return filename, line, column
+
+    def error(self, message: str, offset: int) -> UfoError:
+        return UfoError(message, *self.where(offset))
+
+
+@dataclass(slots=True, eq=False)
+class Node:
+    """Base of every statement: where it was written."""
+
+    source: Source
+    offset: int
+
+    def error(self, message: str) -> UfoError:
+        return self.source.error(message, self.offset)
+
+
+@dataclass(slots=True, frozen=True)
+class Transform:
+    """One transformation flag and its numbers, e.g. ``-tx 5`` or ``-M4`` with 16 numbers."""
+
+    op: str
+    args: tuple[float, ...]
+
+
+@dataclass(slots=True, eq=False)
+class VertexChunk(Node):
+    """Consecutive ``v`` statements: names and an (n, 3) float array.
+
+    ``offsets`` gives each statement's offset, or is None for a bulk chunk (its positions are
+    found again by scanning ``span`` only when an error needs one).
+    """
+
+    names: list[str]
+    coords: np.ndarray
+    offsets: list[int] | None = None
+    span: tuple[int, int] = (0, 0)
+
+
+@dataclass(slots=True, eq=False)
+class FaceChunk(Node):
+    """Consecutive ``f`` (or ``w``) statements.
+
+    ``contours[k]`` is the list of contours of statement k, each a list of vertex names;
+    for bulk chunks each face has one contour and ``contours[k]`` is its raw text (names
+    separated by white space) until :func:`FaceChunk.contour_names` splits it.
+    """
+
+    kind: str  # "f" or "w"
+    names: list[str | None]
+    contours: list[list[list[str]] | str]
+    colors: list[str | None]
+    offsets: list[int] | None = None
+    span: tuple[int, int] = (0, 0)
+
+    def contour_names(self, k: int) -> list[list[str]]:
+        c = self.contours[k]
+        return [c.split()] if isinstance(c, str) else c
+
+    def offset_of(self, k: int) -> int:
+        if self.offsets is not None:
+            return self.offsets[k]
+        from .lexer import bulk_statement_offsets  # only on errors
+
+        return bulk_statement_offsets(self.source.text, self.span, self.kind)[k]
+
+
+@dataclass(slots=True, eq=False)
+class Color(Node):
+    """``c name v [h [s [t]]]`` (``rgb`` False) or ``c_rgb name r g b`` (``rgb`` True)."""
+
+    name: str | None
+    values: tuple[float, ...]
+    rgb: bool = False
+
+
+@dataclass(slots=True, eq=False)
+class Light(Node):
+    """``l [name] intensity [x y z [radius]] [colour]``."""
+
+    name: str | None
+    values: tuple[float, ...]
+    color: str | None = None
+
+
+@dataclass(slots=True, eq=False)
+class Instance(Node):
+    """``i [name] (def [colour] tforms)`` or, with ``count`` set, an array ``a``."""
+
+    name: str | None
+    def_name: str
+    color: str | None
+    transforms: list[Transform]
+    count: int | None = None  # arrays only
+    increment: list[Transform] = field(default_factory=list)  # arrays only
+
+    @property
+    def is_array(self) -> bool:
+        return self.count is not None
+
+
+@dataclass(slots=True, eq=False)
+class Definition(Node):
+    name: str
+    block: Block
+
+
+@dataclass(slots=True, eq=False)
+class Camera(Node):
+    name: str | None
+    options: list[Transform]  # -ep, -vc, -ud, -va, -fs, -fl, -cl, -ph, -og, -ps
+
+
+@dataclass(slots=True, eq=False)
+class Escape(Node):
+    """An escape statement bump does not understand, kept verbatim (parentheses included)."""
+
+    text: str
+
+
+@dataclass(slots=True, eq=False)
+class Execute(Node):
+    """``execute file;`` (ug(5)); kept, never run: its meaning is unknown (ug-language §3.12)."""
+
+    path: str
+
+
+# --- bump statements -------------------------------------------------------------------------- --
+
+
+@dataclass(slots=True, frozen=True)
+class Key:
+    time: float
+    params: tuple[float, ...]
+
+
+@dataclass(slots=True, eq=False)
+class TransformComponent(Node):
+    """``(style -op (time p…) …)``: one time-dependent transformation."""
+
+    style: str
+    op: str
+    keys: list[Key]
+
+
+@dataclass(slots=True, eq=False)
+class MotionRef(Node):
+    """``(name start duration [repetitions])``: a nested motion, or appear/disappear."""
+
+    name: str
+    start: float
+    duration: float
+    repetitions: int | None = None
+
+    @property
+    def is_pseudo(self) -> bool:
+        return self.name in ("appear", "disappear")
+
+
+Component = TransformComponent | MotionRef
+
+
+@dataclass(slots=True, eq=False)
+class MotionDef(Node):
+    """``(mdef name start duration components…)``."""
+
+    name: str
+    start: float
+    duration: float
+    components: list[Component]
+
+
+@dataclass(slots=True, eq=False)
+class Move(Node):
+    """``(move target [start duration] components…)``; times are global."""
+
+    target: str
+    start: float | None
+    duration: float | None
+    components: list[Component]
+
+
+@dataclass(slots=True, eq=False)
+class MApply(Node):
+    """``(mapply target (motion start duration [reps])…)``."""
+
+    target: str
+    components: list[MotionRef]
+
+
+@dataclass(slots=True, eq=False)
+class Template(Node):
+    """The text of a meval or mexecute, with its ``$…$`` fields compiled once.
+
+    ``parts`` alternates literal text and compiled expressions (see :mod:`.template`).
+    """
+
+    kind: str  # "meval" or "mexecute"
+    text: str
+    parts: list  # list[str | Expr]
+    text_offset: int = 0  # offset of ``text`` in the source
+
+    @property
+    def is_static(self) -> bool:
+        return all(isinstance(p, str) for p in self.parts)
+
+
+Statement = (
+    VertexChunk
+    | FaceChunk
+    | Color
+    | Light
+    | Instance
+    | Definition
+    | Camera
+    | Escape
+    | Execute
+    | MotionDef
+    | Move
+    | MApply
+    | Template
+)
+
+
+@dataclass(slots=True, eq=False)
+class Block:
+    """The statements of a def body or a file, in order."""
+
+    statements: list[Statement] = field(default_factory=list)
+
+    def walk(self, kind: type | tuple[type, ...]):
+        """Yield this block's statements of a type (not those inside nested defs)."""
+        for s in self.statements:
+            if isinstance(s, kind):
+                yield s
+
+    def definitions(self) -> list[Definition]:
+        return list(self.walk(Definition))
+
+
+@dataclass(slots=True, eq=False)
+class Scene:
+    """A parsed top-level file."""
+
+    block: Block
+    source: Source
+    sources: list[Source] = field(default_factory=list)  # the file and everything it included

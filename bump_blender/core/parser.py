@@ -1,0 +1,386 @@
+"""Parse extended UFO text into the model of :mod:`.model`.
+
+lark (LALR, grammar in ``ufo.lark``) parses the token stream of :mod:`.lexer`; the small tree it
+builds (big v/f runs are single BULK leaves) is turned into model statements here, where the
+checks that need words rather than grammar live: argument counts, integer counts, include
+search and cycles, and the compilation of meval/mexecute templates.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+from lark import Lark, Token, Tree
+from lark.exceptions import UnexpectedEOF, UnexpectedInput, UnexpectedToken
+
+from . import model as m
+from .errors import LimitError, UfoError
+from .lexer import LexInput, UfoLexer
+from .limits import DEFAULT_LIMITS, Limits
+from .template import compile_template
+from .transforms import ARITY
+
+SHAPES_DIR = Path(__file__).with_name("shapes")
+INCLUDE_SUFFIXES = ("", ".ug", ".ufo")
+STYLES = ("step", "linear", "cspline", "bspline")
+
+# Camera options (ug(5) `cam`) and how many numbers each takes.
+CAMERA_ARITY: dict[str, tuple[int, ...]] = {
+    "-vc": (3,), "-ep": (3,), "-ud": (3,), "-cl": (2,), "-ph": (4,),
+    "-va": (1, 2), "-fs": (1, 2), "-fl": (1,), "-og": (0,), "-ps": (0,),
+}  # fmt: skip
+
+_FRIENDLY = {
+    "SEMICOLON": "';'", "LPAR": "'('", "RPAR": "')'", "NAME": "a name", "NUMBER": "a number",
+    "FLAG": "a transformation flag", "FILENAME": "a file name", "END": "'end'",
+    "$END": "end of file",
+}  # fmt: skip
+
+
+@cache
+def _lark() -> Lark:
+    return Lark.open("ufo.lark", rel_to=__file__, parser="lalr", lexer=UfoLexer,
+                     propagate_positions=True)
+
+
+def parse_file(
+    path: str | os.PathLike,
+    *,
+    search_path: Sequence[str | os.PathLike] | None = None,
+    limits: Limits = DEFAULT_LIMITS,
+) -> m.Scene:
+    """Parse a file; includes are searched for as :func:`find_include` says."""
+    path = Path(path)
+    text = _read(path, limits, None)
+    return parse_text(text, str(path), base_dir=path.parent, search_path=search_path,
+                      limits=limits, _stack=(path.resolve(),))
+
+
+def parse_text(
+    text: str,
+    filename: str = "<input>",
+    *,
+    base_dir: str | os.PathLike | None = None,
+    search_path: Sequence[str | os.PathLike] | None = None,
+    limits: Limits = DEFAULT_LIMITS,
+    line: int = 1,
+    column: int = 1,
+    _stack: tuple[Path, ...] = (),
+) -> m.Scene:
+    """Parse UFO text. ``line``/``column`` say where the text starts in ``filename`` (meval)."""
+    source = m.Source(text, filename, line=line, column=column)
+    builder = _Builder(source, Path(base_dir) if base_dir else Path.cwd(), search_path, limits,
+                       _stack)
+    block = builder.build()
+    return m.Scene(block, source, builder.sources)
+
+
+def find_include(
+    name: str, base_dir: Path, search_path: Sequence[str | os.PathLike] | None = None
+) -> Path | None:
+    """The file ``include name;`` means: the including file's folder, then each folder of
+    ``search_path`` (default: ``$BUMP_PATH``, split like ``$PATH``), then the shipped shape
+    library; each tried as written and with ``.ug`` and ``.ufo`` appended."""
+    if search_path is None:
+        search_path = [p for p in os.environ.get("BUMP_PATH", "").split(os.pathsep) if p]
+    p = Path(os.path.expanduser(name))
+    folders = [Path()] if p.is_absolute() else [base_dir, *map(Path, search_path), SHAPES_DIR]
+    for folder in folders:
+        for suffix in INCLUDE_SUFFIXES:
+            candidate = folder / (name + suffix) if suffix else folder / p
+            if candidate.is_file():
+                return candidate
+    return None
+
+
+def _read(path: Path, limits: Limits, where: m.Node | None) -> str:
+    try:
+        size = path.stat().st_size
+        if size > limits.max_text_bytes:
+            raise LimitError(f"{path} is {size} bytes, over the limit of "
+                             f"{limits.max_text_bytes} (max_text_bytes)")
+        return path.read_text(encoding="latin-1")  # 1980s files: bytes are characters
+    except OSError as e:
+        err = UfoError(f"cannot read {path}: {e.strerror}")
+        if where is not None:
+            err.located(*where.source.where(where.offset))
+        raise err from None
+
+
+def _as_name(t: Token | None) -> str | None:
+    return None if t is None else str(t)
+
+
+class _Builder:
+    """Turns one source's parse tree into a Block (and the includes it pulls in)."""
+
+    def __init__(self, source: m.Source, base_dir: Path, search_path, limits: Limits,
+                 stack: tuple[Path, ...]) -> None:
+        self.source = source
+        self.base_dir = base_dir
+        self.search_path = search_path
+        self.limits = limits
+        self.stack = stack
+        self.sources = [source]
+        self.inp = LexInput(source)
+
+    def error(self, message: str, offset: int) -> UfoError:
+        return self.source.error(message, offset)
+
+    def build(self) -> m.Block:
+        try:
+            tree = _lark().parse(self.inp)
+        except UnexpectedToken as e:
+            raise self._unexpected(e) from None
+        except UnexpectedEOF as e:
+            raise self.error(f"unexpected end of file; expected {self._expected(e.expected)}",
+                             len(self.source.text)) from None
+        except UnexpectedInput as e:  # pragma: no cover - the lexer raises UfoError itself
+            raise self.error(str(e), getattr(e, "pos_in_stream", 0) or 0) from None
+        return self.block(tree.children, 0)
+
+    def _expected(self, names) -> str:
+        words = sorted({_FRIENDLY.get(n, "a statement") for n in names})
+        return " or ".join(words) if len(words) < 6 else "a statement"
+
+    def _unexpected(self, e: UnexpectedToken) -> UfoError:
+        tok = e.token
+        if tok.type == "$END":
+            return self.error(f"unexpected end of file; expected {self._expected(e.expected)}",
+                              len(self.source.text))
+        shown = {"NAME": f"name '{tok}'", "NUMBER": f"number '{tok}'",
+                 "FLAG": f"flag '{tok}'"}.get(tok.type, f"'{tok}'")
+        if tok.type in ("BULK", "ESCAPE", "MEVAL", "MEXECUTE"):
+            shown = "a statement"
+        msg = f"unexpected {shown}; expected {self._expected(e.expected)}"
+        if tok.type == "END":
+            msg = "'end' without 'def'" if "END" not in e.expected else msg
+        return self.error(msg, tok.start_pos)
+
+    # --- statements -------------------------------------------------------------------------
+    def block(self, items: list, depth: int) -> m.Block:
+        if depth > self.limits.max_nesting:
+            raise LimitError(f"defs nested more than {self.limits.max_nesting} deep "
+                             "(max_nesting)")
+        out: list[m.Statement] = []
+        pending_v: list[tuple[str, float, float, float, int]] = []
+        for item in items:
+            if isinstance(item, Tree) and item.data == "vertex":
+                name, x, y, z = item.children
+                pending_v.append((str(name), self.num(x), self.num(y), self.num(z),
+                                  item.meta.start_pos))
+                continue
+            if pending_v:
+                out.append(self._vertex_chunk(pending_v))
+                pending_v = []
+            out.extend(self.statement(item, depth))
+        if pending_v:
+            out.append(self._vertex_chunk(pending_v))
+        return m.Block(out)
+
+    def _vertex_chunk(self, rows) -> m.VertexChunk:
+        names = [r[0] for r in rows]
+        coords = np.array([r[1:4] for r in rows], dtype=float).reshape(-1, 3)
+        offsets = [r[4] for r in rows]
+        return m.VertexChunk(self.source, offsets[0], names, coords, offsets)
+
+    def statement(self, t: Tree, depth: int) -> list[m.Statement]:
+        kind = t.data
+        src = self.source
+        c = t.children
+        off = _offset(t)
+        if kind == "bulk":
+            return list(self.inp.bulk[c[0].start_pos])
+        if kind in ("face", "wire"):
+            name, *contours, color = c
+            return [m.FaceChunk(src, off, kind[0], [_as_name(name)],
+                                [[[str(v) for v in ct.children] for ct in contours]],
+                                [_as_name(color)], [off])]
+        if kind == "color":
+            name, *nums = c
+            values = tuple(self.num(x) for x in nums)
+            if not 1 <= len(values) <= 4:
+                raise self.error(f"colour takes 1 to 4 numbers (intensity [hue [saturation "
+                                 f"[translucency]]]), got {len(values)}", off)
+            return [m.Color(src, off, _as_name(name), values)]
+        if kind == "color_rgb":
+            name, *nums = c
+            return [m.Color(src, off, str(name), tuple(self.num(x) for x in nums), rgb=True)]
+        if kind == "light":
+            name, *nums, color = c
+            values = tuple(self.num(x) for x in nums)
+            if len(values) not in (1, 4, 5):
+                raise self.error("light takes 1 number (ambient), 4 (intensity x y z) or 5 "
+                                 f"(… radius), got {len(values)}", off)
+            return [m.Light(src, off, _as_name(name), values, _as_name(color))]
+        if kind in ("instance", "array"):
+            return [self.instance(t, off)]
+        if kind == "definition":
+            name, *body = c
+            return [m.Definition(src, off, str(name), self.block(body, depth + 1))]
+        if kind == "include":
+            return self.include(c[0], off, depth)
+        if kind == "execute":
+            return [m.Execute(src, off, str(c[0]))]
+        if kind == "camera":
+            name, *opts = c
+            options = [self.tform(x, CAMERA_ARITY, "camera option") for x in opts]
+            return [m.Camera(src, off, _as_name(name), options)]
+        if kind == "escape":
+            return [m.Escape(src, off, str(c[0]))]
+        if kind in ("meval", "mexecute"):
+            tok = c[0]
+            start = self.inp.text_starts[tok.start_pos]
+            parts = compile_template(kind, str(tok), src, start)
+            return [m.Template(src, off, kind, str(tok), parts, start)]
+        if kind == "mdef":
+            name, start, duration, *comps = c
+            s, d = self.num(start), self.window_duration(duration)
+            return [m.MotionDef(src, off, str(name), s, d, [self.component(x) for x in comps])]
+        if kind == "move":
+            target, start, duration, *comps = c
+            s = None if start is None else self.num(start)
+            d = None if duration is None else self.window_duration(duration)
+            return [m.Move(src, off, _target(target), s, d, [self.component(x) for x in comps])]
+        if kind == "mapply":
+            target, *comps = c
+            refs = [self.component(x) for x in comps]
+            for r in refs:
+                if not isinstance(r, m.MotionRef):
+                    raise r.error("mapply takes (motion start duration [repetitions]), not a "
+                                  "transformation component; use move or mdef for those")
+            return [m.MApply(src, off, _target(target), refs)]
+        raise self.error(f"unsupported statement {kind}", off)  # pragma: no cover
+
+    def instance(self, t: Tree, off: int) -> m.Instance:
+        c = t.children
+        name, def_name, color = c[0], c[1], c[2]
+        rest = c[3:]
+        inner = [x for x in rest if isinstance(x, Tree) and x.data == "tform"]
+        if t.data == "instance":
+            return m.Instance(self.source, off, _as_name(name), str(def_name), _as_name(color),
+                              [self.tform(x) for x in inner])
+        count_tree = next(x for x in rest if isinstance(x, Tree) and x.data == "number")
+        k = rest.index(count_tree)
+        inner = [self.tform(x) for x in rest[:k]]
+        increment = [self.tform(x) for x in rest[k + 1 :]]
+        tok = count_tree.children[0]
+        value = self.num(count_tree)
+        if value != int(value) or value < 0:
+            raise self.error(f"array size must be a whole number ≥ 0, got {tok}", tok.start_pos)
+        if value > self.limits.max_array_count:
+            raise LimitError(f"array of {int(value)} copies is over the limit of "
+                             f"{self.limits.max_array_count} (max_array_count)",
+                             *self.source.where(tok.start_pos))
+        return m.Instance(self.source, off, _as_name(name), str(def_name), _as_name(color),
+                          inner, int(value), increment)
+
+    def tform(self, t: Tree, arity=ARITY, what: str = "transformation") -> m.Transform:
+        flag, *nums = t.children
+        op = str(flag)
+        if op not in arity:
+            raise self.error(f"unknown {what} '{op}'", flag.start_pos)
+        args = tuple(self.num(x) for x in nums)
+        if len(args) not in arity[op]:
+            want = " or ".join(map(str, arity[op]))
+            raise self.error(f"{op} takes {want} number{'s' if arity[op] != (1,) else ''}, "
+                             f"got {len(args)}", flag.start_pos)
+        return m.Transform(op, args)
+
+    def num(self, t: Tree | Token) -> float:
+        tok = t.children[0] if isinstance(t, Tree) else t
+        value = float(tok)
+        if not math.isfinite(value):
+            raise self.error(f"number '{tok}' is out of range", tok.start_pos)
+        return value
+
+    def window_duration(self, t: Tree) -> float:
+        d = self.num(t)
+        if d < 0:
+            raise self.error("a duration cannot be negative", t.children[0].start_pos)
+        return d
+
+    def component(self, t: Tree) -> m.Component:
+        off = _offset(t)
+        if t.data == "motion_ref":
+            name, start, duration, reps = t.children
+            r = None
+            if reps is not None:
+                value = self.num(reps)
+                if value != int(value) or value < 1:
+                    raise self.error(f"repetitions must be a whole number ≥ 1, got "
+                                     f"{reps.children[0]}", reps.children[0].start_pos)
+                if value > self.limits.max_repetitions:
+                    raise LimitError(f"{int(value)} repetitions is over the limit of "
+                                     f"{self.limits.max_repetitions} (max_repetitions)",
+                                     *self.source.where(reps.children[0].start_pos))
+                r = int(value)
+            return m.MotionRef(self.source, off, str(name), self.num(start),
+                               self.window_duration(duration), r)
+        style, flag, *keys = t.children
+        if str(style) not in STYLES:
+            raise self.error(f"unknown motion style '{style}' (step, linear, cspline or "
+                             "bspline)", style.start_pos)
+        op = str(flag)
+        if op not in ARITY:
+            raise self.error(f"unknown transformation '{op}'", flag.start_pos)
+        out: list[m.Key] = []
+        count = None
+        for k in keys:
+            time, *params = (self.num(x) for x in k.children)
+            if len(params) not in ARITY[op] or (count is not None and len(params) != count):
+                want = count if count is not None else " or ".join(map(str, ARITY[op]))
+                raise self.error(f"{op} takes {want} value{'s' if want != 1 else ''} per key, "
+                                 f"got {len(params)}", _offset(k))
+            count = len(params)
+            if out and time < out[-1].time:
+                raise self.error(f"key times must not decrease ({time:g} after "
+                                 f"{out[-1].time:g})", _offset(k))
+            out.append(m.Key(time, tuple(params)))
+        if not out:
+            raise self.error(f"({style} {op}) has no (time value) keys", off)
+        return m.TransformComponent(self.source, off, str(style), op, out)
+
+    def include(self, tok: Token, off: int, depth: int) -> list[m.Statement]:
+        name = str(tok)
+        path = find_include(name, self.base_dir, self.search_path)
+        if path is None:
+            raise self.error(f"include '{name}' not found (searched {self.base_dir}, BUMP_PATH "
+                             "and the shape library)", tok.start_pos)
+        real = path.resolve()
+        if real in self.stack:
+            chain = " -> ".join(p.name for p in (*self.stack, real))
+            raise self.error(f"include cycle: {chain}", off)
+        if len(self.stack) > self.limits.max_nesting:
+            raise LimitError(f"includes nested more than {self.limits.max_nesting} deep "
+                             "(max_nesting)", *self.source.where(off))
+        node = m.Node(self.source, off)
+        text = _read(path, self.limits, node)
+        sub = _Builder(m.Source(text, str(path)), path.parent, self.search_path, self.limits,
+                       (*self.stack, real))
+        block = sub.build()
+        self.sources.extend(sub.sources)
+        return block.statements
+
+
+def _offset(t: Tree) -> int:
+    """Offset of a tree's first token, keywords and parentheses included."""
+    if not t.meta.empty:
+        return t.meta.start_pos
+    while isinstance(t, Tree):
+        for ch in t.children:
+            if ch is not None:
+                t = ch
+                break
+        else:  # pragma: no cover - every rule has a token
+            return 0
+    return t.start_pos
+
+
+def _target(t: Tree) -> str:
+    return str(t.children[0])

@@ -1,0 +1,280 @@
+"""Name resolution: a parsed Block becomes a :class:`Scope` that knows its geometry as arrays,
+its colours, definitions, instances and motions, and refers to its enclosing scope.
+
+Scoping (ug-language §5, DECISIONS 16): names are looked up in the def where they are used, then
+in the enclosing defs, up to the file; forward references are allowed. The text a meval or
+mexecute produces is parsed into the scope of its def for that frame, so it may use anything
+outside it (the report calls the contrary a defect).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import model as m
+
+
+@dataclass
+class Geometry:
+    """The faces (or wires) of one scope as flat arrays, ready for numpy and ``foreach_set``.
+
+    Face k has contours ``face_start[k]:face_start[k+1]``; contour c has the vertex indices
+    ``loops[contour_start[c]:contour_start[c+1]]`` into ``coords``. The first contour is the
+    outline, the rest are holes (DECISIONS 1).
+    """
+
+    coords: np.ndarray  # (n, 3)
+    loops: np.ndarray  # vertex index per corner
+    contour_start: np.ndarray  # (contours + 1,)
+    face_start: np.ndarray  # (faces + 1,)
+    colors: list[str | None]  # per face, as written (None: inherit)
+    names: list[str | None]
+
+    @property
+    def face_count(self) -> int:
+        return len(self.face_start) - 1
+
+    def contours(self, k: int) -> list[np.ndarray]:
+        """The vertex indices of each contour of face k."""
+        cs = self.contour_start
+        return [self.loops[cs[c] : cs[c + 1]] for c in range(self.face_start[k],
+                                                             self.face_start[k + 1])]
+
+    @staticmethod
+    def empty(coords: np.ndarray) -> Geometry:
+        z = np.zeros(1, dtype=np.int64)
+        return Geometry(coords, np.zeros(0, dtype=np.int64), z, z.copy(), [], [])
+
+
+@dataclass
+class Scope:
+    """A resolved def body (or file)."""
+
+    block: m.Block
+    parent: Scope | None
+    name: str | None = None  # the def's name; None for the file
+    vertex_names: list[str] = field(default_factory=list)
+    coords: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    vertex_index: dict[str, int] = field(default_factory=dict)
+    faces: Geometry | None = None
+    wires: Geometry | None = None
+    colors: dict[str, m.Color] = field(default_factory=dict)
+    defs: dict[str, m.Definition] = field(default_factory=dict)
+    motions: dict[str, m.MotionDef] = field(default_factory=dict)
+    instances: list[m.Instance] = field(default_factory=list)
+    lights: list[m.Light] = field(default_factory=list)
+    cameras: list[m.Camera] = field(default_factory=list)
+    templates: list[m.Template] = field(default_factory=list)
+    moves: list[m.Move | m.MApply] = field(default_factory=list)
+
+    @property
+    def is_dynamic(self) -> bool:
+        """Whether the def holds meval or mexecute text (its contents change with time)."""
+        return bool(self.templates)
+
+    def lookup(self, table: str, name: str):
+        s: Scope | None = self
+        while s is not None:
+            found = getattr(s, table).get(name)
+            if found is not None:
+                return found
+            s = s.parent
+        return None
+
+    def find_vertex(self, name: str) -> tuple[Scope, int] | None:
+        s: Scope | None = self
+        while s is not None:
+            k = s.vertex_index.get(name)
+            if k is not None:
+                return s, k
+            s = s.parent
+        return None
+
+
+def declare(block: m.Block, parent: Scope | None, name: str | None = None) -> Scope:
+    """Make a scope's symbol tables (names only: geometry comes in :func:`resolve`)."""
+    sc = Scope(block, parent, name)
+    chunks = []
+    for st in block.statements:
+        if isinstance(st, m.VertexChunk):
+            chunks.append(st)
+        elif isinstance(st, m.Color):
+            if st.name is not None:
+                sc.colors[st.name] = st  # a later definition replaces an earlier one
+        elif isinstance(st, m.Definition):
+            if st.name in sc.defs:
+                first = sc.defs[st.name]
+                raise st.error(f"def '{st.name}' is defined twice (first at line "
+                               f"{first.source.where(first.offset)[1]})")
+            sc.defs[st.name] = st
+        elif isinstance(st, m.MotionDef):
+            if st.name in sc.motions or st.name in ("appear", "disappear"):
+                raise st.error(f"motion '{st.name}' is defined twice"
+                               if st.name in sc.motions else
+                               f"'{st.name}' is a pseudo-motion and cannot be redefined")
+            sc.motions[st.name] = st
+        elif isinstance(st, m.Instance):
+            sc.instances.append(st)
+        elif isinstance(st, m.Light):
+            sc.lights.append(st)
+        elif isinstance(st, m.Camera):
+            sc.cameras.append(st)
+        elif isinstance(st, m.Template):
+            sc.templates.append(st)
+        elif isinstance(st, (m.Move, m.MApply)):
+            sc.moves.append(st)
+    if chunks:
+        sc.vertex_names = [n for c in chunks for n in c.names]
+        sc.coords = (np.concatenate([c.coords for c in chunks]) if len(chunks) > 1
+                     else chunks[0].coords)
+        index = dict(zip(sc.vertex_names, range(len(sc.vertex_names)), strict=True))
+        if len(index) != len(sc.vertex_names):
+            _duplicate_vertex(chunks)
+        sc.vertex_index = index
+    return sc
+
+
+def _duplicate_vertex(chunks: list[m.VertexChunk]) -> None:
+    seen: dict[str, tuple[m.VertexChunk, int]] = {}
+    for c in chunks:
+        for k, n in enumerate(c.names):
+            if n in seen:
+                first_chunk, first_k = seen[n]
+                line = first_chunk.source.where(_vertex_offset(first_chunk, first_k))[1]
+                raise c.source.error(f"vertex '{n}' is defined twice (first at line {line})",
+                                     _vertex_offset(c, k))
+            seen[n] = (c, k)
+
+
+def _vertex_offset(c: m.VertexChunk, k: int) -> int:
+    if c.offsets is not None:
+        return c.offsets[k]
+    from .lexer import bulk_statement_offsets
+
+    return bulk_statement_offsets(c.source.text, c.span, "v")[k]
+
+
+def resolve(sc: Scope) -> Scope:
+    """Build the scope's face and wire arrays, checking every vertex and colour name."""
+    borrowed: dict[tuple[int, int], int] = {}  # (id(scope), index) -> local index
+    extra: list[np.ndarray] = []
+    n_own = len(sc.vertex_names)
+
+    def index_of(name: str) -> int | None:
+        k = sc.vertex_index.get(name)
+        if k is not None:
+            return k
+        found = sc.parent.find_vertex(name) if sc.parent else None
+        if found is None:
+            return None
+        owner, j = found
+        key = (id(owner), j)
+        if key not in borrowed:  # a vertex of an enclosing def: copy its coordinates in
+            borrowed[key] = n_own + len(extra)
+            extra.append(owner.coords[j])
+        return borrowed[key]
+
+    for kind in ("f", "w"):
+        chunks = [st for st in sc.block.statements
+                  if isinstance(st, m.FaceChunk) and st.kind == kind]
+        geo = _geometry(sc, chunks, index_of)
+        if kind == "f":
+            sc.faces = geo
+        else:
+            sc.wires = geo
+    if extra:
+        sc.coords = np.concatenate([sc.coords, np.array(extra)])
+    for geo in (sc.faces, sc.wires):
+        geo.coords = sc.coords
+    return sc
+
+
+def _geometry(sc: Scope, chunks: list[m.FaceChunk], index_of) -> Geometry:
+    loops: list[np.ndarray] = []
+    contour_lengths: list[np.ndarray] = []
+    face_contours: list[np.ndarray] = []
+    colors: list[str | None] = []
+    names: list[str | None] = []
+    for ch in chunks:
+        for k, color in enumerate(ch.colors):
+            if color is not None and sc.lookup("colors", color) is None:
+                raise ch.source.error(f"unknown colour '{color}'", ch.offset_of(k))
+        colors.extend(ch.colors)
+        names.extend(ch.names)
+        if ch.offsets is None:  # a bulk chunk: one contour per face, names as text
+            idx, lengths = _bulk_indices(sc, ch, index_of)
+            loops.append(idx)
+            contour_lengths.append(lengths)
+            face_contours.append(np.ones(len(lengths), dtype=np.int64))
+            continue
+        for k in range(len(ch.names)):
+            conts = ch.contour_names(k)
+            ids = []
+            for cont in conts:
+                for v in cont:
+                    j = index_of(v)
+                    if j is None:
+                        raise ch.source.error(f"unknown vertex '{v}'", ch.offset_of(k))
+                    ids.append(j)
+            loops.append(np.array(ids, dtype=np.int64))
+            contour_lengths.append(np.array([len(c) for c in conts], dtype=np.int64))
+            face_contours.append(np.array([len(conts)], dtype=np.int64))
+    if not colors:
+        return Geometry.empty(sc.coords)
+    lengths = np.concatenate(contour_lengths)
+    per_face = np.concatenate(face_contours)
+    return Geometry(
+        sc.coords,
+        np.concatenate(loops),
+        np.concatenate(([0], np.cumsum(lengths))).astype(np.int64),
+        np.concatenate(([0], np.cumsum(per_face))).astype(np.int64),
+        colors,
+        names,
+    )
+
+
+def _bulk_indices(sc: Scope, ch: m.FaceChunk, index_of) -> tuple[np.ndarray, np.ndarray]:
+    """Vertex indices and contour lengths of a bulk chunk, without a Python loop per face."""
+    joined = "\x00".join(ch.contours)
+    words = joined.replace("\x00", " ").split()
+    lookup = sc.vertex_index.get
+    idx = list(map(lookup, words))
+    if None in idx:
+        for j, v in enumerate(idx):
+            if v is None:
+                idx[j] = index_of(words[j])
+                if idx[j] is None:
+                    face = _face_of_word(ch, j)
+                    raise ch.source.error(f"unknown vertex '{words[j]}'", ch.offset_of(face))
+    # names per contour = white-space runs + 1; the bulk lexer left no space at either end
+    b = np.frombuffer(joined.encode("latin-1"), dtype=np.uint8)
+    isspace = (b == 32) | (b == 9) | (b == 10) | (b == 13)
+    # a run of spaces counts once: keep a space only where the previous byte is not one
+    starts = isspace & ~np.concatenate(([False], isspace[:-1]))
+    face_of = np.cumsum(b == 0)
+    lengths = np.bincount(face_of[starts], minlength=len(ch.contours)) + 1
+    return np.array(idx, dtype=np.int64), lengths.astype(np.int64)
+
+
+def _face_of_word(ch: m.FaceChunk, j: int) -> int:
+    total = 0
+    for k, c in enumerate(ch.contours):
+        total += len(c.split())
+        if j < total:
+            return k
+    return len(ch.contours) - 1
+
+
+def check_names(sc: Scope) -> None:
+    """Check the names instances and lights use (colours and defs) in this scope."""
+    for inst in sc.instances:
+        if sc.lookup("defs", inst.def_name) is None:
+            raise inst.error(f"unknown def '{inst.def_name}'")
+        if inst.color is not None and sc.lookup("colors", inst.color) is None:
+            raise inst.error(f"unknown colour '{inst.color}'")
+    for light in sc.lights:
+        if light.color is not None and sc.lookup("colors", light.color) is None:
+            raise light.error(f"unknown colour '{light.color}'")
+

@@ -1,0 +1,194 @@
+"""Writing UFO text: a parsed Block as it was (round trip), a flattened frame (``bump -p``), and
+a frame kept unflattened (``bump -d``)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+import numpy as np
+
+from . import model as m
+from .flatten import Frame
+
+
+def num(x: float) -> str:
+    """A number as UFO text: integers without a point, others to 9 significant digits
+    (float32 precision and then some; flattened frames are for renderers)."""
+    if x == int(x) and abs(x) < 1e15:
+        return str(int(x))
+    return f"{x:.9g}"
+
+
+def exact(x: float) -> str:
+    """A number that reads back to the same double (round trips)."""
+    if x == int(x) and abs(x) < 1e15:
+        return str(int(x))
+    return repr(float(x))
+
+
+def tforms(ts: Iterable[m.Transform], fmt=exact) -> str:
+    return " ".join(" ".join([t.op, *(fmt(a) for a in t.args)]) for t in ts)
+
+
+def color_stmt(c: m.Color, fmt=exact) -> str:
+    word = "c_rgb" if c.rgb else "c"
+    name = f" {c.name}" if c.name else ""
+    return f"{word}{name} {' '.join(fmt(v) for v in c.values)};"
+
+
+# --- round trip ---------------------------------------------------------------------------------
+def write_block(block: m.Block, indent: str = "") -> str:
+    """A Block as UFO text that parses back to the same model."""
+    out: list[str] = []
+    for st in block.statements:
+        out.append(_statement(st, indent))
+    return "".join(out)
+
+
+def _statement(st: m.Statement, ind: str) -> str:
+    if isinstance(st, m.VertexChunk):
+        return "".join(f"{ind}v {n} {exact(x)} {exact(y)} {exact(z)};\n"
+                       for n, (x, y, z) in zip(st.names, st.coords.tolist(), strict=True))
+    if isinstance(st, m.FaceChunk):
+        lines = []
+        for k, (name, color) in enumerate(zip(st.names, st.colors, strict=True)):
+            conts = " ".join(f"({' '.join(c)})" for c in st.contour_names(k))
+            head = f"{st.kind} {name} " if name else f"{st.kind} "
+            lines.append(f"{ind}{head}{conts}{' ' + color if color else ''};\n")
+        return "".join(lines)
+    if isinstance(st, m.Color):
+        return f"{ind}{color_stmt(st)}\n"
+    if isinstance(st, m.Light):
+        name = f" {st.name}" if st.name else ""
+        color = f" {st.color}" if st.color else ""
+        return f"{ind}l{name} {' '.join(exact(v) for v in st.values)}{color};\n"
+    if isinstance(st, m.Instance):
+        return f"{ind}{_instance(st, st.transforms, st.increment)}\n"
+    if isinstance(st, m.Definition):
+        return f"{ind}def {st.name};\n{write_block(st.block, ind + '  ')}{ind}end;\n"
+    if isinstance(st, m.Camera):
+        return f"{ind}{_camera(st.name, st.options)}\n"
+    if isinstance(st, m.Escape):
+        return f"{ind}{st.text}\n"
+    if isinstance(st, m.Execute):
+        return f'{ind}execute "{st.path}";\n'
+    if isinstance(st, m.Template):
+        return f"{ind}({st.kind}{st.text})\n"
+    if isinstance(st, m.MotionDef):
+        head = f"(mdef {st.name} {exact(st.start)} {exact(st.duration)}"
+        return f"{ind}{head}{_components(st.components, ind)})\n"
+    if isinstance(st, m.Move):
+        window = "" if st.start is None else f" {exact(st.start)} {exact(st.duration)}"
+        return f"{ind}(move {st.target}{window}{_components(st.components, ind)})\n"
+    if isinstance(st, m.MApply):
+        return f"{ind}(mapply {st.target}{_components(st.components, ind)})\n"
+    raise TypeError(f"cannot write {type(st).__name__}")  # pragma: no cover
+
+
+def _instance(st: m.Instance, transforms, increment) -> str:
+    word = "a" if st.is_array else "i"
+    name = f" {st.name}" if st.name else ""
+    color = f" {st.color}" if st.color else ""
+    inner = tforms(transforms)
+    text = f"{word}{name} ({st.def_name}{color}{' ' + inner if inner else ''})"
+    if st.is_array:
+        inc = tforms(increment)
+        text += f" {st.count}{' ' + inc if inc else ''}"
+    return text + ";"
+
+
+def _camera(name: str | None, options: Iterable[m.Transform], fmt=exact) -> str:
+    opts = tforms(options, fmt)
+    return f"cam{' ' + name if name else ''}{' ' + opts if opts else ''};"
+
+
+def _components(comps: list[m.Component], ind: str) -> str:
+    out = []
+    for c in comps:
+        if isinstance(c, m.TransformComponent):
+            keys = " ".join(f"({' '.join(exact(v) for v in (k.time, *k.params))})" for k in c.keys)
+            out.append(f"\n{ind}  ({c.style} {c.op} {keys})")
+        else:
+            reps = f" {c.repetitions}" if c.repetitions is not None else ""
+            out.append(f"\n{ind}  ({c.name} {exact(c.start)} {exact(c.duration)}{reps})")
+    return "".join(out)
+
+
+# --- flattened frames (bump -p) -------------------------------------------------------------------
+def write_frame(frame: Frame, header: str | None = None) -> str:
+    """Every visible face and wire in world coordinates, keeping its colour name, after the
+    colour, light and camera statements it needs (DECISIONS 18)."""
+    out: list[str] = []
+    if header:
+        out.append(f"{{ {header} }}\n")
+    for c in frame.colors():
+        out.append(color_stmt(c, num) + "\n")
+    for pl in frame.lights:
+        values = (pl.intensity,) if pl.is_ambient else (pl.intensity, *pl.direction(),
+                                                          *pl.light.values[4:])
+        name = f" {pl.light.name}" if pl.light.name else ""
+        color = f" {pl.color.name}" if pl.color is not None and pl.color.name else ""
+        out.append(f"l{name} {' '.join(num(v) for v in values)}{color};\n")
+    if frame.camera is not None:
+        out.append(_camera(frame.camera.name, camera_options(frame.camera), num) + "\n")
+    serial = 0
+    for piece in frame.pieces:
+        world = piece.world_coords()
+        for geo, word in ((piece.scope.faces, "f"), (piece.scope.wires, "w")):
+            if geo is None or geo.face_count == 0:
+                continue
+            used = np.unique(geo.loops)
+            names = {int(i): f"V{serial + j}" for j, i in enumerate(used.tolist())}
+            serial += len(used)
+            out.extend(f"v {names[i]} {num(x)} {num(y)} {num(z)};\n"
+                       for i, (x, y, z) in zip(used.tolist(), world[used].tolist(), strict=True))
+            for k in range(geo.face_count):
+                conts = []
+                for c in geo.contours(k):
+                    ids = c[::-1] if piece.flip else c
+                    conts.append("(" + " ".join(names[int(i)] for i in ids) + ")")
+                col = piece.face_color(k, geo)
+                cname = f" {col.name}" if col is not None and col.name else ""
+                out.append(f"{word} {' '.join(conts)}{cname};\n")
+    return "".join(out)
+
+
+def camera_options(cs) -> list[m.Transform]:
+    opts: list[m.Transform] = []
+    for flag, value in (("-ep", cs.eye), ("-vc", cs.center), ("-ud", cs.up),
+                        ("-va", cs.view_angle)):
+        if value is not None:
+            opts.append(m.Transform(flag, tuple(value)))
+    opts.extend(m.Transform(f, v) for f, v in cs.options.items())
+    return opts
+
+
+# --- unflattened frames (bump -d) -----------------------------------------------------------------
+def write_unflattened(anim, frame: Frame) -> str:
+    """The frame as bump's -d wrote it: defs and instances kept, each moving instance's list
+    extended by its motions, hidden instances and bump statements left out, meval and
+    mexecute defs replaced by what they gave at this time."""
+    states = frame.states
+
+    def block_text(sc, ind: str) -> str:
+        out = []
+        for st in sc.block.statements:
+            if isinstance(st, (m.MotionDef, m.Move, m.MApply, m.Template)):
+                continue
+            if isinstance(st, m.Instance):
+                s = states.get(st) or anim.instance_state(st, frame.T)
+                if s.visible:
+                    out.append(f"{ind}{_instance(st, s.transforms, s.increment)}\n")
+                continue
+            if isinstance(st, m.Definition):
+                live = anim.scope_at(anim.def_scope(st), st, frame.T)
+                out.append(f"{ind}def {st.name};\n{block_text(live, ind + '  ')}{ind}end;\n")
+                continue
+            if isinstance(st, m.Camera):
+                if frame.camera is not None and st is frame.camera.node:
+                    out.append(f"{ind}{_camera(st.name, camera_options(frame.camera))}\n")
+                    continue
+            out.append(_statement(st, ind))
+        return "".join(out)
+
+    return block_text(anim.scope_at(anim.root, None, frame.T), "")

@@ -1,0 +1,181 @@
+"""``bump``: animate a UNIGRAFIX file (the report's Appendix D man page, DECISIONS 18).
+
+    bump infile initial increment number [-p prefix] [-r renderfile] [-d] [--allow-exec]
+
+Frame k is at T = initial + k·increment. ``-p`` writes flattened frames ``prefix.0`` …
+``prefix.(number−1)``; ``-r`` pipes each frame through the command line that ``renderfile``
+holds when that frame is ready (read again every frame); ``-p`` overrides ``-r``. ``-d`` keeps
+definitions and instances (unflattened) and reports progress; more ``-d``, more talk.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from bump_blender.core.animation import Animation
+from bump_blender.core.errors import UfoError
+from bump_blender.core.limits import DEFAULT_LIMITS
+from bump_blender.core.parser import parse_file
+from bump_blender.core.writer import tforms, write_frame, write_unflattened
+
+EXIT_INPUT = 2  # bad input or arguments: file:line:col: message
+EXIT_RUN = 1  # a renderer or the file system failed
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="bump",
+        description="Animate an extended-UFO UNIGRAFIX file: write or render one flattened "
+        "frame per time step.",
+    )
+    p.add_argument("infile", help="extended-UFO input file")
+    p.add_argument("initial", type=float, help="time at the first frame")
+    p.add_argument("increment", type=float, help="time step per frame")
+    p.add_argument("number", type=_count, help="number of frames")
+    p.add_argument("-p", dest="prefix", help="write frames to PREFIX.0 … PREFIX.(number-1)")
+    p.add_argument("-r", dest="renderfile",
+                   help="pipe each frame through the shell command line this file holds "
+                        "(read again for every frame)")
+    p.add_argument("-d", dest="debug", action="count", default=0,
+                   help="unflattened output and a running commentary (repeat for more)")
+    p.add_argument("--allow-exec", action="store_true",
+                   help="let mexecute statements run their shell commands")
+    p.add_argument("--limit", action="append", default=[], metavar="NAME=VALUE",
+                   help="raise a safety limit, e.g. max_faces=50000000 "
+                        f"(limits: {', '.join(vars(DEFAULT_LIMITS))})")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    return p
+
+
+def _count(text: str) -> int:
+    n = int(text)
+    if n < 0:
+        raise argparse.ArgumentTypeError("number of frames must be ≥ 0")
+    return n
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        limits = DEFAULT_LIMITS.with_overrides(args.limit)
+    except ValueError as e:
+        print(f"bump: {e}", file=sys.stderr)
+        return EXIT_INPUT
+    if not args.prefix and not args.renderfile:
+        print("bump: no output chosen: give -p PREFIX to write the frames, or -r RENDERFILE to "
+              "pipe each one through a renderer (rendering with Blender is bump-render's job)",
+              file=sys.stderr)
+        return EXIT_INPUT
+    say = _Talker(args.debug)
+    try:
+        t0 = time.perf_counter()
+        scene = parse_file(args.infile, limits=limits)
+        anim = Animation(scene, limits=limits, allow_exec=args.allow_exec)
+        say(1, f"parsed {args.infile} in {time.perf_counter() - t0:.3f} s: "
+               f"{len(anim.uses)} moving instances")
+        progress = _Progress(args.number, enabled=not args.no_progress and not args.debug
+                             and sys.stderr.isatty())
+        for k in range(args.number):
+            T = args.initial + k * args.increment
+            frame = anim.frame(T, k)
+            if args.debug:
+                text = write_unflattened(anim, frame)
+            else:
+                text = write_frame(frame, header=f"bump frame {k}, T={T:g}")
+            say(1, f"frame {k}: T={T:g}, {frame.face_count()} faces in {len(frame.pieces)} "
+                   "placed defs")
+            if args.debug >= 2:
+                for inst, st in frame.states.items():
+                    if inst in anim.uses:
+                        what = "hidden" if not st.visible else tforms(
+                            st.increment if inst.is_array else st.transforms)
+                        say(2, f"  {inst.name or inst.def_name}: {what}")
+            if args.prefix:
+                _write_atomic(Path(f"{args.prefix}.{k}"), text)
+            else:
+                _render(args.renderfile, text, k, T)
+            progress.step(k + 1)
+        progress.done()
+    except UfoError as e:
+        print(str(e), file=sys.stderr)
+        return EXIT_INPUT
+    except _RunError as e:
+        print(f"bump: {e}", file=sys.stderr)
+        return EXIT_RUN
+    except KeyboardInterrupt:
+        print("bump: interrupted", file=sys.stderr)
+        return 130
+    return 0
+
+
+class _RunError(Exception):
+    pass
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    """Write a frame so that a failed run never leaves a half-written file behind."""
+    tmp = path.with_name(path.name + ".part")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp.write_text(text, encoding="latin-1")
+        os.replace(tmp, path)
+    except OSError as e:
+        tmp.unlink(missing_ok=True)
+        raise _RunError(f"cannot write {path}: {e.strerror}") from None
+
+
+def _render(renderfile: str, text: str, k: int, T: float) -> None:
+    """Cat the frame through the command line the render file holds now (report §4.2)."""
+    try:
+        command = Path(renderfile).read_text(encoding="latin-1").strip()
+    except OSError as e:
+        raise _RunError(f"frame {k}: cannot read render file {renderfile}: {e.strerror}") from None
+    if not command:
+        raise _RunError(f"frame {k}: render file {renderfile} is empty")
+    proc = subprocess.run(["/bin/sh", "-c", command], input=text.encode("latin-1"),
+                          stderr=subprocess.PIPE, check=False)
+    if proc.returncode != 0:
+        err = proc.stderr.decode("latin-1", "replace").strip()
+        raise _RunError(f"frame {k} (T={T:g}): render command exited with {proc.returncode}: "
+                        f"{command}{'; stderr: ' + err[-2000:] if err else ''}")
+
+
+class _Talker:
+    def __init__(self, level: int) -> None:
+        self.level = level
+
+    def __call__(self, level: int, message: str) -> None:
+        if self.level >= level:
+            print(f"bump: {message}", file=sys.stderr)
+
+
+class _Progress:
+    """A one-line progress bar with an estimate of the time left (only on a terminal)."""
+
+    def __init__(self, total: int, enabled: bool) -> None:
+        self.total, self.enabled = total, enabled and total > 0
+        self.start = time.perf_counter()
+
+    def step(self, done: int) -> None:
+        if not self.enabled:
+            return
+        elapsed = time.perf_counter() - self.start
+        left = elapsed / done * (self.total - done)
+        width = 30
+        filled = int(width * done / self.total)
+        sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{self.total} "
+                         f"frames, {left:5.1f} s left ")
+        sys.stderr.flush()
+
+    def done(self) -> None:
+        if self.enabled:
+            sys.stderr.write("\n")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
