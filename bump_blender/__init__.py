@@ -1,0 +1,21 @@
+"""bump (UNIGRAFIX) importer: the Blender extension entry point.
+
+Nothing here imports ``bpy`` at module level, so ``bump_blender.core`` (the bpy-free parser
+and motion engine) can be imported by tests and the standalone tool without Blender.  The
+Blender-side modules are imported lazily in register()/unregister().  Inside Blender this
+package is ``bl_ext.<repo>.bump_blender``: only relative imports are used.
+"""
+
+
+def register() -> None:
+    """Called by Blender when the extension is enabled."""
+    from . import operators
+
+    operators.register()
+
+
+def unregister() -> None:
+    """Called by Blender when the extension is disabled."""
+    from . import operators
+
+    operators.unregister()

@@ -1,0 +1,175 @@
+"""The one place where actions and F-curves are created (Blender 4.5 LTS and 5.x).
+
+Only the *slotted* action API is used (layers → keyframe strip → channelbag per slot), which
+exists from 4.4 on and is the only one left in 5.0+ (``Action.fcurves`` is gone there).  The
+explicit calls are used rather than ``bpy_extras.anim_utils.action_ensure_channelbag_for_slot``
+because 4.5 does not have that helper yet.
+
+Keys are written in bulk: ``keyframe_points.add(n)`` plus ``foreach_set`` for every attribute,
+enum attributes as their integer values from ``bl_rna``, then a single ``fcurve.update()``.
+Use handle type FREE with handle x at exactly h/3 from the key to reproduce a cubic segment
+(see shared notes §3); ``update()`` never moves FREE handles.
+
+Typical use::
+
+    action_api.ensure_action(obj, "bump motion")
+    action_api.new_fcurve(obj, "location", 2, Keys(co=co, handle_left=hl, handle_right=hr),
+                          group_name="Object Transforms")
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import bpy
+import numpy as np
+
+__all__ = ["Keys", "channelbag_for", "chord_handles", "ensure_action", "fcurves_of", "new_fcurve"]
+
+EnumValues = str | int | Sequence[str] | Sequence[int] | np.ndarray
+
+
+@dataclass
+class Keys:
+    """Keyframes of one F-curve, as arrays (n keys).
+
+    ``co``, ``handle_left`` and ``handle_right`` are (n, 2) arrays of absolute (frame, value)
+    points.  Handles default to the chord at ±h/3, i.e. a straight segment; the outer handles
+    of the end keys continue the end chords.  ``interpolation`` and the handle types are one
+    name for all keys or n names / enum integers; interpolation on key i governs the segment
+    from key i to key i+1.  ``extrapolation`` is "CONSTANT" or "LINEAR" for the whole curve.
+    """
+
+    co: np.ndarray
+    handle_left: np.ndarray | None = None
+    handle_right: np.ndarray | None = None
+    interpolation: EnumValues = "BEZIER"
+    handle_left_type: EnumValues = "FREE"
+    handle_right_type: EnumValues = "FREE"
+    extrapolation: str = "CONSTANT"
+
+    def __post_init__(self) -> None:
+        self.co = np.asarray(self.co, dtype=np.float64).reshape(-1, 2)
+        hl, hr = chord_handles(self.co)
+        if self.handle_left is not None:
+            hl = np.asarray(self.handle_left, dtype=np.float64)
+        if self.handle_right is not None:
+            hr = np.asarray(self.handle_right, dtype=np.float64)
+        self.handle_left, self.handle_right = hl, hr
+        for name in ("handle_left", "handle_right"):
+            if getattr(self, name).shape != self.co.shape:
+                raise ValueError(
+                    f"{name} has shape {getattr(self, name).shape}, expected {self.co.shape}"
+                )
+
+    def __len__(self) -> int:
+        return len(self.co)
+
+
+def chord_handles(co: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Handles at ±1/3 of each neighbouring segment, on the chord (straight segments)."""
+    co = np.asarray(co, dtype=np.float64).reshape(-1, 2)
+    if len(co) < 2:
+        step = np.array([[1.0 / 3.0, 0.0]] * len(co))
+        return co - step, co + step
+    seg = np.diff(co, axis=0) / 3.0  # (n-1, 2): a third of each chord
+    right = np.vstack([seg, seg[-1:]])  # last key's outer handle continues the last chord
+    left = np.vstack([seg[:1], seg])  # first key's outer handle continues the first chord
+    return co - left, co + right
+
+
+def ensure_action(
+    id_data: bpy.types.ID, name: str, action: bpy.types.Action | None = None
+) -> bpy.types.Action:
+    """Give ``id_data`` an assigned action and slot, and return the action.
+
+    If ``id_data`` already has an action with an assigned slot, that action is returned
+    unchanged.  Otherwise ``action`` (or a new action called ``name``) gets a slot for this ID
+    (reusing one with the same identifier if it exists), and both are assigned.  Passing the
+    same ``action`` for several IDs gives one action with one slot per ID.
+    """
+    anim = id_data.animation_data or id_data.animation_data_create()
+    if anim.action is not None and anim.action_slot is not None:
+        return anim.action
+    if action is None:
+        action = bpy.data.actions.new(name)
+    slot = next(
+        (
+            s
+            for s in action.slots
+            if s.target_id_type == id_data.id_type and s.name_display == id_data.name
+        ),
+        None,
+    ) or action.slots.new(id_type=id_data.id_type, name=id_data.name)
+    anim.action = action
+    anim.action_slot = slot
+    return action
+
+
+def channelbag_for(id_data: bpy.types.ID) -> bpy.types.ActionChannelbag:
+    """The channelbag (F-curves and groups) of the action slot assigned to ``id_data``,
+    creating its layer, keyframe strip and channelbag if needed.  Call ensure_action first."""
+    anim = id_data.animation_data
+    if anim is None or anim.action is None or anim.action_slot is None:
+        raise ValueError(f"{id_data.name!r} has no assigned action slot; call ensure_action")
+    action = anim.action
+    layer = action.layers[0] if action.layers else action.layers.new("Layer")
+    strip = layer.strips[0] if layer.strips else layer.strips.new(type="KEYFRAME")
+    return strip.channelbag(anim.action_slot, ensure=True)
+
+
+def new_fcurve(
+    id_data: bpy.types.ID, data_path: str, index: int, keys: Keys, group_name: str | None = None
+) -> bpy.types.FCurve:
+    """Create (or replace) the F-curve ``data_path[index]`` of ``id_data`` holding ``keys``.
+
+    Everything is written with ``foreach_set``: handle types first, then ``co``,
+    interpolation and the handles, then one ``update()``.  Returns the F-curve.
+    """
+    n = len(keys)
+    enums = {
+        attr: _enum_values(attr, getattr(keys, attr), n)  # checked before any change
+        for attr in ("handle_left_type", "handle_right_type", "interpolation")
+    }
+    bag = channelbag_for(id_data)
+    old = bag.fcurves.find(data_path, index=index)
+    if old is not None:
+        bag.fcurves.remove(old)
+    fcurve = bag.fcurves.new(data_path, index=index)
+    if group_name:
+        fcurve.group = bag.groups.get(group_name) or bag.groups.new(group_name)
+
+    points = fcurve.keyframe_points
+    points.add(n)
+    for attr, values in enums.items():
+        points.foreach_set(attr, values)
+    for attr in ("co", "handle_left", "handle_right"):
+        points.foreach_set(attr, np.ascontiguousarray(getattr(keys, attr), np.float32).ravel())
+    fcurve.extrapolation = keys.extrapolation
+    fcurve.update()
+    return fcurve
+
+
+def fcurves_of(id_data: bpy.types.ID) -> list[bpy.types.FCurve]:
+    """The F-curves in the channelbag of the slot assigned to ``id_data`` (empty if none)."""
+    anim = id_data.animation_data
+    if anim is None or anim.action is None or anim.action_slot is None:
+        return []
+    for layer in anim.action.layers:
+        for strip in layer.strips:
+            bag = strip.channelbag(anim.action_slot)
+            if bag is not None:
+                return list(bag.fcurves)
+    return []
+
+
+def _enum_values(attr: str, values: EnumValues, n: int) -> list[int]:
+    """Keyframe enum ``attr`` as n integers; ``values`` is one name/int or n of them."""
+    items = bpy.types.Keyframe.bl_rna.properties[attr].enum_items
+    if isinstance(values, str | int | np.integer):
+        values = [values] * n
+    out = [v if isinstance(v, int | np.integer) else items[v].value for v in values]
+    if len(out) != n:
+        raise ValueError(f"{attr}: {len(out)} values for {n} keys")
+    return [int(v) for v in out]

@@ -1,0 +1,131 @@
+"""The extension zip: strict validation, layout, installation and enabling inside bpy."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+bpy = pytest.importorskip("bpy")
+import addon_utils  # noqa: E402  (ships with bpy; only importable after it)
+
+pytestmark = pytest.mark.blender
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def blender_ext() -> Path:
+    scripts = Path(bpy.utils.system_resource("SCRIPTS"))
+    script = scripts / "addons_core" / "bl_pkg" / "cli" / "blender_ext.py"
+    assert script.exists(), script
+    return script
+
+
+def validate(path: Path) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, str(blender_ext()), "validate", str(path)], capture_output=True, text=True
+    )
+
+
+def test_zip_validates_strictly(extension):
+    out = validate(extension.zip_path)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "Success" in out.stdout
+
+
+def test_validator_is_strict(extension, tmp_path):
+    """A tagline ending in '.' must be rejected, so the passing test above means something."""
+    bad = tmp_path / "bad.zip"
+    with zipfile.ZipFile(extension.zip_path) as src, zipfile.ZipFile(bad, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "blender_manifest.toml":
+                data = re.sub(rb"(?m)^tagline = .*$", b'tagline = "Ends with a full stop."', data)
+            dst.writestr(item, data)
+    out = validate(bad)
+    assert out.returncode != 0, out.stdout
+
+
+def test_zip_layout(extension):
+    with zipfile.ZipFile(extension.zip_path) as zf:
+        names = zf.namelist()
+    assert {
+        "__init__.py",
+        "blender_manifest.toml",
+        "core/__init__.py",
+        "action_api.py",
+        "operators.py",
+        "wheels/lark-1.3.1-py3-none-any.whl",
+        "wheels/pyserial-3.5-py2.py3-none-any.whl",
+    } <= set(names)
+    for name in names:
+        assert not name.startswith(
+            (
+                "bump_blender/",
+                "tests/",
+                "tools/",
+                "bench/",
+                "standalone/",
+                "docs/",
+                ".venv",
+                "dist/",
+            )
+        ), name
+        assert "__pycache__" not in name and not name.endswith(".pyc"), name
+    # every file of the package ships (grammar, shapes, modules)
+    assert extension.source_files <= set(names), extension.source_files - set(names)
+
+
+def test_installed_and_enabled(extension):
+    assert extension.module_name in bpy.context.preferences.addons
+    _default, loaded = addon_utils.check(extension.module_name)
+    assert loaded
+    installed = extension.repo_dir / "bump_blender"
+    assert (installed / "__init__.py").is_file()
+    assert (installed / "blender_manifest.toml").is_file()
+
+
+def test_core_importable_from_installed_extension(extension):
+    core = extension.module("core")
+    assert Path(core.__file__).resolve().is_relative_to(extension.repo_dir.resolve())
+    assert core.__name__ == extension.module_name + ".core"
+
+
+def test_wheels_unpacked_into_isolated_user_resources(extension):
+    site = list(extension.user_resources.glob("extensions/.local/lib/python3*/site-packages"))
+    assert len(site) == 1, site
+    contents = {p.name for p in site[0].iterdir()}
+    assert {"lark", "serial"} <= contents, contents
+
+
+def test_empty_scene_keeps_extension_enabled(extension):
+    bpy.data.objects.new("Extra", None)
+    bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
+    assert not bpy.data.objects
+    assert extension.module_name in bpy.context.preferences.addons
+
+
+def test_disable_and_enable_again(extension):
+    name = extension.module_name
+    assert bpy.ops.preferences.addon_disable(module=name) == {"FINISHED"}
+    assert name not in bpy.context.preferences.addons
+    assert bpy.ops.preferences.addon_enable(module=name) == {"FINISHED"}
+    assert name in bpy.context.preferences.addons
+
+
+def test_core_never_imports_bpy():
+    """Importing every module of bump_blender.core in a fresh interpreter leaves bpy unloaded."""
+    code = (
+        "import importlib, pkgutil, sys\n"
+        "import bump_blender, bump_blender.core as core\n"
+        "for m in pkgutil.walk_packages(core.__path__, core.__name__ + '.'):\n"
+        "    importlib.import_module(m.name)\n"
+        "bad = sorted(m for m in sys.modules if m == 'bpy' or m.startswith(('bpy.', '_bpy')))\n"
+        "assert not bad, bad\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 0, out.stderr

@@ -1,0 +1,183 @@
+#!/usr/bin/env python3
+"""Create the two bpy test environments, idempotently.
+
+    python3 tools/bpy_env.py            # both venvs
+    python3 tools/bpy_env.py 45         # only .venv-bpy45
+    python3 tools/bpy_env.py --force 52 # recreate .venv-bpy52 from scratch
+
+* ``.venv-bpy45``: CPython 3.11 + ``bpy==4.5.*`` (the lowest supported LTS)
+* ``.venv-bpy52``: CPython 3.13 + ``bpy==5.2.*`` (the newest LTS; slotted actions only)
+
+Both also get numpy, lark, pyserial, pytest and hypothesis, and the repository itself with
+``pip install -e . --no-deps``.  Only the standard library is used, so this runs on a fresh
+machine where just ``python3`` and pip exist.  A venv whose interpreter cannot be found is
+skipped with a message (exit status stays 0); a failed install gives exit status 1.
+Each bpy wheel is about 900 MB installed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+import os
+import shutil
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+COMMON = ["numpy", "lark", "pyserial", "pytest", "hypothesis"]
+IMPORTS = ["bpy", "numpy", "lark", "serial", "pytest", "hypothesis", "bump_blender.core"]
+
+
+@dataclass(frozen=True)
+class Env:
+    key: str
+    dirname: str
+    python: tuple[int, int]
+    bpy_spec: str  # e.g. "4.5.*"
+
+    @property
+    def path(self) -> Path:
+        return ROOT / self.dirname
+
+    @property
+    def bin_python(self) -> Path:
+        return self.path / "bin" / "python"
+
+
+ENVS = [
+    Env("45", ".venv-bpy45", (3, 11), "4.5.*"),
+    Env("52", ".venv-bpy52", (3, 13), "5.2.*"),
+]
+
+
+def say(msg: str) -> None:
+    print(f"[bpy_env] {msg}", flush=True)
+
+
+def run(cmd: list[str | Path], check: bool = True) -> subprocess.CompletedProcess:
+    say("$ " + " ".join(str(c) for c in cmd))
+    return subprocess.run([str(c) for c in cmd], check=check)
+
+
+def python_version(exe: str | Path) -> tuple[int, int] | None:
+    """The (major, minor) of an interpreter, or None if it does not run (e.g. a pyenv shim
+    for a version that is installed but not activated)."""
+    try:
+        out = subprocess.run(
+            [str(exe), "-c", "import sys; print(*sys.version_info[:2])"],
+            capture_output=True,
+            text=True,
+            timeout=30,
+        )
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    if out.returncode != 0:
+        return None
+    major, minor = out.stdout.split()
+    return int(major), int(minor)
+
+
+def find_python(version: tuple[int, int]) -> str | None:
+    """Find a working interpreter for ``version``: PATH names first, then pyenv's store."""
+    name = f"python{version[0]}.{version[1]}"
+    candidates: list[str] = []
+    for exe in (name, "python3"):
+        found = shutil.which(exe)
+        if found:
+            candidates.append(found)
+    pyenv_root = os.environ.get("PYENV_ROOT", str(Path.home() / ".pyenv"))
+    candidates += sorted(
+        glob.glob(f"{pyenv_root}/versions/{version[0]}.{version[1]}*/bin/{name}"), reverse=True
+    )
+    candidates += [f"/usr/bin/{name}", f"/usr/local/bin/{name}"]
+    for exe in candidates:
+        if python_version(exe) == version:
+            return exe
+    return None
+
+
+def venv_state(env: Env) -> str | None:
+    """None if the venv is complete, else a short reason why it needs work."""
+    if not env.bin_python.exists():
+        return "missing"
+    if python_version(env.bin_python) != env.python:
+        return "wrong python"
+    prefix = env.bpy_spec.rstrip("*")
+    probe = (
+        "import importlib, importlib.metadata as m, sys\n"
+        f"assert m.version('bpy').startswith({prefix!r}), m.version('bpy')\n"
+        f"for mod in {[i for i in IMPORTS if i != 'bpy']!r}: importlib.import_module(mod)\n"
+        "import bump_blender.core as c, pathlib\n"
+        f"assert pathlib.Path(c.__file__).resolve().is_relative_to({str(ROOT)!r}), c.__file__\n"
+    )
+    out = subprocess.run([str(env.bin_python), "-c", probe], capture_output=True, text=True)
+    if out.returncode != 0:
+        return "incomplete (" + (out.stderr.strip().splitlines() or ["?"])[-1] + ")"
+    return None
+
+
+def du(path: Path) -> str:
+    total = sum(f.stat().st_size for f in path.rglob("*") if f.is_file() and not f.is_symlink())
+    return f"{total / 1e6:.0f} MB"
+
+
+def ensure(env: Env, force: bool) -> str:
+    """Create or complete one venv. Returns a one-line status for the summary."""
+    say(f"--- {env.dirname}: python {env.python[0]}.{env.python[1]} + bpy=={env.bpy_spec}")
+    if not force:
+        state = venv_state(env)
+        if state is None:
+            say(f"{env.dirname} is already complete, nothing to do")
+            return f"ok (already there, {du(env.path)})"
+        say(f"{env.dirname}: {state}")
+    interpreter = find_python(env.python)
+    if interpreter is None:
+        say(f"python{env.python[0]}.{env.python[1]} not found: SKIPPING {env.dirname}")
+        return f"skipped (no python{env.python[0]}.{env.python[1]})"
+    say(f"using interpreter {interpreter}")
+    start = time.monotonic()
+    if env.path.exists() and (force or python_version(env.bin_python) != env.python):
+        say(f"removing {env.path}")
+        shutil.rmtree(env.path)
+    if not env.bin_python.exists():
+        run([interpreter, "-m", "venv", env.path])
+    pip = [env.bin_python, "-m", "pip"]
+    run([*pip, "install", "--upgrade", "pip"])
+    run([*pip, "install", f"bpy=={env.bpy_spec}", *COMMON])
+    run([*pip, "install", "-e", ROOT, "--no-deps"])
+    state = venv_state(env)
+    if state is not None:
+        say(f"{env.dirname} still {state}")
+        return f"FAILED ({state})"
+    took = time.monotonic() - start
+    say(f"{env.dirname} ready in {took:.0f} s, {du(env.path)}")
+    return f"ok (installed in {took:.0f} s, {du(env.path)})"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("which", nargs="*", help="which venvs: 45 and/or 52 (default: all)")
+    ap.add_argument("--force", action="store_true", help="delete and recreate the venvs")
+    args = ap.parse_args(argv)
+    unknown = set(args.which) - {e.key for e in ENVS}
+    if unknown:
+        ap.error(f"unknown venv(s) {sorted(unknown)}; choose from 45, 52")
+    chosen = [e for e in ENVS if not args.which or e.key in args.which]
+    results = {}
+    for env in chosen:
+        try:
+            results[env.dirname] = ensure(env, args.force)
+        except subprocess.CalledProcessError as exc:
+            results[env.dirname] = f"FAILED (exit {exc.returncode})"
+    say("summary:")
+    for name, status in results.items():
+        say(f"  {name}: {status}")
+    return 1 if any(s.startswith("FAILED") for s in results.values()) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
