@@ -6,6 +6,8 @@ import ast
 import itertools
 import math
 import re
+import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -435,6 +437,28 @@ def test_limits() -> None:
     with pytest.raises(LimitError, match="characters long") as info:
         compile_expr(long, line=3, column=7)
     assert (info.value.line, info.value.column) == (3, 7)
+
+
+def stack_depth() -> int:
+    n, frame = 0, sys._getframe()
+    while frame is not None:
+        n, frame = n + 1, frame.f_back
+    return n
+
+
+def test_a_deep_caller_gets_a_limit_error_not_a_recursion_error() -> None:
+    deep = "(" * MAX_DEPTH + "T" + ")" * MAX_DEPTH  # about 400 frames to parse
+    e = compile_expr("-" * (MAX_DEPTH - 1) + "T")  # about 200 frames to evaluate
+
+    def nest(n: int, action: Callable[[], object]) -> object:
+        return nest(n - 1, action) if n else action()
+
+    room = sys.getrecursionlimit() - stack_depth() - 120  # leave about 120 frames
+    with pytest.raises(LimitError):
+        nest(room, lambda: compile_expr(deep))
+    with pytest.raises(LimitError):
+        nest(room, lambda: e(1.0))
+    assert e(1.0) == -1.0
 
 
 def test_limits_length_boundary() -> None:
