@@ -38,10 +38,13 @@ class Track:
     times: np.ndarray
     values: np.ndarray  # (n, k)
     node: m.TransformComponent
+    _curve: object = None
 
     def at(self, t: float) -> Transform | None:
-        v = styles.evaluate(self.style, self.times, self.values, t)
-        return None if v is None else Transform(self.op, tuple(float(x) for x in v))
+        if self._curve is None:
+            self._curve = styles.compile_curve(self.style, self.times, self.values)
+        v = self._curve(t)
+        return None if v is None else Transform(self.op, v)
 
 
 @dataclass(eq=False)

@@ -317,3 +317,61 @@ def bezier_eval(keys: BezierKeys, t: float) -> float:
         else:
             hi = mid
     return float(bez(y0, y1, y2, y3, 0.5 * (lo + hi)))
+
+
+def compile_curve(
+    style: str, times: Sequence[float] | np.ndarray, values: np.ndarray | Sequence[Sequence[float]]
+):
+    """A fast evaluator for one component: ``f(t) -> tuple | None``, equal to :func:`evaluate`.
+
+    Checks and padding are done once here; a call is a bisection and four weights, which is what
+    a run of thousands of frames needs (``evaluate`` validates its arguments on every call).
+    """
+    style = _check_style(style)
+    ts, vs = _check_keys(times, values)
+    knots = ts.tolist()
+    rows = [tuple(r) for r in _padded(vs).tolist()]
+    n, k = len(knots), vs.shape[1]
+    basis = _basis
+
+    def f(t: float) -> tuple[float, ...] | None:
+        i = bisect_right(knots, t)
+        if i == 0:
+            return None
+        u = (t - knots[i - 1]) / (knots[i] - knots[i - 1]) if i < n else 0.0
+        f0, f1, f2, f3 = basis(style, u)
+        a, b, c, d = rows[i], rows[i + 1], rows[i + 2], rows[i + 3]
+        return tuple(f0 * a[j] + f1 * b[j] + f2 * c[j] + f3 * d[j] for j in range(k))
+
+    return f
+
+
+def segment_bezier(
+    style: str, times: np.ndarray, values_1d: np.ndarray, x0: float, x1: float
+) -> tuple[float, float, float, float]:
+    """Bézier control values (P0, P1, P2, P3) of the curve over [x0, x1], a part of one key
+    interval (or of the hold after the last key), with handles meant at x0 + (x1−x0)/3 and
+    x1 − (x1−x0)/3. Exact: the curve there is one cubic in u, so in (x − x0)/(x1 − x0) too.
+    The interval is the one that starts at or before x0 (a time on a key belongs to the
+    interval that starts there)."""
+    ts = np.asarray(times, dtype=float)
+    vp = _padded(np.asarray(values_1d, dtype=float)[:, None])[:, 0]
+    n = ts.size
+    i = int(np.searchsorted(ts, x0, side="right"))
+    if i == 0:
+        raise ValueError("segment_bezier: x0 is before the first key")
+    if i >= n:  # the hold after the last key
+        v = float(evaluate(style, ts, vp[2:-2, None], x0)[0])
+        return v, v, v, v
+    h = ts[i] - ts[i - 1]
+    u0, u1 = (x0 - ts[i - 1]) / h, (x1 - ts[i - 1]) / h
+    coef = _MATRICES[style] @ vp[i : i + 4]  # p(u) = c0 + c1 u + c2 u² + c3 u³
+
+    def p(u: float) -> float:
+        return float(((coef[3] * u + coef[2]) * u + coef[1]) * u + coef[0])
+
+    def dp(u: float) -> float:
+        return float((3.0 * coef[3] * u + 2.0 * coef[2]) * u + coef[1])
+
+    du = u1 - u0
+    return p(u0), p(u0) + dp(u0) * du / 3.0, p(u1) - dp(u1) * du / 3.0, p(u1)

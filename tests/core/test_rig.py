@@ -1,0 +1,146 @@
+"""The object-tree plan (rig) and its F-curve keys reproduce the engine exactly.
+
+These are the pure halves of the Blender contract: the plan's chained local matrices equal the
+flattened frame's matrices, and each animated slot's keys, evaluated as Blender evaluates a
+Bézier F-curve, equal the slot's value (identity before it acts) at every sampled time.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from bump_blender.core import fcurves, rig
+from bump_blender.core.animation import Animation
+from bump_blender.core.parser import parse_text
+from bump_blender.core.styles import BezierKeys, bezier_eval
+
+SCENE = """
+def p; v a 0 0 0; v b 1 0 0; v c 0 1 0; f (a b c); end;
+i planet1 (p);
+i planet2 (p -tx 5);
+(mdef spin 0 1 (linear -ry (0 -90) (1 90)))
+(mapply planet1 (spin 0 1))
+(mapply planet2 (spin 0 1))
+a arr (p) 3 -tx 3;
+(move arr 0 1 (linear -tx (0 0) (1 9)))
+i c3 (p -sx 2 -rz 30 -tx 1 -ry 20 -M3 1 0.5 0 0 1 0 0 0 1 -rv 1 1 0 30 -mx);
+(mdef spin90 0 1 (linear -ry (0 0) (1 90)))
+(mdef roll 1 1
+  (linear -rz (1 0) (2 360))
+  (cspline -tx (0 0) (1 50) (2 100) (3 150))
+  (bspline -ty (0 0) (1 -50) (2 50) (3 0))
+  (step -tz (1 5) (1.5 7) (2 9)))
+(mdef nest 0 10 (spin90 2 3 2) (linear -sa (0 1) (10 2)))
+(mapply c3 (spin90 0.5 1 3) (roll 0.25 2) (nest 1 4))
+"""
+
+
+@pytest.fixture(scope="module")
+def anim() -> Animation:
+    return Animation(parse_text(SCENE, "rig.ufo"))
+
+
+def _world(obj: rig.ObjectPlan, t: float) -> np.ndarray:
+    mtx = np.eye(4)
+    while obj is not None:
+        mtx = obj.local_matrix(t) @ mtx
+        obj = obj.parent
+    return mtx
+
+
+def test_plan_world_matrices_equal_the_flattened_frame(anim: Animation) -> None:
+    root = rig.plan(anim, "rig")
+    meshes = [o for o in root.walk() if o.has_geometry]
+    worst = 0.0
+    for t in np.linspace(-0.5, 6.0, 53):
+        frame = anim.frame(float(t))
+        assert len(meshes) == len(frame.pieces)
+        for obj, piece in zip(meshes, frame.pieces, strict=True):
+            assert (obj.path, obj.copies) == (piece.path, piece.copies)
+            worst = max(worst, float(np.abs(_world(obj, float(t)) - piece.matrix).max()))
+    assert worst < 1e-9
+
+
+def test_channels_rebuild_each_object_matrix(anim: Animation) -> None:
+    """What an object's Blender channels hold gives back its local matrix (Euler order,
+    axis-angle and quaternion modes included)."""
+    root = rig.plan(anim, "rig")
+    for obj in root.walk():
+        if obj.segment is None:
+            continue
+        for t in (-1.0, 0.3, 0.75, 1.6, 2.2, 5.0):
+            loc, rot, scale = obj.channels_at(t)
+            mode = obj.segment.rotation_mode
+            if mode == "QUATERNION":
+                w, x, y, z = rot
+                r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                              [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                              [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+            elif mode == "AXIS_ANGLE":
+                from bump_blender.core.transforms import rotation
+
+                ax = np.array(rot[1:]) / np.linalg.norm(rot[1:])
+                r = rotation(ax, math.degrees(rot[0]))[:3, :3]
+            else:
+                from bump_blender.core.transforms import rotation
+
+                r = np.eye(3)
+                for ch in mode:  # Blender's Euler 'XYZ' applies X first
+                    i = "XYZ".index(ch)
+                    e = [0.0, 0.0, 0.0]
+                    e[i] = 1.0
+                    r = rotation(e, math.degrees(rot[i]))[:3, :3] @ r
+            mtx = np.eye(4)
+            mtx[:3, :3] = r @ np.diag(scale)
+            mtx[:3, 3] = loc
+            assert np.allclose(mtx, obj.local_matrix(t), atol=1e-9), (obj.name, t)
+
+
+def test_planet2_needs_two_objects_planet1_one(anim: Animation) -> None:
+    root = rig.plan(anim, "rig")
+    names = [o.name for o in root.walk()]
+    assert names.count("planet1") == 1 and "planet2 -ry" in names
+    p2 = next(o for o in root.walk() if o.name == "planet2")
+    assert p2.parent.name == "planet2 -ry"  # translate first (inner), then rotate (outer)
+    assert [s.op for s in p2.segment.slots] == ["-tx"]
+
+
+def test_slot_keys_reproduce_every_slot(anim: Animation) -> None:
+    fmap = fcurves.FrameMap(0.0, 0.1, 1)
+    root = rig.plan(anim, "rig")
+    checked = 0
+    for obj in root.walk():
+        if obj.segment is None or obj.matrix_part:
+            continue
+        for slot in obj.segment.slots:
+            if not slot.animated:
+                continue
+            for ck in fcurves.slot_keys(slot, fmap):
+                keys = BezierKeys(ck.co, ck.handle_left, ck.handle_right, tuple(ck.interpolation))
+                chans = fcurves._channels(slot.op, slot.track.values.shape[1])
+                _, _, param, factor, identity = next(
+                    c for c in chans if (c[0], c[1]) == (ck.data_path, ck.index))
+                for t in np.linspace(-1.0, 6.0, 701):
+                    args = slot.args_at(float(t))
+                    want = identity if args is None else args[param] * factor
+                    if want is None:  # axis channels of -rv before they act: anything
+                        continue
+                    got = bezier_eval(keys, fmap.frame(float(t)))
+                    assert got == pytest.approx(want, abs=1e-9), (slot.label, ck.data_path, t)
+                checked += 1
+    assert checked >= 10
+
+
+def test_cspline_keys_sit_on_the_source_keys_inside_the_window(anim: Animation) -> None:
+    """roll's window is local 1..2: keys at frames of local 1 and 2 with values 50 and 100."""
+    fmap = fcurves.FrameMap(0.0, 1.0, 1)
+    slots = rig.motion_slots(anim.uses[next(i for i in anim.uses if i.name == "c3")], "c3")
+    tx = next(s for s in slots if s.op == "-tx" and s.track.style == "cspline")
+    (ck,) = fcurves.slot_keys(tx, fmap)
+    # roll applied at 0.25 for 2: local 1 at t=0.25 (frame 1.25), local 2 at t=2.25 (frame 3.25)
+    assert ck.co[1:].tolist() == [[1.25, 50.0], [3.25, 100.0]]
+    assert ck.co[0].tolist() == [0.25, 0.0]  # the identity, a frame before it acts
+    assert ck.interpolation == ["CONSTANT", "BEZIER", "CONSTANT"]
