@@ -18,29 +18,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import styles
+from .framemap import FrameMap
 from .rig import Slot
 
+__all__ = ["ChannelKeys", "FrameMap", "slot_keys"]
+
 _INTERP = {"step": "CONSTANT", "linear": "LINEAR", "cspline": "BEZIER", "bspline": "BEZIER"}
-
-
-@dataclass(frozen=True)
-class FrameMap:
-    """Frame ``frame_start + k`` shows T = ``time_initial + k·time_increment``; in between,
-    fractional frames (sub-frames) show the times in between."""
-
-    time_initial: float = 0.0
-    time_increment: float = 1.0
-    frame_start: int = 1
-
-    def __post_init__(self) -> None:
-        if not self.time_increment > 0:
-            raise ValueError("time_increment must be positive")
-
-    def frame(self, T: float) -> float:
-        return self.frame_start + (T - self.time_initial) / self.time_increment
-
-    def time(self, frame: float) -> float:
-        return self.time_initial + (frame - self.frame_start) * self.time_increment
 
 
 @dataclass
