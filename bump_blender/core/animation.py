@@ -267,13 +267,15 @@ class Animation:
         q = mtx[:3, :3] @ p + (0.0 if direction else mtx[:3, 3])
         return (float(q[0]), float(q[1]), float(q[2]))
 
-    def frame(self, T: float, frame_index: int | None = None):
-        """The flattened frame at T (see :mod:`.flatten`)."""
+    def frame(self, T: float, frame_index: int | None = None,
+              definition: m.Definition | None = None):
+        """The flattened frame at T (see :mod:`.flatten`); with ``definition`` only that def's
+        contents, in its own frame."""
         from .flatten import flatten
 
         self.frame_index = frame_index
         try:
-            return flatten(self, T)
+            return flatten(self, T, definition)
         except UfoError as e:
             raise _at_frame(e, T, frame_index) from None
 

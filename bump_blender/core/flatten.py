@@ -108,7 +108,9 @@ class Frame:
         return list(seen.values())
 
 
-def flatten(anim: Animation, T: float) -> Frame:
+def flatten(anim: Animation, T: float, definition: m.Definition | None = None) -> Frame:
+    """The scene at T; or, with ``definition``, only that def's contents in its own frame (what
+    one instance of a meval/mexecute def shows: the Blender layer rebuilds its mesh from it)."""
     limits = anim.limits
     frame = Frame(T, camera=anim.camera_state(T))
     states = frame.states
@@ -124,13 +126,14 @@ def flatten(anim: Animation, T: float) -> Frame:
              path: tuple[m.Instance, ...], copies: tuple[int, ...]) -> None:
         if len(path) > limits.max_nesting:
             raise path[-1].error(f"instances nested more than {limits.max_nesting} deep "
-                                 "(max_nesting)")
+                                 "(max_nesting; does a def instance itself?)")
         n = (sc.faces.face_count if sc.faces else 0) + (sc.wires.face_count if sc.wires else 0)
         if n:
             counts["faces"] += n
             if counts["faces"] > limits.max_faces:
+                where = path[-1].source.where(path[-1].offset) if path else ()
                 raise LimitError(f"the flattened frame has over {limits.max_faces} faces "
-                                 "(max_faces)", *path[-1].source.where(path[-1].offset))
+                                 "(max_faces)", *where)
             frame.pieces.append(Piece(sc, mtx, flip, color, path, copies))
         for light in sc.lights:
             lc = sc.lookup("colors", light.color) if light.color else None
@@ -156,7 +159,10 @@ def flatten(anim: Animation, T: float) -> Frame:
                      inner_color, (*path, inst), (*copies, k))
                 acc = step @ acc
 
-    root = anim.scope_at(anim.root, None, T)
+    if definition is None:
+        root = anim.scope_at(anim.root, None, T)
+    else:
+        root = anim.scope_at(anim.def_scope(definition), definition, T)
     walk(root, np.eye(4), False, None, (), ())
     return frame
 
@@ -166,3 +172,53 @@ def _count(counts: dict[str, int], n: int, limits, inst: m.Instance) -> None:
     if counts["copies"] > limits.max_copies:
         raise LimitError(f"the flattened frame has over {limits.max_copies} instance and array "
                          "copies (max_copies)", *inst.source.where(inst.offset))
+
+
+@dataclass
+class MeshArrays:
+    """A frame's (or a def's) visible faces and wires merged into one set of flat arrays, in
+    the frame's coordinates: what one Blender mesh needs (see :class:`.scene.Geometry`)."""
+
+    coords: np.ndarray
+    loops: np.ndarray
+    contour_start: np.ndarray
+    face_start: np.ndarray
+    colors: list[m.Color | None]  # resolved: own colour, else inherited, else None
+    wire_loops: np.ndarray  # vertex index pairs of wire edges, (k, 2)
+
+    @property
+    def face_count(self) -> int:
+        return len(self.face_start) - 1
+
+
+def mesh_arrays(frame: Frame) -> MeshArrays:
+    """Merge every piece of a frame into one mesh's arrays (mirrored pieces reversed)."""
+    coords, loops, cstart, fstart, colors, wires = [], [], [0], [0], [], []
+    base = 0
+    for piece in frame.pieces:
+        world = piece.world_coords()
+        coords.append(world)
+        geo = piece.scope.faces
+        if geo is not None and geo.face_count:
+            for k in range(geo.face_count):
+                for c in geo.contours(k):
+                    idx = (c[::-1] if piece.flip else c) + base
+                    loops.append(idx)
+                    cstart.append(cstart[-1] + len(idx))
+                fstart.append(len(cstart) - 1)
+                colors.append(piece.face_color(k, geo))
+        wg = piece.scope.wires
+        if wg is not None and wg.face_count:
+            for k in range(wg.face_count):
+                for c in wg.contours(k):
+                    if len(c) > 1:
+                        wires.append(np.column_stack([c[:-1], c[1:]]) + base)
+        base += len(world)
+    return MeshArrays(
+        np.concatenate(coords) if coords else np.zeros((0, 3)),
+        np.concatenate(loops).astype(np.int64) if loops else np.zeros(0, dtype=np.int64),
+        np.array(cstart, dtype=np.int64),
+        np.array(fstart, dtype=np.int64),
+        colors,
+        np.concatenate(wires).astype(np.int64) if wires else np.zeros((0, 2), dtype=np.int64),
+    )
