@@ -23,10 +23,9 @@ from .limits import DEFAULT_LIMITS, Limits
 from .model import Transform
 from .motion import MotionTable, Use, Visibility, evaluate_uses
 from .scene import Scope, check_names, declare, resolve
-from .template import render
+from .template import render_mapped
 
 CAMERA_TARGETS = ("-ep", "-vc", "-ud", "-va", "-fs", "-fl", "-cl")
-MAX_TRANSFORMS = 100_000
 
 
 @dataclass
@@ -85,7 +84,8 @@ class Animation:
         self.uses: dict[m.Instance, list[Use | Visibility]] = {}
         self.camera_uses: dict[str, list[Use | Visibility]] = {}
         self._scopes: dict[m.Definition, Scope] = {}
-        self._dynamic_cache: dict[m.Definition, tuple[str, Scope]] = {}
+        self._dynamic_cache: dict[m.Definition | None, tuple[str, Scope]] = {}
+        self._frame_cache: dict[m.Definition | None, tuple[float, Scope]] = {}
         self.root = self._compile_scope(scene.block, None, None)
         self._check_cycles()
         self.camera_node = next(iter(self.root.cameras), None)
@@ -127,9 +127,14 @@ class Animation:
         """A def may not instance itself, directly or through others."""
         state: dict[m.Definition, int] = {}  # 1 visiting, 2 done
 
+        limit = self.limits.max_nesting
+
         def visit(d: m.Definition, sc: Scope, chain: list[m.Definition]) -> None:
             state[d] = 1
             for inst in sc.instances:
+                if len(chain) > limit:  # bounded recursion; flattening would stop here anyway
+                    raise LimitError(f"instances nested more than {limit} deep (max_nesting)",
+                                     *inst.source.where(inst.offset))
                 target = sc.lookup("defs", inst.def_name)
                 if state.get(target) == 1:
                     names = " -> ".join(x.name for x in (*chain[chain.index(target):], target))
@@ -147,32 +152,49 @@ class Animation:
         return self._scopes[d]
 
     def scope_at(self, sc: Scope, defn: m.Definition | None, T: float) -> Scope:
-        """The contents of a scope at time T (a new scope per frame for meval/mexecute defs)."""
+        """The contents of a scope at time T (a new scope per frame for meval/mexecute defs).
+
+        Within one time each def is realized once, however often it is instanced, so a
+        mexecute runs once per frame, as in 1987."""
         if not sc.is_dynamic:
             return sc
-        texts: list[str] = []
-        blocks: list[list[m.Statement]] = []
+        hit = self._frame_cache.get(defn)
+        if hit is not None and hit[0] == T:
+            return hit[1]
+        texts: list[tuple[str, object, str]] = []  # (text, offset map, command stderr)
         for tpl in sc.templates:
-            text = render(tpl.parts, T)
+            text, back = render_mapped(tpl.parts, tpl.spans, T)
+            stderr = ""
             if tpl.kind == "mexecute":
-                text = self._execute(tpl, text, T)
-            texts.append(text)
-        key = "\x00".join(texts)
-        cached = self._dynamic_cache.get(defn) if defn is not None else None
+                text, stderr = self._execute(tpl, text, T)
+                back = None
+            texts.append((text, back, stderr))
+        key = "\x00".join(t[0] for t in texts)
+        cached = self._dynamic_cache.get(defn)
         if cached is not None and cached[0] == key and not any(
             t.kind == "mexecute" for t in sc.templates
         ):
+            self._frame_cache[defn] = (T, cached[1])
             return cached[1]
         from .parser import parse_text  # the parser imports nothing from here: no cycle
 
-        for tpl, text in zip(sc.templates, texts, strict=True):
+        blocks: list[list[m.Statement]] = []
+        for tpl, (text, back, stderr) in zip(sc.templates, texts, strict=True):
             filename, line, column = tpl.source.where(tpl.text_offset)
-            label = filename if tpl.kind == "meval" else f"{filename}:{line} (mexecute output)"
             try:
-                sub = parse_text(text, label, base_dir=self.cwd, search_path=self.search_path,
-                                 limits=self.limits, line=line if tpl.kind == "meval" else 1,
-                                 column=column if tpl.kind == "meval" else 1)
+                if tpl.kind == "meval":
+                    sub = parse_text(text, filename, base_dir=self.cwd,
+                                     search_path=self.search_path, limits=self.limits,
+                                     line=line, column=column, origin=(tpl.text, back))
+                else:
+                    sub = parse_text(text, f"{filename}:{line} (mexecute output)",
+                                     base_dir=self.cwd, search_path=self.search_path,
+                                     limits=self.limits)
             except UfoError as e:
+                if tpl.kind == "mexecute":
+                    e.message += (f"; the command's output is not UFO text"
+                                  f"{'; its stderr: ' + stderr[-2000:] if stderr else ''}")
+                    e.args = (e.message,)
                 raise _at_frame(e, T, self.frame_index) from None
             blocks.append(sub.block.statements)
         statements: list[m.Statement] = []
@@ -192,9 +214,19 @@ class Animation:
             self._compile_motions_live(live)
         except UfoError as e:
             raise _at_frame(e, T, self.frame_index) from None
-        if defn is not None:
-            self._dynamic_cache[defn] = (key, live)
+        self._dynamic_cache[defn] = (key, live)
+        self._frame_cache[defn] = (T, live)
         return live
+
+    def realize_all(self, T: float) -> None:
+        """Evaluate every meval/mexecute def at T, instanced or not, in file order: the
+        report's bump rewrote each one every frame (§4.2.6), and a mexecute may be there only
+        for its side effect (the tutorial's renderfile)."""
+        if self.root.is_dynamic:
+            self.scope_at(self.root, None, T)
+        for d, sc in list(self._scopes.items()):
+            if sc.is_dynamic:
+                self.scope_at(sc, d, T)
 
     def _compile_motions_live(self, live: Scope) -> None:
         for st in live.moves:  # motions written in the def's static part, on its new instances
@@ -204,12 +236,12 @@ class Animation:
                 if inst.name == st.target:
                     self.uses[inst] = entries
 
-    def _execute(self, tpl: m.Template, command: str, T: float) -> str:
+    def _execute(self, tpl: m.Template, command: str, T: float) -> tuple[str, str]:
         if not self.allow_exec:
             if self.skip_exec:
                 if tpl not in self.skipped_exec:
                     self.skipped_exec.append(tpl)
-                return ""
+                return "", ""
             raise ExecNotAllowed(
                 "mexecute runs a shell command; allow it with --allow-exec "
                 "(or the 'Allow mexecute' import option)", *tpl.source.where(tpl.offset))
@@ -220,7 +252,7 @@ class Animation:
         uses = self.uses.get(inst)
         if not uses:
             return InstanceState(inst.transforms, inst.increment, True)
-        extra, visible = evaluate_uses(uses, T, MAX_TRANSFORMS)
+        extra, visible = evaluate_uses(uses, T, self.limits.max_transforms)
         if inst.is_array:
             return InstanceState(inst.transforms, [*inst.increment, *extra], visible)
         return InstanceState([*inst.transforms, *extra], inst.increment, visible)
@@ -261,7 +293,7 @@ class Animation:
             return tuple(base) if base is not None else None
         from .transforms import compose  # local: keeps this module's import list short
 
-        transforms, _ = evaluate_uses(uses, T, MAX_TRANSFORMS)
+        transforms, _ = evaluate_uses(uses, T, self.limits.max_transforms)
         mtx, _ = compose(transforms)
         p = np.array(base if base is not None else (0.0, 0.0, 0.0), dtype=float)
         q = mtx[:3, :3] @ p + (0.0 if direction else mtx[:3, 3])
@@ -294,10 +326,14 @@ class Animation:
 
 
 def _at_frame(e: UfoError, T: float, frame_index: int | None) -> UfoError:
-    tag = f"T={T:g}" if frame_index is None else f"frame {frame_index}, T={T:g}"
-    if tag not in e.message and "T=" not in e.message:
+    """Say at which frame an error happened (once; expression errors already name T)."""
+    frame = f"frame {frame_index}" if frame_index is not None else None
+    if "T=" not in e.message:
+        tag = f"{frame}, T={T:g}" if frame else f"T={T:g}"
         e.message = f"{e.message} (at {tag})"
-        e.args = (e.message,)
+    elif frame and frame not in e.message:
+        e.message = f"{e.message} (at {frame})"
+    e.args = (e.message,)
     return e
 
 

@@ -30,8 +30,8 @@ def run_command(
     timeout: float,
     max_output: int,
     frame: int | None = None,
-) -> str:
-    """Run ``command`` and return its standard output as text."""
+) -> tuple[str, str]:
+    """Run ``command``; return its standard output and (the end of) its standard error."""
     when = f"T={T:g}" if frame is None else f"frame {frame}, T={T:g}"
     shown = " ".join(command.split())
     if len(shown) > 200:
@@ -58,7 +58,10 @@ def run_command(
         _kill(proc)
         for r in readers:
             r.join()
-        raise node.error(f"mexecute ({when}) timed out after {timeout:g} s: {shown}") from None
+        err = err_buf.decode("latin-1", "replace").strip()
+        detail = f"; stderr: {err[-2000:]}" if err else ""
+        raise node.error(f"mexecute ({when}) timed out after {timeout:g} s: {shown}"
+                         f"{detail}") from None
     for r in readers:
         r.join()
     out = bytes(out_buf)
@@ -70,7 +73,7 @@ def run_command(
         detail = f"; stderr: {stderr[-2000:]}" if stderr else ""
         raise node.error(f"mexecute ({when}) failed with exit status {proc.returncode}: "
                          f"{shown}{detail}")
-    return out.decode("latin-1")
+    return out.decode("latin-1"), stderr
 
 
 def _drain(pipe, buf: bytearray, cap: int, proc: subprocess.Popen | None) -> None:

@@ -125,8 +125,8 @@ def flatten(anim: Animation, T: float, definition: m.Definition | None = None) -
     def walk(sc: Scope, mtx: np.ndarray, flip: bool, color: m.Color | None,
              path: tuple[m.Instance, ...], copies: tuple[int, ...]) -> None:
         if len(path) > limits.max_nesting:
-            raise path[-1].error(f"instances nested more than {limits.max_nesting} deep "
-                                 "(max_nesting; does a def instance itself?)")
+            raise LimitError(f"instances nested more than {limits.max_nesting} deep "
+                             "(max_nesting)", *path[-1].source.where(path[-1].offset))
         n = (sc.faces.face_count if sc.faces else 0) + (sc.wires.face_count if sc.wires else 0)
         if n:
             counts["faces"] += n
@@ -160,6 +160,7 @@ def flatten(anim: Animation, T: float, definition: m.Definition | None = None) -
                 acc = step @ acc
 
     if definition is None:
+        anim.realize_all(T)
         root = anim.scope_at(anim.root, None, T)
     else:
         root = anim.scope_at(anim.def_scope(definition), definition, T)

@@ -287,6 +287,9 @@ class _Scanner:
             coords[:, 0] = np.array(xs, dtype=float)
             coords[:, 1] = np.array(ys, dtype=float)
             coords[:, 2] = np.array(zs, dtype=float)
+            if not np.isfinite(coords).all():  # 1e999: the ordinary path names it
+                self.no_bulk_before = end
+                return 0
             chunks.append(VertexChunk(self.src, pos, list(names), coords, None, (pos, end)))
         if fs:
             fnames, contours, colors = zip(*fs, strict=True)

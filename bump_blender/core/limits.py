@@ -12,11 +12,12 @@ from dataclasses import dataclass, fields, replace
 @dataclass(frozen=True)
 class Limits:
     max_array_count: int = 100_000  # copies in one array statement
-    max_copies: int = 1_000_000  # instance and array copies in one flattened frame
+    max_copies: int = 100_000  # instance and array copies in one flattened frame
     max_faces: int = 20_000_000  # faces and wires in one flattened frame
     max_nesting: int = 64  # defs nested in defs, instances in instances, includes in includes
     max_motion_depth: int = 64  # nested motion references
     max_repetitions: int = 1_000_000  # repetitions of one mapply
+    max_transforms: int = 100_000  # entries in one instance's transformation list at a time
     max_text_bytes: int = 256 * 1024 * 1024  # one source file, or one generator's output
     exec_timeout: float = 30.0  # seconds one mexecute command may run
 

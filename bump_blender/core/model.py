@@ -27,8 +27,12 @@ class Source:
     what an offset is reported as, so positions go through :meth:`where`.
     """
 
-    def __init__(self, text: str, filename: str = "<input>", *, line: int = 1, column: int = 1):
+    def __init__(self, text: str, filename: str = "<input>", *, line: int = 1, column: int = 1,
+                 origin: tuple[str, object] | None = None):
+        """``origin``: for text rendered from a meval template, (template text, a function from
+        offsets in ``text`` to offsets in the template); positions are reported in the template."""
         self.text = text
+        self._origin = origin
         self.filename = filename
         self._line0 = line  # where this text starts in its file (for meval text)
         self._column0 = column
@@ -40,16 +44,21 @@ class Source:
 
     def where(self, offset: int) -> tuple[str, int, int]:
         """(filename, line, column), 1-based, of a character offset."""
+        if self._origin is not None:
+            text, back = self._origin
+            offset = back(offset)
+        else:
+            text = self.text
         if self._line_starts is None:
             starts = [0]
-            find = self.text.find
+            find = text.find
             i = find("\n")
             while i >= 0:
                 starts.append(i + 1)
                 i = find("\n", i + 1)
             self._line_starts = starts
         starts = self._line_starts
-        offset = max(0, min(offset, len(self.text)))
+        offset = max(0, min(offset, len(text)))
         row = bisect.bisect_right(starts, offset) - 1
         column = offset - starts[row] + 1
         filename, line = self.filename, self._line0 + row
@@ -261,6 +270,7 @@ class Template(Node):
     text: str
     parts: list  # list[str | Expr]
     text_offset: int = 0  # offset of ``text`` in the source
+    spans: list[int] = field(default_factory=list)  # characters of ``text`` each part stands for
 
     @property
     def is_static(self) -> bool:

@@ -81,6 +81,7 @@ class Motion:
     duration: float
     components: list[Track | Use | Visibility] = field(default_factory=list)
     node: m.Node | None = None
+    depth: int = 1  # how deep its nested motions go (itself counts one)
     _end_list: list[Transform] | None = None
 
     @property
@@ -163,8 +164,17 @@ class MotionTable:
             mo.components = [self.component(c, scope) for c in node.components]
         finally:
             self._active.pop()
+        self._check_depth(mo)
         self._compiled[key] = mo
         return mo
+
+    def _check_depth(self, mo: Motion) -> None:
+        # mdefs compiled one by one (innermost first) never stack up in _active: count here
+        mo.depth = 1 + max((c.motion.depth for c in mo.components if isinstance(c, Use)),
+                           default=0)
+        if mo.depth > self.max_depth:
+            raise LimitError(f"motions nested more than {self.max_depth} deep "
+                             "(max_motion_depth)", *mo.node.source.where(mo.node.offset))
 
     def component(self, c: m.Component, scope) -> Track | Use | Visibility:
         if isinstance(c, m.TransformComponent):
@@ -199,6 +209,7 @@ class MotionTable:
             mo.components = [self.component(c, scope) for c in mv.components]
         finally:
             self._active.pop()
+        self._check_depth(mo)
         return Use(mo, start, duration, 1, mv)
 
 

@@ -70,10 +70,12 @@ def parse_text(
     limits: Limits = DEFAULT_LIMITS,
     line: int = 1,
     column: int = 1,
+    origin=None,
     _stack: tuple[Path, ...] = (),
 ) -> m.Scene:
-    """Parse UFO text. ``line``/``column`` say where the text starts in ``filename`` (meval)."""
-    source = m.Source(text, filename, line=line, column=column)
+    """Parse UFO text. ``line``/``column`` say where the text starts in ``filename``, and
+    ``origin`` how its offsets go back to a meval template (see :class:`.model.Source`)."""
+    source = m.Source(text, filename, line=line, column=column, origin=origin)
     builder = _Builder(source, Path(base_dir) if base_dir else Path.cwd(), search_path, limits,
                        _stack)
     block = builder.build()
@@ -142,7 +144,7 @@ class _Builder:
                              len(self.source.text)) from None
         except UnexpectedInput as e:  # pragma: no cover - the lexer raises UfoError itself
             raise self.error(str(e), getattr(e, "pos_in_stream", 0) or 0) from None
-        return self.block(tree.children, 0)
+        return self.block(tree.children, 0, 0)
 
     def _expected(self, names) -> str:
         words = sorted({_FRIENDLY.get(n, "a statement") for n in names})
@@ -163,10 +165,10 @@ class _Builder:
         return self.error(msg, tok.start_pos)
 
     # --- statements -------------------------------------------------------------------------
-    def block(self, items: list, depth: int) -> m.Block:
+    def block(self, items: list, depth: int, offset: int) -> m.Block:
         if depth > self.limits.max_nesting:
             raise LimitError(f"defs nested more than {self.limits.max_nesting} deep "
-                             "(max_nesting)")
+                             "(max_nesting)", *self.source.where(offset))
         out: list[m.Statement] = []
         pending_v: list[tuple[str, float, float, float, int]] = []
         for item in items:
@@ -222,7 +224,7 @@ class _Builder:
             return [self.instance(t, off)]
         if kind == "definition":
             name, *body = c
-            return [m.Definition(src, off, str(name), self.block(body, depth + 1))]
+            return [m.Definition(src, off, str(name), self.block(body, depth + 1, off))]
         if kind == "include":
             return self.include(c[0], off, depth)
         if kind == "execute":
@@ -236,8 +238,8 @@ class _Builder:
         if kind in ("meval", "mexecute"):
             tok = c[0]
             start = self.inp.text_starts[tok.start_pos]
-            parts = compile_template(kind, str(tok), src, start)
-            return [m.Template(src, off, kind, str(tok), parts, start)]
+            parts, spans = compile_template(kind, str(tok), src, start)
+            return [m.Template(src, off, kind, str(tok), parts, start, spans)]
         if kind == "mdef":
             name, start, duration, *comps = c
             s, d = self.num(start), self.window_duration(duration)
@@ -334,8 +336,10 @@ class _Builder:
         for k in keys:
             time, *params = (self.num(x) for x in k.children)
             if len(params) not in ARITY[op] or (count is not None and len(params) != count):
-                want = count if count is not None else " or ".join(map(str, ARITY[op]))
-                raise self.error(f"{op} takes {want} value{'s' if want != 1 else ''} per key, "
+                counts = (count,) if count is not None else ARITY[op]
+                want = " or ".join(map(str, counts))
+                plural = "" if counts == (1,) else "s"
+                raise self.error(f"{op} takes {want} value{plural} per key, "
                                  f"got {len(params)}", _offset(k))
             count = len(params)
             if out and time < out[-1].time:
