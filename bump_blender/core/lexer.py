@@ -53,11 +53,16 @@ _RUN_END_RE = re.compile(r";\s*(?!v\s|f[\s(])(?=\S)")
 # Each pattern starts at the ';' before its statement and stops before the ';' after it, so with
 # a ';' prefixed to the run, every statement is matched exactly once if and only if the number of
 # matches equals the number of statements: that count is the whole validation.
-_BULK_V_RE = re.compile(rf";\s*v\s+({NAME})\s+({NUMBER})\s+({NUMBER})\s+({NUMBER})(?=\s*;)")
+# Numbers are captured loosely and checked by the float conversion (which fails on "1.2.3");
+# contours may hold only name characters, so anything else leaves the run to the ordinary path
+# (a digit-led word there is simply an unknown vertex).
+# Possessive quantifiers (*+) spare the regex engine backtracking it can never need here.
+_NUM = r"([-+.0-9][-+.0-9eE]*+)"
+_PNAME = NAME + "+"
+_BULK_V_RE = re.compile(rf";\s*+v\s++({_PNAME})\s++{_NUM}\s++{_NUM}\s++{_NUM}(?=\s*;)")
 _BULK_F_RE = re.compile(
-    rf";\s*f(?:\s+({NAME}))?\s*\(\s*([^();{{}}$\"]*?)\s*\)(?:\s*({NAME}))?(?=\s*;)"
+    rf";\s*+f(?:\s++({_PNAME}))?\s*+\(([A-Za-z0-9_:#.\-\s]*+)\)(?:\s*+({_PNAME}))?(?=\s*;)"
 )
-_BAD_CONTOUR_RE = re.compile(rf"(?:^|\s)(?!{NAME}(?:\s|$))\S")
 _BULK_MIN_STATEMENTS = 16  # below this the ordinary path is as fast and simpler
 
 
@@ -277,17 +282,17 @@ class _Scanner:
             return 0
         vs = _BULK_V_RE.findall(run)
         fs = _BULK_F_RE.findall(run)
-        if len(vs) + len(fs) != count or _BAD_CONTOUR_RE.search("\n".join(f[1] for f in fs)):
+        if len(vs) + len(fs) != count:
             self.no_bulk_before = end  # something unusual: let the ordinary path find it
             return 0
         chunks: list[VertexChunk | FaceChunk] = []
         if vs:
             names, xs, ys, zs = zip(*vs, strict=True)
-            coords = np.empty((len(vs), 3))
-            coords[:, 0] = np.array(xs, dtype=float)
-            coords[:, 1] = np.array(ys, dtype=float)
-            coords[:, 2] = np.array(zs, dtype=float)
-            if not np.isfinite(coords).all():  # 1e999: the ordinary path names it
+            try:
+                coords = np.array((xs, ys, zs), dtype=float).T.copy()
+            except ValueError:  # a malformed number: the ordinary path names it
+                coords = None
+            if coords is None or not np.isfinite(coords).all():  # or 1e999
                 self.no_bulk_before = end
                 return 0
             chunks.append(VertexChunk(self.src, pos, list(names), coords, None, (pos, end)))
@@ -295,12 +300,19 @@ class _Scanner:
             fnames, contours, colors = zip(*fs, strict=True)
             chunks.append(
                 FaceChunk(
-                    self.src, pos, "f", [x or None for x in fnames], list(contours),
-                    [x or None for x in colors], None, (pos, end),
+                    self.src, pos, "f", _none_for_empty(fnames), list(contours),
+                    _none_for_empty(colors), None, (pos, end),
                 )
             )
         self.inp.bulk[pos] = chunks
         return end
+
+
+def _none_for_empty(words: tuple[str, ...]) -> list[str | None]:
+    """Optional names as captured ('' when absent) with None for the absent ones."""
+    if not any(words):
+        return [None] * len(words)
+    return [w or None for w in words]
 
 
 def bulk_statement_offsets(text: str, span: tuple[int, int], kind: str) -> list[int]:

@@ -8,6 +8,7 @@ search and cycles, and the compilation of meval/mexecute templates.
 
 from __future__ import annotations
 
+import gc
 import math
 import os
 from collections.abc import Sequence
@@ -78,7 +79,15 @@ def parse_text(
     source = m.Source(text, filename, line=line, column=column, origin=origin)
     builder = _Builder(source, Path(base_dir) if base_dir else Path.cwd(), search_path, limits,
                        _stack)
-    block = builder.build()
+    # A big file allocates hundreds of thousands of tuples and strings that all stay alive;
+    # the cyclic collector would walk them again and again for nothing, so it waits.
+    was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        block = builder.build()
+    finally:
+        if was_enabled:
+            gc.enable()
     return m.Scene(block, source, builder.sources)
 
 

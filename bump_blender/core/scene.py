@@ -248,13 +248,13 @@ def _bulk_indices(sc: Scope, ch: m.FaceChunk, index_of) -> tuple[np.ndarray, np.
                 if idx[j] is None:
                     face = _face_of_word(ch, j)
                     raise ch.source.error(f"unknown vertex '{words[j]}'", ch.offset_of(face))
-    # names per contour = white-space runs + 1; the bulk lexer left no space at either end
+    # names per contour = bytes that start a name (a name byte after a space or a separator)
     b = np.frombuffer(joined.encode("latin-1"), dtype=np.uint8)
-    isspace = (b == 32) | (b == 9) | (b == 10) | (b == 13)
-    # a run of spaces counts once: keep a space only where the previous byte is not one
-    starts = isspace & ~np.concatenate(([False], isspace[:-1]))
-    face_of = np.cumsum(b == 0)
-    lengths = np.bincount(face_of[starts], minlength=len(ch.contours)) + 1
+    sep = b == 0
+    blank = sep | (b == 32) | (b == 9) | (b == 10) | (b == 13) | (b == 11) | (b == 12)
+    starts = ~blank & np.concatenate(([True], blank[:-1]))
+    face_of = np.cumsum(sep)
+    lengths = np.bincount(face_of[starts], minlength=len(ch.contours))
     return np.array(idx, dtype=np.int64), lengths.astype(np.int64)
 
 
