@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
+import sys
 import threading
 
 from .errors import UfoError
@@ -36,10 +37,16 @@ def run_command(
     shown = " ".join(command.split())
     if len(shown) > 200:
         shown = shown[:197] + "..."
+    # The project's own UG filters (ugtrunc, ugstar, mkrobot) live beside the interpreter in
+    # its environment's bin folder, which need not be on PATH when bump is run by full path.
+    env = dict(os.environ)
+    here = os.path.dirname(sys.executable)
+    if here and here not in env.get("PATH", "").split(os.pathsep):
+        env["PATH"] = here + os.pathsep + env.get("PATH", "")
     try:
         proc = subprocess.Popen(
             ["/bin/sh", "-c", command], cwd=cwd or None, stdin=subprocess.DEVNULL,
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True,
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True, env=env,
         )
     except OSError as e:
         raise node.error(f"mexecute ({when}) could not start /bin/sh: {e}") from None
