@@ -1,0 +1,104 @@
+"""bump motions as keyframed F-curves on the objects the importer made from the plan.
+
+The keys come from :mod:`.core.fcurves` (exact, the source's keys); this module only writes them
+through :mod:`.action_api`. Each object gets one action (its own slot); each slot's curves are
+grouped under the statement and component they come from (``mapply planet2: spin linear -ry``),
+so the Graph Editor shows where every curve was written. Matrix transformations that no
+F-curve form carries (an animated ``-M3``/``-M4``/``-sv``/``-mv``/``-tv``) are sampled once per
+frame instead, which is exact on frames only. Visibility is CONSTANT keys on ``hide_viewport``
+and ``hide_render`` of every object that shows geometry, since Blender does not hide children
+with their parent.
+"""
+
+from __future__ import annotations
+
+import bpy
+import numpy as np
+
+from . import action_api
+from .core import rig
+from .core.fcurves import FrameMap, slot_keys
+
+SAMPLED_PATHS = ("location", "rotation_quaternion", "scale")
+
+
+def animate(
+    anim,
+    root: rig.ObjectPlan,
+    objects: dict[rig.ObjectPlan, bpy.types.Object],
+    fmap: FrameMap,
+    frame_range: tuple[int, int] | None = None,
+) -> int:
+    """Key every moving object and every object whose visibility changes; return the number of
+    F-curves written. ``frame_range`` bounds the per-frame samples of matrix motions."""
+    count = 0
+    for plan_obj, obj in objects.items():
+        seg = plan_obj.segment
+        if seg is not None and seg.animated:
+            action_api.ensure_action(obj, f"{obj.name} motion")
+            if plan_obj.matrix_part is not None:
+                count += _sampled(plan_obj, obj, fmap, frame_range)
+            else:
+                for slot in seg.slots:
+                    if slot.animated:
+                        count += _slot(slot, obj, fmap)
+            obj["bump_motion"] = plan_obj.label
+        if plan_obj.has_geometry:
+            count += _visibility(anim, plan_obj, obj, fmap)
+    return count
+
+
+def _slot(slot: rig.Slot, obj: bpy.types.Object, fmap: FrameMap) -> int:
+    n = 0
+    line = slot.node.source.where(slot.node.offset)[1] if slot.node is not None else 0
+    group = f"{slot.label} (line {line})" if line else slot.label
+    for ck in slot_keys(slot, fmap):
+        keys = action_api.Keys(ck.co, ck.handle_left, ck.handle_right, ck.interpolation)
+        action_api.new_fcurve(obj, ck.data_path, ck.index, keys, group_name=group)
+        n += 1
+    return n
+
+
+def _sampled(plan_obj: rig.ObjectPlan, obj: bpy.types.Object, fmap: FrameMap,
+             frame_range: tuple[int, int] | None) -> int:
+    start, end = frame_range or (fmap.frame_start, fmap.frame_start + 250)
+    frames = np.arange(start, end + 1, dtype=float)
+    samples = [plan_obj.channels_at(fmap.time(f)) for f in frames]
+    n = 0
+    group = f"{plan_obj.label} (sampled per frame)"
+    for which, path in enumerate(SAMPLED_PATHS):
+        values = np.array([s[which] for s in samples], dtype=float)
+        if path == "rotation_quaternion":  # keep neighbouring quaternions on one side
+            for k in range(1, len(values)):
+                if values[k] @ values[k - 1] < 0:
+                    values[k] = -values[k]
+        for index in range(values.shape[1]):
+            co = np.column_stack([frames, values[:, index]])
+            keys = action_api.Keys(co, interpolation="LINEAR")
+            action_api.new_fcurve(obj, path, index, keys, group_name=group)
+            n += 1
+    return n
+
+
+def _visibility(anim, plan_obj: rig.ObjectPlan, obj: bpy.types.Object, fmap: FrameMap) -> int:
+    times = rig.visibility_times(anim, plan_obj.path)
+    if not times:
+        return 0
+
+    def hidden(t: float) -> float:
+        return 0.0 if all(anim.instance_state(i, t).visible for i in plan_obj.path) else 1.0
+
+    points = [(times[0] - fmap.time_increment, hidden(times[0] - fmap.time_increment))]
+    for t in times:
+        h = hidden(t)
+        if h != points[-1][1]:
+            points.append((t, h))
+    if len(points) == 1 and points[0][1] == 0.0:
+        return 0  # visible throughout
+    action_api.ensure_action(obj, f"{obj.name} motion")
+    co = np.array([(fmap.frame(t), h) for t, h in points], dtype=float)
+    keys = action_api.Keys(co, interpolation="CONSTANT")
+    for path in ("hide_viewport", "hide_render"):
+        action_api.new_fcurve(obj, path, 0, keys, group_name="appear/disappear")
+    obj.hide_viewport = obj.hide_render = bool(points[0][1])
+    return 2
