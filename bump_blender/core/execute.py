@@ -39,10 +39,11 @@ def run_command(
         shown = shown[:197] + "..."
     # The project's own UG filters (ugtrunc, ugstar, mkrobot) live beside the interpreter in
     # its environment's bin folder, which need not be on PATH when bump is run by full path.
+    # It goes last: programs of the user's own come first.
     env = dict(os.environ)
     here = os.path.dirname(sys.executable)
     if here and here not in env.get("PATH", "").split(os.pathsep):
-        env["PATH"] = here + os.pathsep + env.get("PATH", "")
+        env["PATH"] = env.get("PATH", "") + os.pathsep + here
     try:
         proc = subprocess.Popen(
             ["/bin/sh", "-c", command], cwd=cwd or None, stdin=subprocess.DEVNULL,
