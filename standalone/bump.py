@@ -67,10 +67,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"bump: {e}", file=sys.stderr)
         return EXIT_INPUT
     if not args.prefix and not args.renderfile:
-        print("bump: no output chosen: give -p PREFIX to write the frames, or -r RENDERFILE to "
-              "pipe each one through a renderer (rendering with Blender is bump-render's job)",
-              file=sys.stderr)
-        return EXIT_INPUT
+        return render_with_blender(args)
     say = _Talker(args.debug)
     try:
         t0 = time.perf_counter()
@@ -115,6 +112,51 @@ def main(argv: list[str] | None = None) -> int:
 
 class _RunError(Exception):
     pass
+
+
+def render_with_blender(args: argparse.Namespace) -> int:
+    """The default of 1987 (render each frame and record it) done today: bump-render, with
+    Blender, into ``./bump-frames`` (or ``$BUMP_FRAMES``), recording if bumprc.toml says so."""
+    out = os.environ.get("BUMP_FRAMES", "bump-frames")
+    argv = [args.infile, repr(args.initial), repr(args.increment), str(args.number), "-o", out]
+    if args.allow_exec:
+        argv.append("--allow-exec")
+    runner = find_blender()
+    if runner is None:
+        print("bump: no -p or -r, so the frames are rendered with Blender, but none was found: "
+              "install the bpy module (pip install 'bpy==4.5.*'), put blender on PATH or set "
+              "BUMP_BLENDER; or give -p PREFIX / -r RENDERFILE", file=sys.stderr)
+        return EXIT_INPUT
+    if runner == "in-process":
+        from standalone import render
+
+        return render.main(argv)
+    script = Path(__file__).with_name("render.py")
+    if Path(runner).name.startswith("python"):
+        cmd = [runner, str(script), *argv]
+    else:
+        cmd = [runner, "-b", "--factory-startup", "-P", str(script), "--", *argv]
+    print(f"bump: rendering with {runner} into {out}/", file=sys.stderr)
+    return subprocess.call(cmd)
+
+
+def find_blender() -> str | None:
+    """How to run Blender: in this process (bpy importable), $BUMP_BLENDER (a blender binary or
+    a python with bpy), a bpy venv of this checkout, or blender on PATH."""
+    import importlib.util
+    import shutil
+
+    if importlib.util.find_spec("bpy") is not None:
+        return "in-process"
+    env = os.environ.get("BUMP_BLENDER")
+    if env:
+        return env
+    root = Path(__file__).resolve().parent.parent
+    for venv in (".venv-bpy45", ".venv-bpy52"):
+        py = root / venv / "bin" / "python"
+        if py.exists():
+            return str(py)
+    return shutil.which("blender")
 
 
 def _write_atomic(path: Path, text: str) -> None:

@@ -1,0 +1,233 @@
+"""``bump-render``: render a bump scene's frames with Blender, headless, frame by frame.
+
+    blender -b -P standalone/render.py -- infile initial increment number -o OUTPUT [options]
+    bump-render infile initial increment number -o OUTPUT [options]      (the bpy module)
+
+It imports the scene with the extension's importer (motions as F-curves, meval/mexecute
+geometry rebuilt per frame), then renders frame k at T = initial + k·increment into
+``OUTPUT/frame_NNNN.png`` (Blender frame numbers, frame_start + k), showing progress with an
+estimate of the time left. Frames already written are skipped unless ``--overwrite``, and each
+file is written under a temporary name and renamed, so a crash or Ctrl-C loses at most the
+frame in flight. ``--video`` encodes the frames as an MP4 with Blender's FFmpeg; ``--record``
+hands each finished frame to a recorder on a serial line (``bump_blender.record``).
+Defaults can come from ``~/.config/bump/bumprc.toml`` (section ``[render]``); the command line
+wins.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+if __package__ in (None, ""):  # run as a script (blender -b -P standalone/render.py): find us
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+ENGINES = {"eevee": None, "cycles": "CYCLES", "workbench": "BLENDER_WORKBENCH"}
+
+
+def _eevee_id(bpy) -> str:
+    items = bpy.types.RenderSettings.bl_rna.properties["engine"].enum_items.keys()
+    return "BLENDER_EEVEE_NEXT" if "BLENDER_EEVEE_NEXT" in items else "BLENDER_EEVEE"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="bump-render", description=__doc__.split("\n\n")[0])
+    p.add_argument("infile")
+    p.add_argument("initial", type=float)
+    p.add_argument("increment", type=float)
+    p.add_argument("number", type=int)
+    p.add_argument("-o", "--output", required=True, help="folder for the frames")
+    p.add_argument("--engine", choices=sorted(ENGINES), default=None)
+    p.add_argument("--resolution", default=None, help="WxH, e.g. 640x480")
+    p.add_argument("--samples", type=int, default=None)
+    p.add_argument("--format", choices=("png", "exr"), default=None)
+    p.add_argument("--video", default=None, help="also encode the frames as this MP4 file")
+    p.add_argument("--overwrite", action="store_true", help="render frames that exist again")
+    p.add_argument("--allow-exec", action="store_true", help="let mexecute run shell commands")
+    p.add_argument("--frame-start", type=int, default=1)
+    p.add_argument("--fps", type=float, default=None)
+    p.add_argument("--quiet", action="store_true")
+    rec = p.add_argument_group("recording (a frame recorder on a serial line)")
+    rec.add_argument("--record", metavar="URL", default=None,
+                     help="pyserial URL: /dev/ttyUSB0, loop://, socket://host:port, rfc2217://…")
+    rec.add_argument("--record-baud", type=int, default=None)
+    rec.add_argument("--record-send", default=None, help="bytes to send (escapes like \\n)")
+    rec.add_argument("--record-ack", default=None, help="wait until the recorder sends these")
+    rec.add_argument("--record-wait", type=float, default=None, help="else wait this long (s)")
+    rec.add_argument("--record-timeout", type=float, default=None)
+    rec.add_argument("--record-retries", type=int, default=None)
+    return p
+
+
+def _defaults(args: argparse.Namespace) -> argparse.Namespace:
+    """Fill what the command line left out from bumprc.toml, then from built-in defaults."""
+    try:
+        from bump_blender.record import load_config
+        cfg = load_config()
+    except Exception as e:  # a broken config file is reported, not fatal
+        print(f"bump-render: ignoring config: {e}", file=sys.stderr)
+        cfg = {}
+    render = cfg.get("render", {}) if isinstance(cfg, dict) else {}
+    record = cfg.get("record", {}) if isinstance(cfg, dict) else {}
+    builtin = {"engine": "workbench", "resolution": "640x480", "samples": 16, "format": "png",
+               "fps": 30.0}
+    for key, value in builtin.items():
+        if getattr(args, key) is None:
+            setattr(args, key, render.get(key, value))
+    for key in ("baud", "send", "ack", "wait", "timeout", "retries"):
+        attr = f"record_{key}"
+        if getattr(args, attr) is None and key in record:
+            setattr(args, attr, record[key])
+    if args.record is None and record.get("url"):
+        args.record = record["url"]
+    return args
+
+
+def frame_path(output: Path, frame: int, fmt: str) -> Path:
+    return output / f"frame_{frame:04d}.{fmt}"
+
+
+def main(argv: list[str] | None = None) -> int:
+    if argv is None:
+        argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
+    args = _defaults(build_parser().parse_args(argv))
+    try:
+        import bpy
+    except ImportError:
+        print("bump-render: needs Blender: run it as `blender -b -P standalone/render.py -- …` "
+              "or with the bpy module installed", file=sys.stderr)
+        return 2
+    from bump_blender import importer
+    from bump_blender.core.errors import UfoError
+
+    try:
+        width, height = (int(x) for x in str(args.resolution).lower().split("x"))
+    except ValueError:
+        print(f"bump-render: --resolution must be WxH, not {args.resolution!r}", file=sys.stderr)
+        return 2
+    output = Path(args.output)
+    output.mkdir(parents=True, exist_ok=True)
+    _ensure_extension_handlers()
+    bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
+    scene = bpy.context.scene
+    try:
+        importer.import_ug(args.infile, time_initial=args.initial,
+                           time_increment=args.increment, frame_count=args.number,
+                           frame_start=args.frame_start, fps=args.fps,
+                           allow_exec=args.allow_exec)
+    except (UfoError, OSError, ValueError) as e:
+        print(str(e), file=sys.stderr)
+        return 2
+    _setup(scene, bpy, args, width, height)
+    recorder = None
+    if args.record:
+        from bump_blender.record import Recorder, RecordError, parse_bytes
+        try:
+            recorder = Recorder(
+                args.record, baud=args.record_baud or 9600,
+                send=parse_bytes(args.record_send) if args.record_send else b"'\n",
+                ack=parse_bytes(args.record_ack) if args.record_ack else None,
+                wait=6.0 if args.record_wait is None else args.record_wait,
+                timeout=args.record_timeout or 10.0, retries=args.record_retries or 0,
+                journal=output / "bump-record.journal")
+        except RecordError as e:
+            print(f"bump-render: {e}", file=sys.stderr)
+            return 1
+    frames = [args.frame_start + k for k in range(args.number)]
+    done_before = recorder.confirmed() if recorder else set()
+    start = time.monotonic()
+    rendered = 0
+    try:
+        for n, frame in enumerate(frames, 1):
+            path = frame_path(output, frame, args.format)
+            if args.overwrite or not path.exists():
+                _render_frame(bpy, scene, frame, path)
+                rendered += 1
+            if recorder is not None and frame not in done_before:
+                recorder.record(frame, path)
+            if not args.quiet:
+                elapsed = time.monotonic() - start
+                left = elapsed / max(rendered, 1) * (len(frames) - n) if rendered else 0.0
+                print(f"bump-render: frame {frame} ({n}/{len(frames)}) {path.name}, "
+                      f"{left:.0f} s left", file=sys.stderr, flush=True)
+    except KeyboardInterrupt:
+        print("bump-render: interrupted; rerun to resume", file=sys.stderr)
+        return 130
+    except Exception as e:
+        if type(e).__name__ == "RecordError":
+            print(f"bump-render: {e}", file=sys.stderr)
+            return 1
+        raise
+    finally:
+        if recorder is not None:
+            recorder.close()
+    if args.video:
+        encode_video(bpy, [frame_path(output, f, args.format) for f in frames], Path(args.video),
+                     args.fps, width, height)
+    return 0
+
+
+def _ensure_extension_handlers() -> None:
+    """Register the live meval/mexecute handler when run outside an installed extension."""
+    try:
+        from bump_blender import mexecute
+    except ImportError:
+        return
+    mexecute.register_handlers()
+
+
+def _setup(scene, bpy, args, width: int, height: int) -> None:
+    engine = ENGINES[args.engine] or _eevee_id(bpy)
+    scene.render.engine = engine
+    scene.render.resolution_x, scene.render.resolution_y = width, height
+    scene.render.resolution_percentage = 100
+    scene.render.use_lock_interface = True  # handlers edit meshes while frames render
+    settings = scene.render.image_settings
+    settings.file_format = "PNG" if args.format == "png" else "OPEN_EXR"
+    if engine == "CYCLES":
+        scene.cycles.samples = args.samples
+        scene.cycles.device = "CPU"
+    elif engine != "BLENDER_WORKBENCH" and hasattr(scene, "eevee"):
+        scene.eevee.taa_render_samples = args.samples
+
+
+def _render_frame(bpy, scene, frame: int, path: Path) -> None:
+    """Render one frame to ``path`` through a temporary name, so no half-written file is left."""
+    scene.frame_set(frame)
+    tmp = path.with_name(f".{path.stem}.part{path.suffix}")
+    scene.render.filepath = str(tmp)
+    bpy.ops.render.render(write_still=True)
+    os.replace(tmp, path)
+
+
+def encode_video(bpy, paths: list[Path], video: Path, fps: float, width: int,
+                 height: int) -> None:
+    """Encode frames as an H.264 MP4 with Blender's own FFmpeg (a sequencer scene)."""
+    video.parent.mkdir(parents=True, exist_ok=True)
+    seq = bpy.data.scenes.new("bump video")
+    seq.render.resolution_x, seq.render.resolution_y = width, height
+    seq.render.resolution_percentage = 100
+    seq.render.fps = max(1, round(fps))
+    ed = seq.sequence_editor_create()
+    strips = getattr(ed, "strips", None) or ed.sequences
+    first = strips.new_image("frames", str(paths[0]), 1, 1)
+    for p in paths[1:]:
+        first.elements.append(p.name)
+    seq.frame_start, seq.frame_end = 1, len(paths)
+    r = seq.render
+    r.image_settings.file_format = "FFMPEG"
+    r.ffmpeg.format = "MPEG4"
+    r.ffmpeg.codec = "H264"
+    r.ffmpeg.constant_rate_factor = "HIGH"
+    r.filepath = str(video)
+    r.use_file_extension = False
+    with bpy.context.temp_override(scene=seq):
+        bpy.ops.render.render(animation=True, scene=seq.name)
+    bpy.data.scenes.remove(seq)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
