@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Set up everything from nothing and run every test: the README's test command.
 
-    python3 tools/test_all.py            # core venv, lint, core tests, both bpy venvs, Blender tests
+    python3 tools/test_all.py            # venv, lint, core tests, both bpy venvs, Blender tests
     python3 tools/test_all.py --core     # only the core (no Blender download)
 
 Steps: ``.venv`` (CPython of ``python3``) with the project and its test extras; ruff; pytest on

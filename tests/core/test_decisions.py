@@ -777,11 +777,16 @@ def test_d18_zero_frames_write_nothing(tmp_path, capsys):
     assert not list(tmp_path.glob("z*"))
 
 
-def test_d18_no_output_chosen_exits_2(tmp_path, capsys):
+def test_d18_no_output_and_no_blender_exits_2(tmp_path, capsys, monkeypatch):
+    # without -p/-r bump renders with Blender (tests/blender/test_render.py renders for real);
+    # when no Blender can be found it says how to get one, or to choose -p/-r
+    import standalone.bump
+
+    monkeypatch.setattr(standalone.bump, "find_blender", lambda: None)
     (tmp_path / "s.ug").write_text(MOVING)
     code, err = run_bump(capsys, tmp_path / "s.ug", 0, 1, 2)
     assert code == 2
-    assert "-p" in err and "-r" in err
+    assert "-p" in err and "-r" in err and "bpy" in err
 
 
 def test_d18_failed_run_leaves_no_half_written_frame(tmp_path, capsys):
