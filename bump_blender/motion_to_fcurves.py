@@ -102,3 +102,53 @@ def _visibility(anim, plan_obj: rig.ObjectPlan, obj: bpy.types.Object, fmap: Fra
         action_api.new_fcurve(obj, path, 0, keys, group_name="appear/disappear")
     obj.hide_viewport = obj.hide_render = bool(points[0][1])
     return 2
+
+
+def animate_camera(anim, cam: bpy.types.Object, fmap: FrameMap,
+                   frame_range: tuple[int, int], up_default=(0.0, 1.0, 0.0)) -> int:
+    """Key the camera that ``(move -ep …)``, ``(mapply -vc …)`` or ``(move -va …)`` animate
+    (the report's proposal, Appendix C §8): its eye point, view centre and up direction become
+    the object's location and rotation, its view angle the lens angle, sampled once per frame
+    (the look-at rotation has no F-curve form). Returns the number of F-curves written."""
+    if not anim.camera_uses:
+        return 0
+    from .lights_camera import camera_matrix  # the same look-at the importer used
+
+    start, end = frame_range
+    frames = np.arange(start, end + 1, dtype=float)
+    locs, quats, angles = [], [], []
+    for f in frames:
+        cs = anim.camera_state(fmap.time(f))
+        eye = cs.eye or (0.0, 0.0, 0.0)
+        center = cs.center or (0.0, 0.0, 0.0)
+        mtx = camera_matrix(eye, center, cs.up or up_default)
+        loc, rot, _ = mtx.decompose()
+        q = np.array(rot)
+        if quats and q @ quats[-1] < 0:  # stay on one side: no flips between keys
+            q = -q
+        locs.append(tuple(loc))
+        quats.append(q)
+        va = cs.view_angle
+        angles.append(np.radians(va[0]) if va else None)
+    cam.rotation_mode = "QUATERNION"
+    action_api.ensure_action(cam, f"{cam.name} motion")
+    n = 0
+    group = "camera (sampled per frame)"
+    for path, values in (("location", np.array(locs)), ("rotation_quaternion", np.array(quats))):
+        for index in range(values.shape[1]):
+            keys = action_api.Keys(np.column_stack([frames, values[:, index]]),
+                                   interpolation="LINEAR")
+            action_api.new_fcurve(cam, path, index, keys, group_name=group)
+            n += 1
+    if "-va" in anim.camera_uses and all(a is not None for a in angles):
+        data = cam.data
+        data.lens_unit = "FOV"
+        action_api.ensure_action(data, f"{data.name} view angle")
+        # angle is derived from lens (angle = 2·atan(sensor / (2·lens)) for the fitted side)
+        clipped = np.clip(np.array(angles, dtype=float), np.radians(0.5), np.radians(175.0))
+        lens = data.sensor_width / (2.0 * np.tan(clipped / 2.0))
+        keys = action_api.Keys(np.column_stack([frames, lens]), interpolation="LINEAR")
+        action_api.new_fcurve(data, "lens", 0, keys, group_name="-va (sampled per frame)")
+        n += 1
+    cam["bump_motion"] = ", ".join(sorted(anim.camera_uses))
+    return n

@@ -1,13 +1,214 @@
-"""Blender operators of the extension.
+"""File ▸ Import ▸ UNIGRAFIX: the operator, its menu entry and drag-and-drop FileHandler.
 
-Temporary scaffolding: the File ▸ Import operator (ImportHelper + menu entry + FileHandler)
-is added by issue 3.  Until then register()/unregister() register nothing.
+``import_scene.unigrafix`` imports one or several ``.ug``/``.ufo`` files through
+:func:`.importer.import_files`. An error in a file shows as ``file:line:col: message`` in the
+report area and leaves bpy.data as it was; the operator then returns CANCELLED (so no undo step
+is pushed); on success one undo step undoes the whole import.
 """
+
+from __future__ import annotations
+
+import os
+import traceback
+
+import bpy
+from bpy.props import (
+    BoolProperty,
+    CollectionProperty,
+    EnumProperty,
+    FloatProperty,
+    IntProperty,
+    StringProperty,
+)
+from bpy_extras.io_utils import ImportHelper, poll_file_object_drop
+
+__all__ = ["IMPORT_SCENE_OT_unigrafix", "IO_FH_unigrafix", "OBJECT_OT_bump_bake", "register",
+           "unregister"]
+
+EXTENSIONS = (".ug", ".ufo")
+
+
+class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
+    """Import UNIGRAFIX scenes and their bump motions (.ug, .ufo)"""
+
+    bl_idname = "import_scene.unigrafix"
+    bl_label = "Import UNIGRAFIX"
+    bl_options = {"REGISTER", "UNDO"}  # noqa: RUF012 (Blender wants a set)
+
+    filename_ext = ".ug"
+    filter_glob: StringProperty(default="*.ug;*.ufo", options={"HIDDEN"})
+    files: CollectionProperty(type=bpy.types.OperatorFileListElement,
+                              options={"HIDDEN", "SKIP_SAVE"})
+    directory: StringProperty(subtype="DIR_PATH", options={"HIDDEN", "SKIP_SAVE"})
+
+    time_initial: FloatProperty(
+        name="Initial Time", default=0.0,
+        description="Motion time T shown at the start frame")
+    time_increment: FloatProperty(
+        name="Time Increment", default=1.0, min=1e-6,
+        description="Motion time added per frame (frame start + k shows T = initial + k·increment)")
+    frame_count: IntProperty(
+        name="Frames", default=0, min=0,
+        description="Number of frames; 0 takes it from the extent of the motions")
+    frame_start: IntProperty(
+        name="Start Frame", default=1,
+        description="The frame that shows the initial time")
+    fps: FloatProperty(
+        name="Frame Rate", default=30.0, min=0.001, soft_max=120.0,
+        description="Frames per second of the scene")
+    up_axis: EnumProperty(
+        name="Up Axis", default="Y",
+        items=(("Y", "Y Up", "The file is Y-up (UNIGRAFIX scenes): rotate +90° about X"),
+               ("Z", "Z Up", "The file is already Z-up (e.g. architecture data)")),
+        description="Which axis of the file points up")
+    scale: FloatProperty(
+        name="Scale", default=1.0, soft_min=0.001, soft_max=1000.0,
+        description="Scale of the file's root object")
+    allow_exec: BoolProperty(
+        name="Allow mexecute (runs shell commands)", default=False,
+        description="Run the shell commands of mexecute statements. Only for files you trust")
+    bake_geometry: BoolProperty(
+        name="Bake meval/mexecute Geometry", default=False,
+        description="Bake changing geometry over the frame range (shape keys, or one mesh per "
+                    "frame), so the .blend plays and renders without this extension")
+
+    def invoke(self, context, event):
+        return self.invoke_popup(context)
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        for panel_id, title, props in (
+            ("UG_import_time", "Time", ("time_initial", "time_increment", "frame_count",
+                                        "frame_start", "fps")),
+            ("UG_import_transform", "Transform", ("up_axis", "scale")),
+            ("UG_import_geometry", "Changing Geometry", ("allow_exec", "bake_geometry")),
+        ):
+            header, body = layout.panel(panel_id, default_closed=False)
+            header.label(text=title)
+            if body is not None:
+                for prop in props:
+                    body.prop(self, prop)
+
+    def filepaths(self) -> list[str]:
+        if self.files and self.directory:
+            paths = [os.path.join(self.directory, f.name) for f in self.files if f.name]
+            if paths:
+                return paths
+        return [self.filepath]
+
+    def execute(self, context):
+        from . import importer
+        from .core.errors import UfoError
+
+        options = {name: getattr(self, name) for name in (
+            "time_initial", "time_increment", "frame_count", "frame_start", "fps",
+            "up_axis", "scale", "allow_exec", "bake_geometry")}
+        try:
+            roots = importer.import_files(context, self.filepaths(), options)
+        except UfoError as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        except (ValueError, OSError) as e:
+            self.report({"ERROR"}, f"UNIGRAFIX import: {e}")
+            return {"CANCELLED"}
+        except Exception as e:  # a bug: nothing was imported; say so and keep the traceback
+            traceback.print_exc()
+            self.report({"ERROR"}, f"UNIGRAFIX import failed ({type(e).__name__}: {e})")
+            return {"CANCELLED"}
+        skipped = [where for r in roots for where in r.get("bump_skipped_exec", ())]
+        if skipped:
+            self.report({"WARNING"}, "mexecute not run (Allow mexecute is off): "
+                        + ", ".join(skipped))
+        self.report({"INFO"}, f"Imported {', '.join(r.name for r in roots)}")
+        return {"FINISHED"}
+
+
+def _bump_root(obj):
+    """The imported root an object belongs to (the one holding the scene text), or None."""
+    from .mexecute import TEXT_PROP
+
+    while obj is not None:
+        if obj.get(TEXT_PROP):
+            return obj
+        obj = obj.parent
+    return None
+
+
+class OBJECT_OT_bump_bake(bpy.types.Operator):
+    """Bake the meval/mexecute geometry of the active object's UNIGRAFIX import over the
+    scene's frame range, so it plays and renders without this extension"""
+
+    bl_idname = "object.bump_bake_geometry"
+    bl_label = "Bake UNIGRAFIX Geometry"
+    bl_options = {"REGISTER", "UNDO"}  # noqa: RUF012 (Blender wants a set)
+
+    @classmethod
+    def poll(cls, context):
+        return _bump_root(context.active_object) is not None
+
+    def execute(self, context):
+        from . import mexecute
+        from .core.errors import UfoError
+
+        root = _bump_root(context.active_object)
+        scene = context.scene
+        try:
+            done = mexecute.bake(root, scene.frame_start, scene.frame_end)
+        except UfoError as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        if not done:
+            self.report({"INFO"}, f"{root.name}: nothing left to bake")
+            return {"CANCELLED"}
+        self.report({"INFO"}, "; ".join(f"{k}: {v}" for k, v in done.items()))
+        return {"FINISHED"}
+
+
+def menu_func_bake(self, context):
+    self.layout.operator(OBJECT_OT_bump_bake.bl_idname)
+
+
+class IO_FH_unigrafix(bpy.types.FileHandler):
+    bl_idname = "IO_FH_unigrafix"
+    bl_label = "UNIGRAFIX"
+    bl_import_operator = "import_scene.unigrafix"
+    bl_file_extensions = ";".join(EXTENSIONS)
+
+    @classmethod
+    def poll_drop(cls, context):
+        return poll_file_object_drop(context)
+
+
+def menu_func_import(self, context):
+    self.layout.operator(IMPORT_SCENE_OT_unigrafix.bl_idname, text="UNIGRAFIX (.ug, .ufo)")
+
+
+_CLASSES = (IMPORT_SCENE_OT_unigrafix, IO_FH_unigrafix, OBJECT_OT_bump_bake)
+_registered = False
 
 
 def register() -> None:
-    """Register the extension's classes and menu entries (none yet)."""
+    """Register the operator, the FileHandler and the File ▸ Import entry (once)."""
+    global _registered
+    if _registered:
+        return
+    for cls in _CLASSES:
+        bpy.utils.register_class(cls)
+    bpy.types.TOPBAR_MT_file_import.append(menu_func_import)
+    bpy.types.VIEW3D_MT_object_animation.append(menu_func_bake)
+    _registered = True
 
 
 def unregister() -> None:
-    """Unregister what register() registered (nothing yet)."""
+    """Undo register() (safe to call when nothing is registered)."""
+    global _registered
+    if not _registered:
+        return
+    bpy.types.TOPBAR_MT_file_import.remove(menu_func_import)
+    bpy.types.VIEW3D_MT_object_animation.remove(menu_func_bake)
+    for cls in reversed(_CLASSES):
+        if getattr(cls, "is_registered", True):
+            bpy.utils.unregister_class(cls)
+    _registered = False

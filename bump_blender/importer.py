@@ -1,0 +1,680 @@
+"""Import UNIGRAFIX / extended UFO files into Blender: the whole static scene, built in bulk.
+
+Two phases:
+
+1. **Pure** (:func:`prepare`): parse and compile each file with the core, plan its object tree
+   (:func:`.core.rig.plan`), flatten the frame at T0 = ``time_initial``, and turn every def's own
+   faces into mesh arrays. Nothing in bpy is touched, so a bad file stops here.
+2. **Blender** (:func:`import_files`): one mesh datablock per def's geometry, shared by all its
+   instances; one material per UG colour (:mod:`.materials`); one object per
+   :class:`~.core.rig.ObjectPlan`, parented as the plan says, with its channels at T0; lights,
+   world colour and camera (:mod:`.lights_camera`); then ``motion_to_fcurves.animate`` when it
+   is there, and the scene's frame range and rate.
+
+The root object of each file is named after it and carries the axis conversion (UG is Y-up:
++90° about X for ``up_axis='Y'``) and ``scale``; everything below it is in UG coordinates.
+
+Faces without a colour of their own use a last material slot that each object links
+(``link='OBJECT'``) to its inherited colour's material, or the neutral default (DECISIONS 5).
+Blender shows a face mirrored by a negative-determinant matrix from the other side; UG flips
+faces only for ``-m*`` (DECISIONS 2). Where the two disagree (a negative ``-s*``, a
+negative-determinant ``-M3``) the object gets a reversed copy of the def's mesh, so every face
+keeps the side the file gives it.
+
+The import is atomic: on any exception every datablock it created is removed and every scene
+or world setting it changed is put back, then the exception propagates (a
+:class:`~.core.errors.UfoError` prints as ``file:line:col: message``).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import bpy
+import numpy as np
+from mathutils import Matrix, Vector
+
+from . import lights_camera, materials, meshes, mexecute, motion_to_fcurves
+from .core import model as m
+from .core import parser, rig, writer
+from .core.animation import Animation
+from .core.flatten import Frame, Piece
+from .core.framemap import FrameMap
+from .core.scene import Geometry, Scope
+from .core.transforms import compose
+
+__all__ = ["ImportOptions", "import_files", "import_ug", "prepare"]
+
+UP_AXES = ("Y", "Z")
+
+
+@dataclass
+class ImportOptions:
+    """The import options (the operator's properties, or keyword arguments of import_ug)."""
+
+    time_initial: float = 0.0  # T at frame_start
+    time_increment: float = 1.0  # T step per frame
+    frame_count: int = 0  # 0: from the motions' extent
+    frame_start: int = 1
+    fps: float = 30.0
+    up_axis: str = "Y"  # the file's up axis: 'Y' (UG) or 'Z'
+    scale: float = 1.0
+    allow_exec: bool = False  # run mexecute commands (shell)
+    bake_geometry: bool = False  # bake meval/mexecute geometry (no handler, no extension needed)
+
+    @classmethod
+    def from_any(cls, options: ImportOptions | Mapping[str, Any] | None) -> ImportOptions:
+        if options is None:
+            return cls()
+        if isinstance(options, ImportOptions):
+            return options
+        known = {f.name for f in fields(cls)}
+        unknown = set(options) - known
+        if unknown:
+            raise TypeError(f"unknown import option(s): {', '.join(sorted(unknown))}")
+        return cls(**dict(options))
+
+    def check(self) -> None:
+        if self.up_axis not in UP_AXES:
+            raise ValueError(f"up_axis must be one of {UP_AXES}, not {self.up_axis!r}")
+        if not (self.time_increment > 0 and math.isfinite(self.time_increment)):
+            raise ValueError("time_increment must be a positive number")
+        if self.fps <= 0:
+            raise ValueError("fps must be positive")
+        if self.frame_count < 0:
+            raise ValueError("frame_count must be 0 (from the motions) or positive")
+        if not self.scale or not math.isfinite(self.scale):
+            raise ValueError("scale must be a non-zero number")
+
+    def axis_matrix(self) -> Matrix:
+        """The root's matrix: UG coordinates → Blender's (Z-up) world, scaled."""
+        rot = Matrix.Rotation(math.pi / 2.0, 4, "X") if self.up_axis == "Y" else Matrix()
+        return rot @ Matrix.Scale(self.scale, 4)
+
+
+# --- phase 1: pure -------------------------------------------------------------------------------
+@dataclass
+class MeshPlan:
+    """One mesh datablock to make: arrays and what each material slot shows."""
+
+    name: str
+    arrays: meshes.MeshArrays
+    slots: list[m.Color | None]  # a colour, or None for the object-linked inherited slot
+    inherited_slot: int | None  # index of that slot (None: every face has its own colour)
+
+
+@dataclass
+class ObjectInfo:
+    """What the Blender phase needs per planned object, besides the plan itself."""
+
+    world: np.ndarray  # world matrix at T0, UG coordinates (column vectors)
+    mesh: MeshPlan | None = None
+    visible: bool = True
+
+
+@dataclass
+class FilePlan:
+    """Everything about one file that can be computed without Blender."""
+
+    path: Path
+    name: str
+    anim: Animation
+    root: rig.ObjectPlan
+    frame: Frame
+    objects: dict[rig.ObjectPlan, ObjectInfo] = field(default_factory=dict)
+    meshes: list[MeshPlan] = field(default_factory=list)
+    bounds: tuple[np.ndarray, np.ndarray] | None = None
+    frame_count: int = 0  # 0: a static scene (the scene's frame range is left alone)
+    skipped_faces: int = 0
+    text: str = ""  # the scene as UFO text, kept in the .blend for the live meval handler
+
+    @property
+    def skipped_exec(self) -> list[str]:
+        """``file:line`` of every mexecute not run because the import did not allow it."""
+        out = []
+        for tpl in self.anim.skipped_exec:
+            filename, line, _col = tpl.source.where(tpl.offset)
+            out.append(f"{filename}:{line}")
+        return out
+
+    @property
+    def dynamic(self) -> bool:
+        return any(p.dynamic for p in self.root.walk())
+
+
+def _file_name(path: Path) -> str:
+    name = path.name
+    for suffix in (".ug", ".ufo", ".UG", ".UFO"):
+        if name.endswith(suffix) and len(name) > len(suffix):
+            return name[: -len(suffix)]
+    return name
+
+
+def prepare(path: str | os.PathLike, options: ImportOptions) -> FilePlan:
+    """Parse, compile and plan one file; everything but Blender (raises UfoError)."""
+    path = Path(path)
+    t0 = options.time_initial
+    scene = parser.parse_file(path)
+    anim = Animation(scene, allow_exec=options.allow_exec, skip_exec=not options.allow_exec)
+    name = _file_name(path)
+    root = rig.plan(anim, name)
+    frame = anim.frame(t0)
+    fp = FilePlan(path, name, anim, root, frame)
+    if any(p.dynamic for p in root.walk()):
+        fp.text = _scene_text(scene)
+    states: dict[m.Instance, Any] = {}
+
+    def state(inst: m.Instance):
+        st = states.get(inst)
+        if st is None:
+            st = states[inst] = anim.instance_state(inst, t0)
+        return st
+
+    static_meshes: dict[tuple[int, bool], MeshPlan] = {}
+    for plan in root.walk():
+        parent = fp.objects[plan.parent].world if plan.parent is not None else np.eye(4)
+        world = parent @ plan.local_matrix(t0)
+        info = fp.objects[plan] = ObjectInfo(world)
+        info.visible = all(state(inst).visible for inst in rig.visibility_chain(plan))
+        if not plan.has_geometry:
+            continue
+        if plan.dynamic:
+            info.mesh = _dynamic_mesh(plan, world, frame)
+            if info.mesh is not None:
+                fp.meshes.append(info.mesh)
+            continue
+        parity = _mirror_parity(plan, state)
+        flipped = (np.linalg.det(world[:3, :3]) < 0.0) != parity
+        key = (id(plan.scope), flipped)
+        mp = static_meshes.get(key)
+        if mp is None:
+            mp = static_meshes[key] = _static_mesh(plan, flipped, name)
+            fp.meshes.append(mp)
+        info.mesh = mp
+    fp.skipped_faces = sum(mp.arrays.skipped for mp in fp.meshes)
+    fp.bounds = _bounds(frame)
+    fp.frame_count = _frame_count(anim, options)
+    return fp
+
+
+def _scene_text(scene: m.Scene) -> str:
+    """The scene as one text: the file itself when it includes nothing (so messages keep its
+    line numbers), else the whole scene written out with its includes spliced in."""
+    if len(scene.sources) <= 1:
+        return scene.source.text
+    return writer.write_block(scene.block)
+
+
+def _mirror_parity(plan: rig.ObjectPlan, state) -> bool:
+    """Whether UG reverses the faces of this object's geometry: an odd number of ``-m*`` on
+    the way from the file (what flatten does)."""
+    flip = False
+    for inst, k in zip(plan.path, plan.copies, strict=False):
+        st = state(inst)
+        flip ^= compose(st.transforms)[1]
+        if inst.is_array and k % 2 == 1:
+            flip ^= compose(st.increment)[1]
+    return flip
+
+
+def _colors_of(scope: Scope, geo: Geometry, inherited: m.Color | None) -> list[m.Color | None]:
+    """The resolved colour of every face of ``geo`` (the inherited one where it names none)."""
+    cache: dict[str | None, m.Color | None] = {None: inherited}
+    out = []
+    for name in geo.colors:
+        c = cache.get(name, cache)
+        if c is cache:
+            c = cache[name] = scope.lookup("colors", name)
+        out.append(c)
+    return out
+
+
+def _static_mesh(plan: rig.ObjectPlan, flipped: bool, file_name: str) -> MeshPlan:
+    """A def's own faces and wires; faces without a colour go to a last, inherited slot."""
+    sc = plan.scope
+    assert sc is not None
+    faces = sc.faces if sc.faces is not None and sc.faces.face_count else None
+    slots: list[m.Color | None] = []
+    index: dict[int, int] = {}
+    inherited_slot = None
+    face_slots = None
+    if faces is not None:
+        own = _colors_of(sc, faces, None)
+        has_none = any(c is None for c in own)
+        for c in own:
+            if c is not None and id(c) not in index:
+                index[id(c)] = len(slots)
+                slots.append(c)
+        if has_none:
+            inherited_slot = len(slots)
+            slots.append(None)
+        face_slots = np.array([inherited_slot if c is None else index[id(c)] for c in own],
+                              dtype=np.int64)
+    wires = sc.wires if sc.wires is not None and sc.wires.face_count else None
+    arrays = meshes.mesh_arrays(sc.coords, faces, wires, face_slots, flipped)
+    name = sc.name or file_name
+    return MeshPlan(name + (" reversed" if flipped else ""), arrays, slots, inherited_slot)
+
+
+def _inside(piece: Piece, plan: rig.ObjectPlan) -> bool:
+    n = len(plan.path)
+    return piece.path[:n] == plan.path and piece.copies[:n] == plan.copies[:n]
+
+
+def _dynamic_mesh(plan: rig.ObjectPlan, world: np.ndarray, frame: Frame) -> MeshPlan | None:
+    """The flattened contents of a meval/mexecute def at T0, in the object's own frame,
+    colours resolved (issue 5 rebuilds it per frame)."""
+    inv = np.linalg.inv(world)
+    obj_negative = np.linalg.det(world[:3, :3]) < 0.0
+    parts: list[meshes.MeshArrays] = []
+    slots: list[m.Color | None] = []
+    index: dict[int, int] = {}
+    for piece in frame.pieces:
+        if not _inside(piece, plan):
+            continue
+        local = inv @ piece.matrix
+        coords = piece.scope.coords @ local[:3, :3].T + local[:3, 3]
+        sc = piece.scope
+        faces = sc.faces if sc.faces is not None and sc.faces.face_count else None
+        face_slots = None
+        if faces is not None:
+            cols = _colors_of(sc, faces, piece.inherited)
+            ids = []
+            for c in cols:
+                k = index.get(id(c))
+                if k is None:
+                    k = index[id(c)] = len(slots)
+                    slots.append(c)
+                ids.append(k)
+            face_slots = np.array(ids, dtype=np.int64)
+        wires = sc.wires if sc.wires is not None and sc.wires.face_count else None
+        parts.append(meshes.mesh_arrays(coords, faces, wires, face_slots,
+                                        piece.flip != obj_negative))
+    if not parts:
+        parts.append(meshes.mesh_arrays(np.zeros((0, 3)), None, None))
+    # slots here hold resolved colours; None is the neutral default, not an inherited slot
+    mp = MeshPlan(plan.name, meshes.concat(parts), slots, None)
+    mp.slots = [c if c is not None else _DEFAULT for c in slots]
+    return mp
+
+
+class _Default:
+    """Marks the neutral default material in a dynamic mesh's slots."""
+
+
+_DEFAULT: Any = _Default()
+
+
+def _bounds(frame: Frame) -> tuple[np.ndarray, np.ndarray] | None:
+    """The bounding box of the flattened frame (UG world coordinates)."""
+    boxes: dict[int, np.ndarray] = {}
+    los, his = [], []
+    for piece in frame.pieces:
+        sc = piece.scope
+        box = boxes.get(id(sc))
+        if box is None:
+            used = [g.loops for g in (sc.faces, sc.wires) if g is not None and len(g.loops)]
+            if not used:
+                continue
+            pts = sc.coords[np.unique(np.concatenate(used))]
+            lo, hi = pts.min(axis=0), pts.max(axis=0)
+            box = boxes[id(sc)] = np.array([[x, y, z] for x in (lo[0], hi[0])
+                                            for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+        corners = box @ piece.matrix[:3, :3].T + piece.matrix[:3, 3]
+        los.append(corners.min(axis=0))
+        his.append(corners.max(axis=0))
+    if not los:
+        return None
+    return np.min(los, axis=0), np.max(his, axis=0)
+
+
+def _frame_count(anim: Animation, options: ImportOptions) -> int:
+    if options.frame_count > 0:
+        return options.frame_count
+    extent = anim.time_extent()
+    if extent is None:
+        return 0
+    _lo, hi = extent
+    return max(1, math.floor((hi - options.time_initial) / options.time_increment + 1e-9) + 1)
+
+
+# --- phase 2: Blender ----------------------------------------------------------------------------
+def _id_collections() -> list[str]:
+    """The names of bpy.data's ID collections (meshes, objects, materials, …)."""
+    out = []
+    for prop in bpy.data.bl_rna.properties:
+        if prop.type != "COLLECTION" or prop.identifier in ("window_managers", "workspaces",
+                                                            "screens"):
+            continue
+        fixed = getattr(bpy.types, prop.fixed_type.identifier, None)
+        if isinstance(fixed, type) and issubclass(fixed, bpy.types.ID):
+            out.append(prop.identifier)
+    return out
+
+
+def _snapshot_value(v: Any) -> Any:
+    if isinstance(v, str | int | float | bool) or v is None or isinstance(v, bpy.types.ID):
+        return v
+    try:
+        return tuple(v)
+    except TypeError:
+        return v
+
+
+class _Transaction:
+    """Remembers what the import changes, to undo it all on failure."""
+
+    def __init__(self) -> None:
+        self._collections = _id_collections()
+        self._before = {
+            name: {idb.as_pointer() for idb in getattr(bpy.data, name)}
+            for name in self._collections
+        }
+        self._changes: list[tuple[Any, str, Any]] = []
+
+    def set(self, owner: Any, attr: str, value: Any) -> None:
+        """``setattr(owner, attr, value)``, remembering the old value."""
+        self._changes.append((owner, attr, _snapshot_value(getattr(owner, attr))))
+        setattr(owner, attr, value)
+
+    def new_ids(self) -> list[bpy.types.ID]:
+        out = []
+        for name in self._collections:
+            before = self._before[name]
+            out.extend(idb for idb in getattr(bpy.data, name) if idb.as_pointer() not in before)
+        return out
+
+    def rollback(self) -> None:
+        new = self.new_ids()
+        new_ptrs = {idb.as_pointer() for idb in new}
+        for owner, attr, old in reversed(self._changes):
+            try:
+                if isinstance(owner, bpy.types.ID) and owner.as_pointer() in new_ptrs:
+                    continue
+                setattr(owner, attr, old)
+            except (ReferenceError, AttributeError, TypeError, ValueError):
+                pass
+        if new:
+            bpy.data.batch_remove(new)
+
+
+class _Progress:
+    def __init__(self, context: bpy.types.Context | None, total: int) -> None:
+        self.wm = getattr(context, "window_manager", None) if context is not None else None
+        self.total = max(total, 1)
+        self.done = 0
+        if self.wm is not None:
+            self.wm.progress_begin(0, self.total)
+
+    def step(self, n: int = 1) -> None:
+        self.done += n
+        if self.wm is not None and (self.done % 256 == 0 or self.done >= self.total):
+            self.wm.progress_update(min(self.done, self.total))
+
+    def end(self) -> None:
+        if self.wm is not None:
+            self.wm.progress_end()
+
+
+def _set_channels(obj: bpy.types.Object, plan: rig.ObjectPlan, t0: float) -> None:
+    loc, rot, scale = plan.channels_at(t0)
+    mode = plan.segment.rotation_mode if plan.segment is not None else "XYZ"
+    if plan.matrix_part is not None:
+        mode = "QUATERNION"
+    obj.rotation_mode = mode
+    obj.location = loc
+    obj.scale = scale
+    if mode == "QUATERNION":
+        obj.rotation_quaternion = rot
+    elif mode == "AXIS_ANGLE":
+        obj.rotation_axis_angle = rot
+    else:
+        obj.rotation_euler = rot
+
+
+def _where(node: m.Node | None) -> tuple[str, int] | None:
+    if node is None:
+        return None
+    filename, line, _col = node.source.where(node.offset)
+    return filename, line
+
+
+def _tag(idb: bpy.types.ID, node: m.Node | None, fallback: str, label: str) -> None:
+    where = _where(node)
+    idb["ug_source"] = where[0] if where else fallback
+    idb["ug_line"] = where[1] if where else 0
+    if label:
+        idb["ug_label"] = label
+
+
+class _Builder:
+    """The Blender phase of one import call (several files)."""
+
+    def __init__(self, context: bpy.types.Context, options: ImportOptions,
+                 tx: _Transaction) -> None:
+        self.context = context
+        self.scene = context.scene
+        self.options = options
+        self.tx = tx
+        self.materials = materials.MaterialCache()
+
+    def _parent_collection(self) -> bpy.types.Collection:
+        col = getattr(self.context, "collection", None)
+        if col is None or col.library is not None:
+            col = self.scene.collection
+        return col
+
+    def mesh(self, mp: MeshPlan) -> bpy.types.Mesh:
+        mats = []
+        for c in mp.slots:
+            mats.append(self.materials.get(None if c is _DEFAULT else c))
+        return meshes.new_mesh(mp.name, mp.arrays, mats)
+
+    def build_file(self, fp: FilePlan, progress: _Progress) -> bpy.types.Object:
+        opts = self.options
+        t0 = opts.time_initial
+        collection = bpy.data.collections.new(fp.name)
+        self._parent_collection().children.link(collection)
+        mesh_of = {id(mp): self.mesh(mp) for mp in fp.meshes}
+        objects: dict[rig.ObjectPlan, bpy.types.Object] = {}
+        link = collection.objects.link
+        source = str(fp.path)
+        for plan in fp.root.walk():
+            info = fp.objects[plan]
+            data = mesh_of[id(info.mesh)] if info.mesh is not None else None
+            obj = bpy.data.objects.new(plan.name, data)
+            link(obj)
+            objects[plan] = obj
+            if plan.parent is None:
+                obj.matrix_basis = opts.axis_matrix()
+            else:
+                obj.parent = objects[plan.parent]
+                _set_channels(obj, plan, t0)
+            if data is None:
+                obj.empty_display_size = 0.25
+            elif info.mesh is not None and info.mesh.inherited_slot is not None:
+                slot = obj.material_slots[info.mesh.inherited_slot]
+                slot.link = "OBJECT"
+                slot.material = self.materials.get(plan.inherited)
+            if not info.visible:
+                obj.hide_viewport = obj.hide_render = True
+            _tag(obj, plan.node, source, plan.label)
+            progress.step()
+        root = objects[fp.root]
+        root["ug_source"] = source
+        root["ug_time_initial"] = t0
+        root["ug_time_increment"] = opts.time_increment
+        root["ug_frame_start"] = opts.frame_start
+        if fp.skipped_faces:
+            root["ug_skipped_faces"] = fp.skipped_faces
+        if fp.skipped_exec:
+            root["bump_skipped_exec"] = fp.skipped_exec
+        if fp.text:
+            self._live(fp, objects)
+        self._lights(fp, objects, link)
+        camera = self._camera(fp, root, link)
+        self._animate(fp, objects, camera)
+        return root
+
+    def _live(self, fp: FilePlan, objects: dict[rig.ObjectPlan, bpy.types.Object]) -> None:
+        """Keep the scene text and options in the .blend and tag the meval/mexecute objects,
+        for the frame-change handler (:mod:`.mexecute`)."""
+        opts = self.options
+        mexecute.store_scene(objects[fp.root], fp.text, fp.name, {
+            "filename": str(fp.path), "folder": str(fp.path.parent),
+            "time_initial": opts.time_initial, "time_increment": opts.time_increment,
+            "frame_start": opts.frame_start, "allow_exec": opts.allow_exec})
+        for plan, obj in objects.items():
+            if not plan.dynamic or obj.type != "MESH":
+                continue
+            path = (mexecute.def_path(fp.anim, plan.definition) if plan.definition is not None
+                    else mexecute.FILE_DEF)
+            world = fp.objects[plan].world
+            inherited = self.materials.get(plan.inherited).name if plan.inherited else ""
+            mexecute.tag_dynamic(obj, path, inherited, bool(np.linalg.det(world[:3, :3]) < 0))
+
+    def _lights(self, fp: FilePlan, objects, link) -> None:
+        datas: dict[int, bpy.types.Light] = {}
+        for plan, obj in objects.items():
+            for light in plan.lights:
+                if len(light.values) < 4:
+                    continue  # ambient: the world colour
+                sc = plan.scope or fp.anim.root
+                color = sc.lookup("colors", light.color) if light.color else None
+                data = datas.get(id(light))
+                if data is None:
+                    data = datas[id(light)] = lights_camera.new_sun(light, color)
+                    _tag(data, light, str(fp.path), "")
+                lo = bpy.data.objects.new(light.name or "light", data)
+                link(lo)
+                lo.parent = obj
+                lo.rotation_mode = "QUATERNION"
+                lo.rotation_quaternion = lights_camera.sun_rotation(light.values[1:4])
+                if not fp.objects[plan].visible:
+                    lo.hide_viewport = lo.hide_render = True
+                _tag(lo, light, str(fp.path), f"l {light.name or ''}".strip())
+
+    def _camera(self, fp: FilePlan, root: bpy.types.Object, link) -> bpy.types.Object:
+        opts = self.options
+        state = fp.frame.camera
+        up = (0.0, 1.0, 0.0) if opts.up_axis == "Y" else (0.0, 0.0, 1.0)
+        fit = opts.axis_matrix().to_3x3().inverted() @ Vector(
+            lights_camera.FIT_DIRECTION_BLENDER)
+        name = (state.name if state is not None and state.name else fp.name + " camera")
+        data, mtx = lights_camera.new_camera(state, fp.bounds, up, fit, self.scene,
+                                             abs(opts.scale), name)
+        cam = bpy.data.objects.new(name, data)
+        link(cam)
+        cam.parent = root
+        cam.matrix_basis = mtx
+        _tag(cam, state.node if state is not None else None, str(fp.path),
+             "cam" if state is not None else "fitted camera")
+        if self.camera is None or (state is not None and not self.camera_from_file):
+            self.camera, self.camera_from_file = cam, state is not None
+        return cam
+
+    camera: bpy.types.Object | None = None
+    camera_from_file = False
+
+    def _animate(self, fp: FilePlan, objects, camera: bpy.types.Object) -> None:
+        """Motions as F-curves (:mod:`.motion_to_fcurves`); meval/mexecute geometry baked
+        when the import asks for it."""
+        opts = self.options
+        frame_map = FrameMap(opts.time_initial, opts.time_increment, opts.frame_start)
+        frame_range = (opts.frame_start, opts.frame_start + max(fp.frame_count, 1) - 1)
+        motion_to_fcurves.animate(fp.anim, fp.root, objects, frame_map, frame_range=frame_range)
+        if fp.anim.camera_uses:
+            up = (0.0, 1.0, 0.0) if opts.up_axis == "Y" else (0.0, 0.0, 1.0)
+            motion_to_fcurves.animate_camera(fp.anim, camera, frame_map, frame_range, up)
+        if opts.bake_geometry and fp.text:
+            mexecute.bake(objects[fp.root], *frame_range, anim=fp.anim)
+
+    def world(self, plans: Sequence[FilePlan]) -> None:
+        total = None
+        for fp in plans:
+            rgb = lights_camera.ambient_rgb(fp.frame.lights)
+            if rgb is not None:
+                total = rgb if total is None else tuple(a + b for a, b in zip(total, rgb,
+                                                                              strict=True))
+        if total is None:
+            return
+        tx, scene = self.tx, self.scene
+        world = scene.world
+        if world is None or world.library is not None:
+            world = bpy.data.worlds.new("UG world")
+            tx.set(scene, "world", world)
+        tx.set(world, "color", total)
+        if world.node_tree is None:
+            tx.set(world, "use_nodes", True)
+        bg = next((n for n in world.node_tree.nodes if n.type == "BACKGROUND"), None)
+        if bg is not None:
+            tx.set(bg.inputs["Color"], "default_value", (*total, 1.0))
+            tx.set(bg.inputs["Strength"], "default_value", 1.0)
+
+    def timing(self, plans: Sequence[FilePlan]) -> None:
+        opts, tx, scene = self.options, self.tx, self.scene
+        count = max((fp.frame_count for fp in plans), default=0)
+        if count <= 0:
+            return
+        tx.set(scene, "frame_start", opts.frame_start)
+        tx.set(scene, "frame_end", opts.frame_start + count - 1)
+        tx.set(scene, "frame_current", opts.frame_start)
+        fps = max(1, round(opts.fps))
+        tx.set(scene.render, "fps", fps)
+        tx.set(scene.render, "fps_base", fps / opts.fps)
+
+
+def import_files(
+    context: bpy.types.Context,
+    filepaths: Iterable[str | os.PathLike],
+    options: ImportOptions | Mapping[str, Any] | None = None,
+) -> list[bpy.types.Object]:
+    """Import every file (atomically: all or nothing); returns the root object of each.
+
+    Raises :class:`~.core.errors.UfoError` for errors in a file, ``ValueError`` for bad
+    options; bpy.data and the scene are then exactly as before.
+    """
+    opts = ImportOptions.from_any(options)
+    opts.check()
+    plans = [prepare(p, opts) for p in filepaths]  # pure: errors leave bpy untouched
+    tx = _Transaction()
+    total = sum(len(fp.objects) for fp in plans)
+    progress = _Progress(context, total)
+    try:
+        builder = _Builder(context, opts, tx)
+        roots = [builder.build_file(fp, progress) for fp in plans]
+        builder.world(plans)
+        if builder.camera is not None:
+            tx.set(builder.scene, "camera", builder.camera)
+        builder.timing(plans)
+    except BaseException:
+        tx.rollback()
+        raise
+    finally:
+        progress.end()
+    _select(context, roots)
+    return roots
+
+
+def _select(context: bpy.types.Context, roots: Sequence[bpy.types.Object]) -> None:
+    view_layer = getattr(context, "view_layer", None)
+    if view_layer is None or not roots:
+        return
+    try:
+        for obj in context.selected_objects:
+            obj.select_set(False)
+        for obj in roots:
+            obj.select_set(True)
+        view_layer.objects.active = roots[0]
+    except (RuntimeError, AttributeError):  # not in this view layer: selection is cosmetic
+        pass
+
+
+def import_ug(filepath: str | os.PathLike, **options: Any) -> bpy.types.Object:
+    """Import one file into the current scene (for scripts); returns its root object."""
+    return import_files(bpy.context, [filepath], options)[0]
