@@ -9,13 +9,15 @@ package is ``bl_ext.<repo>.bump_blender``: only relative imports are used.
 
 def register() -> None:
     """Called by Blender when the extension is enabled."""
-    from . import operators
+    from . import mexecute, operators
 
     operators.register()
+    mexecute.register_handlers()
 
 
 def unregister() -> None:
     """Called by Blender when the extension is disabled."""
-    from . import operators
+    from . import mexecute, operators
 
+    mexecute.unregister_handlers()
     operators.unregister()

@@ -1,0 +1,206 @@
+"""meval and mexecute in Blender (issue 5): live geometry per frame, bakes that need no
+extension, and the safety of mexecute. Every check compares with the core engine through the
+same contract as the motion tests.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+bpy = pytest.importorskip("bpy")
+
+from contract import blender_faces, compare, core_faces, scene_size  # noqa: E402
+
+QUAD = """def quadrilateral;
+  (meval
+    v A $1-T$ 1 0;
+    v B 1 -1 0;
+    v C -1 -1 0;
+    v D $T-1$ 1 0;
+    f (A B C D);
+  )
+end;
+i quad (quadrilateral -tx 3);
+"""
+
+SQUID = """c ink 0.6 270 0.5;
+def body; v a -1 0 -1; v b 1 0 -1; v c 1 0 1; v d -1 0 1; f (a b c d); end;
+def tentacle; v p 0 0 0; v q 2 0 0.2; v r 2 0 -0.2; f (p q r); end;
+def squid;
+  i (body);
+  (meval
+    i (tentacle -rx $360*T + 120$);
+    i (tentacle -ry $360*T + 240$);
+    i (tentacle -rz $360*T + 360$);
+  )
+end;
+i s (squid ink);
+(move s 0 1 (linear -ty (0 0) (1 2)))
+"""
+
+# a generator whose topology changes with T: a polygon of 3 + floor(4T) sides
+GENERATOR = """import math, sys
+n = 3 + int(4 * float(sys.argv[1]))
+print(" ".join(f"v p{k} {math.cos(2*math.pi*k/n):.6f} {math.sin(2*math.pi*k/n):.6f} 0;"
+               for k in range(n)))
+print("f (" + " ".join(f"p{k}" for k in range(n)) + ");")
+"""
+
+
+def _mexecute_scene(tmp_path: Path) -> Path:
+    gen = tmp_path / "polygen.py"
+    gen.write_text(GENERATOR)
+    scene = tmp_path / "gen.ufo"
+    scene.write_text(f"""def shape;
+  (mexecute {sys.executable} polygen.py $T$)
+end;
+i (shape);
+""")
+    return scene
+
+
+def _check_frames(bpy, anim, root, t0: float, dt: float, frames, subframes=(0.0,)):
+    scene = bpy.context.scene
+    samples = [(f, s) for f in frames for s in subframes]
+    cores = {fs: anim.frame(t0 + (fs[0] + fs[1] - 1) * dt) for fs in samples}
+    size = scene_size(cores.values())
+    worst = 0.0
+    for f, s in samples:
+        scene.frame_set(f, subframe=s)
+        dev = compare(core_faces(cores[(f, s)]), blender_faces(bpy, root))
+        assert dev <= 1e-5 * size, f"frame {f}+{s}: deviation {dev}"
+        worst = max(worst, dev)
+    return worst
+
+
+def _import(extension, path: Path, **opts):
+    opts = {"time_initial": 0.0, "time_increment": 0.1, "frame_count": 11, "frame_start": 1,
+            **opts}
+    root = extension.module("importer").import_ug(path, **opts)
+    parser, animation = extension.module("core.parser"), extension.module("core.animation")
+    anim = animation.Animation(parser.parse_file(path), allow_exec=opts.get("allow_exec", False))
+    return root, anim
+
+
+@pytest.mark.parametrize("name", ["quad", "squid"])
+def test_live_meval_follows_the_timeline(name, extension, tmp_path):
+    path = tmp_path / f"{name}.ufo"
+    path.write_text(QUAD if name == "quad" else SQUID)
+    root, anim = _import(extension, path)
+    _check_frames(bpy, anim, root, 0.0, 0.1, range(1, 12), (0.0, 0.25, 0.5))
+
+
+def test_live_mexecute_with_changing_topology(extension, tmp_path):
+    path = _mexecute_scene(tmp_path)
+    root, anim = _import(extension, path, allow_exec=True)
+    _check_frames(bpy, anim, root, 0.0, 0.1, range(1, 12))
+    # the polygon really changes: 3 sides at T=0, 7 at T=1
+    counts = []
+    for f in (1, 11):
+        bpy.context.scene.frame_set(f)
+        counts.append(sorted(len(p) for p in blender_faces(bpy, root)))
+    assert counts == [[3], [7]]
+
+
+def test_mexecute_is_skipped_and_reported_without_allow_exec(extension, tmp_path):
+    path = _mexecute_scene(tmp_path)
+    (tmp_path / "gen.ufo").write_text(path.read_text() + TRI_TAIL)
+    root = extension.module("importer").import_ug(path, time_initial=0.0, time_increment=0.1,
+                                                  frame_count=3)
+    skipped = root.get("bump_skipped_exec", "")
+    assert f"{path}:2" in skipped  # the statement's file and line
+    bpy.context.scene.frame_set(2)
+    faces = blender_faces(bpy, root)
+    assert [len(f) for f in faces] == [3]  # the rest of the file was imported: the triangle
+
+
+TRI_TAIL = "def tri; v a 0 0 0; v b 1 0 0; v c 0 1 0; f (a b c); end;\ni (tri -tx 5);\n"
+
+
+def test_save_and_reopen_keeps_it_live(extension, tmp_path):
+    path = tmp_path / "quad.ufo"
+    path.write_text(QUAD)
+    root, anim = _import(extension, path)
+    blend = tmp_path / "quad.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend))
+    bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
+    path.unlink()  # the .blend carries the scene's text: the file is not needed any more
+    bpy.ops.wm.open_mainfile(filepath=str(blend))
+    root = next(o for o in bpy.data.objects if o.get("bump_scene_text"))
+    _check_frames(bpy, anim, root, 0.0, 0.1, range(1, 12))
+
+
+def _disable_extension(extension) -> None:
+    mod = extension.module_name
+    bpy.ops.preferences.addon_disable(module=mod)
+    assert not any(getattr(h, "__module__", "").startswith(mod)
+                   for h in bpy.app.handlers.frame_change_pre)
+
+
+def _enable_extension(extension) -> None:
+    bpy.ops.preferences.addon_enable(module=extension.module_name)
+
+
+@pytest.mark.parametrize("scene", ["quad", "mexecute"])
+def test_bake_plays_without_the_extension(scene, extension, tmp_path):
+    path = tmp_path / "quad.ufo"
+    if scene == "quad":
+        path.write_text(QUAD)
+        root, anim = _import(extension, path)
+    else:
+        path = _mexecute_scene(tmp_path)
+        root, anim = _import(extension, path, allow_exec=True)
+    baked = extension.module("mexecute").bake(root, 1, 11)
+    assert baked and all(("shape keys" in v) == (scene == "quad") for v in baked.values())
+    _check_frames(bpy, anim, root, 0.0, 0.1, range(1, 12))  # baked, extension on
+    blend = tmp_path / "baked.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend))
+    _disable_extension(extension)
+    try:
+        bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
+        bpy.ops.wm.open_mainfile(filepath=str(blend))
+        root = next(o for o in bpy.data.objects if o.get("bump_scene_text"))
+        _check_frames(bpy, anim, root, 0.0, 0.1, range(1, 12))  # stock Blender
+    finally:
+        _enable_extension(extension)
+
+
+def test_headless_animation_render_shows_the_changing_shape(extension, tmp_path):
+    path = tmp_path / "quad.ufo"
+    path.write_text(QUAD.replace("-tx 3", "") + "cam -ep 0 0 6 -vc 0 0 0 -ud 0 1 0 -va 50;\n")
+    _import(extension, path, frame_count=3, time_increment=0.5)
+    scene = bpy.context.scene
+    scene.render.engine = "BLENDER_WORKBENCH"
+    scene.render.resolution_x, scene.render.resolution_y = 64, 48
+    scene.render.image_settings.file_format = "PNG"
+    scene.render.filepath = str(tmp_path / "f_")
+    scene.frame_start, scene.frame_end = 1, 3
+    bpy.ops.render.render(animation=True)
+    images = []
+    for f in (1, 2, 3):
+        img = bpy.data.images.load(str(tmp_path / f"f_{f:04d}.png"))
+        px = np.array(img.pixels[:]).reshape(img.size[1], img.size[0], 4)
+        images.append(px)
+    assert not np.allclose(images[0], images[1]) and not np.allclose(images[1], images[2])
+    # the top edge shrinks from 2 wide to a point: fewer covered pixels in the top rows
+    bg = images[0][0, 0]
+    covered = [int((np.abs(im - bg).sum(axis=2) > 0.05).sum()) for im in images]
+    assert covered[0] > covered[1] > covered[2]
+
+
+def test_handler_time_is_small_per_frame(extension, tmp_path):
+    """Not a benchmark (see bench/), only a guard that the live path does not re-parse."""
+    path = tmp_path / "quad.ufo"
+    path.write_text(QUAD)
+    root, _ = _import(extension, path)
+    mod = extension.module("mexecute")
+    mod.update_scene(bpy.context.scene)
+    anim_before = mod.animation_for(root)[0]
+    bpy.context.scene.frame_set(5)
+    assert mod.animation_for(root)[0] is anim_before  # compiled once, reused
+    assert os.environ.get("BLENDER_USER_RESOURCES")
