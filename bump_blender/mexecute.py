@@ -41,6 +41,7 @@ OPTIONS_PROP = "bump_options"  # on the root: JSON of the import options
 DEF_PROP = "bump_def"  # on a dynamic object: the def's path, outer/inner
 INHERIT_PROP = "bump_inherited"  # its inherited colour's material name ('' for none)
 FLIP_PROP = "bump_flip"  # whether its faces must be reversed (UG mirror parity vs Blender)
+ERROR_PROP = "bump_error"  # on a dynamic object: why its last update failed
 FILE_DEF = "*"  # bump_def of a root whose file itself is meval/mexecute (free-standing)
 
 _cache: dict[str, Animation] = {}
@@ -227,8 +228,10 @@ def update_root(root: bpy.types.Object, frame: float) -> int:
             if _errors.get(obj.name) != msg:
                 _errors[obj.name] = msg
                 print(f"bump: {obj.name}: {msg}")
+            obj[ERROR_PROP] = msg  # shown in the object's custom properties
             continue
-        _errors.pop(obj.name, None)
+        if _errors.pop(obj.name, None) is not None and ERROR_PROP in obj:
+            del obj[ERROR_PROP]
         write_mesh(obj.data, arrays, _materials(slots, obj.get(INHERIT_PROP, "")))
         n += 1
     return n

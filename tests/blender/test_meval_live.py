@@ -193,8 +193,8 @@ def test_headless_animation_render_shows_the_changing_shape(extension, tmp_path)
     assert covered[0] > covered[1] > covered[2]
 
 
-def test_handler_time_is_small_per_frame(extension, tmp_path):
-    """Not a benchmark (see bench/), only a guard that the live path does not re-parse."""
+def test_live_path_compiles_the_scene_once(extension, tmp_path):
+    """The handler reuses the compiled scene (bench/bench_meval.py measures its time)."""
     path = tmp_path / "quad.ufo"
     path.write_text(QUAD)
     root, _ = _import(extension, path)
@@ -204,3 +204,69 @@ def test_handler_time_is_small_per_frame(extension, tmp_path):
     bpy.context.scene.frame_set(5)
     assert mod.animation_for(root)[0] is anim_before  # compiled once, reused
     assert os.environ.get("BLENDER_USER_RESOURCES")
+
+
+FAILING_GENERATOR = """import sys
+t = float(sys.argv[1])
+if t > 0.45:
+    print("generator broke at", t, file=sys.stderr)
+    sys.exit(3)
+print("v a 0 0 0; v b 1 0 0; v c 0 %f 0; f (a b c);" % (1 + t))
+"""
+
+
+def test_failing_mexecute_reports_and_keeps_the_previous_mesh(extension, tmp_path):
+    (tmp_path / "gen.py").write_text(FAILING_GENERATOR)
+    path = tmp_path / "fail.ufo"
+    path.write_text(f"def shape;\n  (mexecute {sys.executable} gen.py $T$)\nend;\ni (shape);\n")
+    root, anim = _import(extension, path, allow_exec=True)
+    scene = bpy.context.scene
+    _check_frames(bpy, anim, root, 0.0, 0.1, range(1, 6))  # T = 0 .. 0.4 work
+    before = blender_faces(bpy, root)
+    scene.frame_set(8)  # T = 0.7: the command fails
+    obj = next(o for o in root.children_recursive if o.get("bump_def"))
+    err = obj.get("bump_error", "")
+    assert "generator broke at 0.7" in err and f"{path}:2" in err
+    assert compare(before, blender_faces(bpy, root)) == 0.0  # the previous mesh stays
+    scene.frame_set(3)  # works again: the message goes
+    assert "bump_error" not in obj
+    _check_frames(bpy, anim, root, 0.0, 0.1, [3])
+
+
+def test_bake_geometry_import_option(extension, tmp_path):
+    path = tmp_path / "quad.ufo"
+    path.write_text(QUAD)
+    root, anim = _import(extension, path, bake_geometry=True)
+    dynamic = [o for o in (root, *root.children_recursive) if o.get("bump_def")]
+    assert not dynamic  # nothing is left for the handler
+    baked = [o for o in root.children_recursive if o.get("bump_baked")]
+    assert len(baked) == 1 and "11 shape keys" in baked[0]["bump_baked"]
+    _check_frames(bpy, anim, root, 0.0, 0.1, range(1, 12))
+
+
+def test_bake_operator_on_the_active_object(extension, tmp_path):
+    path = tmp_path / "quad.ufo"
+    path.write_text(QUAD)
+    root, anim = _import(extension, path)
+    child = next(o for o in root.children_recursive if o.get("bump_def"))
+    with bpy.context.temp_override(active_object=child, object=child):
+        assert bpy.ops.object.bump_bake_geometry() == {"FINISHED"}
+    assert child.get("bump_baked") and not child.get("bump_def")
+    _check_frames(bpy, anim, root, 0.0, 0.1, range(1, 12))
+
+
+FREE_STANDING = """(meval
+  v A $1-T$ 1 0;
+  v B 1 -1 0;
+  v C -1 -1 0;
+  f (A B C);
+)
+"""
+
+
+def test_free_standing_meval_at_the_top_of_the_file(extension, tmp_path):
+    path = tmp_path / "top.ufo"
+    path.write_text(FREE_STANDING)
+    root, anim = _import(extension, path)
+    assert root.get("bump_def") == "*"
+    _check_frames(bpy, anim, root, 0.0, 0.1, range(1, 12), (0.0, 0.5))
