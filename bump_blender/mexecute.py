@@ -205,6 +205,18 @@ def write_mesh(me: bpy.types.Mesh, arrays: meshes.MeshArrays,
     return True
 
 
+def _live_objects(anim: Animation, root: bpy.types.Object):
+    """(object, def) for the root and every object below it that shows a live def (the def is
+    None for a root whose whole file is meval/mexecute)."""
+    for obj in (root, *root.children_recursive):
+        path = obj.get(DEF_PROP)
+        if not path or obj.type != "MESH":
+            continue
+        d = _find_def(anim, path)
+        if d is not False:
+            yield obj, d
+
+
 def update_root(root: bpy.types.Object, frame: float) -> int:
     """Rebuild every live meval/mexecute object below ``root`` for a (fractional) frame;
     returns how many were updated."""
@@ -214,13 +226,7 @@ def update_root(root: bpy.types.Object, frame: float) -> int:
     anim, options = found
     T = frame_map(options).time(frame)
     n = 0
-    for obj in (root, *root.children_recursive):
-        path = obj.get(DEF_PROP)
-        if not path or obj.type != "MESH":
-            continue
-        d = _find_def(anim, path)
-        if d is False:
-            continue
+    for obj, d in _live_objects(anim, root):
         try:
             arrays, slots = contents_at(anim, d, T, bool(obj.get(FLIP_PROP, False)))
         except UfoError as e:  # keep the previous mesh, say why once per message
@@ -303,13 +309,7 @@ def bake(root: bpy.types.Object, frame_start: int, frame_end: int,
         anim, options = found
     fmap = frame_map(options)
     done: dict[str, str] = {}
-    for obj in [root, *root.children_recursive]:
-        path = obj.get(DEF_PROP)
-        if not path or obj.type != "MESH":
-            continue
-        d = _find_def(anim, path)
-        if d is False:
-            continue
+    for obj, d in list(_live_objects(anim, root)):
         flip = bool(obj.get(FLIP_PROP, False))
         inherited = obj.get(INHERIT_PROP, "")
         frames = list(range(frame_start, frame_end + 1))

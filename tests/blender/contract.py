@@ -92,3 +92,20 @@ def scene_size(frames) -> float:
         return 1.0
     pts = np.array(pts)
     return float(max(np.ptp(pts, axis=0).max(), 1e-9))
+
+
+def check_frames(bpy, anim, root, t0: float, dt: float, frames, subframes=(0.0,),
+                 label: str = "") -> float:
+    """Blender's scene at every (frame, subframe) against the engine at T = t0 + (f+s-1)·dt
+    (frame 1 is t0); asserts a deviation within 1e-5 of the scene's size, returns the worst."""
+    scene = bpy.context.scene
+    samples = [(f, s) for f in frames for s in subframes]
+    cores = {fs: anim.frame(t0 + (fs[0] + fs[1] - 1) * dt) for fs in samples}
+    size = scene_size(cores.values())
+    worst = 0.0
+    for f, s in samples:
+        scene.frame_set(f, subframe=s)
+        dev = compare(core_faces(cores[(f, s)]), blender_faces(bpy, root))
+        assert dev <= 1e-5 * size, f"{label}: frame {f}+{s}: deviation {dev} (size {size})"
+        worst = max(worst, dev)
+    return worst

@@ -14,7 +14,7 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from contract import blender_faces, compare, core_faces, scene_size  # noqa: E402
+from contract import blender_faces, check_frames, compare  # noqa: E402
 
 QUAD = """def quadrilateral;
   (meval
@@ -65,17 +65,7 @@ i (shape);
 
 
 def _check_frames(bpy, anim, root, t0: float, dt: float, frames, subframes=(0.0,)):
-    scene = bpy.context.scene
-    samples = [(f, s) for f in frames for s in subframes]
-    cores = {fs: anim.frame(t0 + (fs[0] + fs[1] - 1) * dt) for fs in samples}
-    size = scene_size(cores.values())
-    worst = 0.0
-    for f, s in samples:
-        scene.frame_set(f, subframe=s)
-        dev = compare(core_faces(cores[(f, s)]), blender_faces(bpy, root))
-        assert dev <= 1e-5 * size, f"frame {f}+{s}: deviation {dev}"
-        worst = max(worst, dev)
-    return worst
+    return check_frames(bpy, anim, root, t0, dt, frames, subframes)
 
 
 def _import(extension, path: Path, **opts):

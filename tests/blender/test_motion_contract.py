@@ -14,7 +14,7 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from contract import blender_faces, compare, core_faces, scene_size  # noqa: E402
+from contract import check_frames  # noqa: E402
 
 TRI = "def tri; v a 0 0 0; v b 1 0 0; v c 0 1 0; v d 0 0 1; f (a b c); f (a c d); end;\n"
 CUBE = "def cubedef; include cube; end;\n"
@@ -114,17 +114,8 @@ def test_blender_matches_the_engine_at_every_frame_and_subframe(name, extension,
                               frame_start=1)
     parser, animation = core
     anim = animation.Animation(parser.parse_file(path))
-    scene = bpy.context.scene
-    samples = [(f, s) for f in range(1, frames + 1) for s in (0.0, 0.25, 0.5)]
-    core_frames = {fs: anim.frame(t0 + (fs[0] + fs[1] - 1) * dt) for fs in samples}
-    size = scene_size(core_frames.values())
-    worst = 0.0
-    for f, s in samples:
-        scene.frame_set(f, subframe=s)
-        dev = compare(core_faces(core_frames[(f, s)]), blender_faces(bpy, root))
-        assert dev <= 1e-5 * size, f"{name}: frame {f}+{s}: deviation {dev} (size {size})"
-        worst = max(worst, dev)
-    print(f"{name}: worst deviation {worst:.2e} over {len(samples)} samples (size {size:g})")
+    worst = check_frames(bpy, anim, root, t0, dt, range(1, frames + 1), (0.0, 0.25, 0.5), name)
+    print(f"{name}: worst deviation {worst:.2e} over {3 * frames} samples")
 
 
 def _fcurves(obj):
