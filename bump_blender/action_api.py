@@ -164,12 +164,19 @@ def fcurves_of(id_data: bpy.types.ID) -> list[bpy.types.FCurve]:
     return []
 
 
+_ENUMS: dict[str, dict[str, int]] = {}
+
+
 def _enum_values(attr: str, values: EnumValues, n: int) -> list[int]:
     """Keyframe enum ``attr`` as n integers; ``values`` is one name/int or n of them."""
-    items = bpy.types.Keyframe.bl_rna.properties[attr].enum_items
+    items = _ENUMS.get(attr)
+    if items is None:  # RNA lookups are slow: read each enum once
+        rna = bpy.types.Keyframe.bl_rna.properties[attr].enum_items
+        items = _ENUMS[attr] = {item.identifier: item.value for item in rna}
     if isinstance(values, str | int | np.integer):
-        values = [values] * n
-    out = [v if isinstance(v, int | np.integer) else items[v].value for v in values]
+        one = values if isinstance(values, int | np.integer) else items[values]
+        return [int(one)] * n
+    out = [int(v) if isinstance(v, int | np.integer) else items[v] for v in values]
     if len(out) != n:
         raise ValueError(f"{attr}: {len(out)} values for {n} keys")
-    return [int(v) for v in out]
+    return out

@@ -95,20 +95,21 @@ def slot_keys(slot: Slot, fmap: FrameMap) -> list[ChannelKeys]:
             co.append((f_on - 1.0, identity))
             interp.append("CONSTANT")
         starts = len(co)
-        for k, (x, f) in enumerate(zip(xs, frames, strict=True)):
-            v = styles.evaluate(style, ts, vals[:, None], x)[0] * factor
-            co.append((f, v))
-            interp.append(_INTERP[style] if k < len(xs) - 1 else "CONSTANT")
+        x_a = np.asarray(xs, dtype=float)
+        values = styles.evaluate_many(style, ts, vals[:, None], x_a)[1][:, 0] * factor
+        co.extend(zip(frames, values.tolist(), strict=True))
+        interp.extend([_INTERP[style]] * (len(xs) - 1) + ["CONSTANT"])
         co_a = np.array(co, dtype=float)
         left = co_a.copy()
         right = co_a.copy()
-        for k in range(starts, len(co) - 1):  # each segment between two real keys
-            x0, x1 = xs[k - starts], xs[k - starts + 1]
-            f0, f1 = co_a[k, 0], co_a[k + 1, 0]
-            _, p1, p2, _ = styles.segment_bezier(style, ts, vals, x0, x1)
-            third = (f1 - f0) / 3.0
-            right[k] = (f0 + third, p1 * factor)
-            left[k + 1] = (f1 - third, p2 * factor)
+        if len(xs) > 1:  # each segment between two real keys, as an exact cubic Bézier
+            p1, p2 = styles.segment_bezier_many(style, ts, vals, x_a[:-1], x_a[1:])
+            f = co_a[starts:, 0]
+            third = (f[1:] - f[:-1]) / 3.0
+            right[starts:-1, 0] = f[:-1] + third
+            right[starts:-1, 1] = p1 * factor
+            left[starts + 1:, 0] = f[1:] - third
+            left[starts + 1:, 1] = p2 * factor
         # flat outer handles a third of a frame out: constant extrapolation holds the ends
         left[0, 0] -= 1.0 / 3.0
         right[-1, 0] += 1.0 / 3.0

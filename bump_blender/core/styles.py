@@ -375,3 +375,41 @@ def segment_bezier(
 
     du = u1 - u0
     return p(u0), p(u0) + dp(u0) * du / 3.0, p(u1) - dp(u1) * du / 3.0, p(u1)
+
+
+def segment_bezier_many(
+    style: str, times: np.ndarray, values_1d: np.ndarray, x0: np.ndarray, x1: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The inner control values (P1, P2) of :func:`segment_bezier` for many segments at once
+    (arrays of x0 and x1, each segment inside one key interval or the hold); equal to it."""
+    ts = np.asarray(times, dtype=float)
+    vp = _padded(np.asarray(values_1d, dtype=float)[:, None])[:, 0]
+    x0 = np.asarray(x0, dtype=float)
+    x1 = np.asarray(x1, dtype=float)
+    n = ts.size
+    i = np.searchsorted(ts, x0, side="right")
+    if np.any(i == 0):
+        raise ValueError("segment_bezier: x0 is before the first key")
+    hold = i >= n
+    ic = np.minimum(i, n - 1)
+    h = ts[ic] - ts[ic - 1]
+    h = np.where(hold | (h <= 0.0), 1.0, h)
+    u0 = (x0 - ts[ic - 1]) / h
+    u1 = (x1 - ts[ic - 1]) / h
+    rows = vp[ic[:, None] + np.arange(4)]  # (m, 4): v[i-1] .. v[i+2]
+    coef = rows @ _MATRICES[_check_style(style)].T  # (m, 4): c0 .. c3 of p(u)
+
+    def p(u):
+        return ((coef[:, 3] * u + coef[:, 2]) * u + coef[:, 1]) * u + coef[:, 0]
+
+    def dp(u):
+        return (3.0 * coef[:, 3] * u + 2.0 * coef[:, 2]) * u + coef[:, 1]
+
+    du = u1 - u0
+    p1 = p(u0) + dp(u0) * du / 3.0
+    p2 = p(u1) - dp(u1) * du / 3.0
+    if hold.any():  # after the last key the curve holds the last value
+        last = evaluate_many(style, ts, vp[2:-2, None], ts[-1:])[1][0, 0]
+        p1 = np.where(hold, last, p1)
+        p2 = np.where(hold, last, p2)
+    return p1, p2
