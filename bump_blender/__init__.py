@@ -9,15 +9,17 @@ package is ``bl_ext.<repo>.bump_blender``: only relative imports are used.
 
 def register() -> None:
     """Called by Blender when the extension is enabled."""
-    from . import mexecute, operators
+    from . import mexecute, operators, record_panel
 
     operators.register()
     mexecute.register_handlers()
+    record_panel.register()
 
 
 def unregister() -> None:
     """Called by Blender when the extension is disabled."""
-    from . import mexecute, operators
+    from . import mexecute, operators, record_panel
 
+    record_panel.unregister()
     mexecute.unregister_handlers()
     operators.unregister()

@@ -45,8 +45,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--samples", type=int, default=None)
     p.add_argument("--format", choices=("png", "exr"), default=None)
     p.add_argument("--video", default=None, help="also encode the frames as this MP4 file")
-    p.add_argument("--overwrite", action="store_true", help="render frames that exist again")
-    p.add_argument("--allow-exec", action="store_true", help="let mexecute run shell commands")
+    # default None, not False: bumprc.toml's [render] overwrite / allow_exec fill them in
+    p.add_argument("--overwrite", action="store_true", default=None,
+                   help="render frames that exist again")
+    p.add_argument("--allow-exec", action="store_true", default=None,
+                   help="let mexecute run shell commands")
     p.add_argument("--frame-start", type=int, default=1)
     p.add_argument("--fps", type=float, default=None)
     p.add_argument("--quiet", action="store_true")
@@ -73,7 +76,7 @@ def _defaults(args: argparse.Namespace) -> argparse.Namespace:
     render = cfg.get("render", {}) if isinstance(cfg, dict) else {}
     record = cfg.get("record", {}) if isinstance(cfg, dict) else {}
     builtin = {"engine": "workbench", "resolution": "640x480", "samples": 16, "format": "png",
-               "fps": 30.0}
+               "fps": 30.0, "overwrite": False, "allow_exec": False}
     for key, value in builtin.items():
         if getattr(args, key) is None:
             setattr(args, key, render.get(key, value))
@@ -124,19 +127,26 @@ def main(argv: list[str] | None = None) -> int:
     _setup(scene, bpy, args, width, height)
     recorder = None
     if args.record:
-        from bump_blender.record import Recorder, RecordError, parse_bytes
+        from bump_blender import record as rec
+
+        def given(value, default):
+            return default if value is None else value
+
         try:
-            recorder = Recorder(
-                args.record, baud=args.record_baud or 9600,
-                send=parse_bytes(args.record_send) if args.record_send else b"'\n",
-                ack=parse_bytes(args.record_ack) if args.record_ack else None,
-                wait=6.0 if args.record_wait is None else args.record_wait,
-                timeout=args.record_timeout or 10.0, retries=args.record_retries or 0,
-                journal=output / "bump-record.journal")
-        except RecordError as e:
+            recorder = rec.Recorder(
+                args.record, baud=given(args.record_baud, rec.DEFAULT_BAUD),
+                send=rec.parse_bytes(args.record_send) if args.record_send else rec.DEFAULT_SEND,
+                ack=rec.parse_bytes(args.record_ack) if args.record_ack else None,
+                wait=given(args.record_wait, rec.DEFAULT_WAIT),
+                timeout=given(args.record_timeout, rec.DEFAULT_TIMEOUT),
+                retries=given(args.record_retries, rec.DEFAULT_RETRIES),
+                journal=output / rec.JOURNAL_NAME)
+        except (rec.RecordError, ValueError) as e:
             print(f"bump-render: {e}", file=sys.stderr)
             return 1
     frames = [args.frame_start + k for k in range(args.number)]
+    for frame in frames:  # a run killed while saving leaves its frame in flight half-written
+        _part_path(frame_path(output, frame, args.format)).unlink(missing_ok=True)
     done_before = recorder.confirmed() if recorder else set()
     start = time.monotonic()
     rendered = 0
@@ -194,10 +204,15 @@ def _setup(scene, bpy, args, width: int, height: int) -> None:
         scene.eevee.taa_render_samples = args.samples
 
 
+def _part_path(path: Path) -> Path:
+    """Where a frame is written before it is renamed to ``path``."""
+    return path.with_name(f".{path.stem}.part{path.suffix}")
+
+
 def _render_frame(bpy, scene, frame: int, path: Path) -> None:
     """Render one frame to ``path`` through a temporary name, so no half-written file is left."""
     scene.frame_set(frame)
-    tmp = path.with_name(f".{path.stem}.part{path.suffix}")
+    tmp = _part_path(path)
     scene.render.filepath = str(tmp)
     bpy.ops.render.render(write_still=True)
     os.replace(tmp, path)
@@ -212,12 +227,15 @@ def encode_video(bpy, paths: list[Path], video: Path, fps: float, width: int,
     seq.render.resolution_percentage = 100
     seq.render.fps = max(1, round(fps))
     ed = seq.sequence_editor_create()
-    strips = getattr(ed, "strips", None) or ed.sequences
+    # an empty collection is falsy, so no `getattr(...) or ...` here (5.x has no .sequences)
+    strips = ed.strips if hasattr(ed, "strips") else ed.sequences
     first = strips.new_image("frames", str(paths[0]), 1, 1)
     for p in paths[1:]:
         first.elements.append(p.name)
     seq.frame_start, seq.frame_end = 1, len(paths)
     r = seq.render
+    if hasattr(r.image_settings, "media_type"):  # Blender 5.0+: FFMPEG is a video media type
+        r.image_settings.media_type = "VIDEO"
     r.image_settings.file_format = "FFMPEG"
     r.ffmpeg.format = "MPEG4"
     r.ffmpeg.codec = "H264"
