@@ -86,6 +86,8 @@ class ImportOptions:
             raise ValueError("time_increment must be a positive number")
         if self.fps <= 0:
             raise ValueError("fps must be positive")
+        if self.frame_start < 0:
+            raise ValueError("frame_start must be 0 or more (Blender's frame range starts at 0)")
         if self.frame_count < 0:
             raise ValueError("frame_count must be 0 (from the motions) or positive")
         if not self.scale or not math.isfinite(self.scale):
@@ -144,7 +146,19 @@ class FilePlan:
 
     @property
     def dynamic(self) -> bool:
-        return any(p.dynamic for p in self.root.walk())
+        return any(p.dynamic for p in _walk(self.root))
+
+
+def _walk(root: rig.ObjectPlan) -> list[rig.ObjectPlan]:
+    """``root`` and every plan below it, parents first (what ``ObjectPlan.walk`` yields), without
+    recursion: an array's copies hang in a chain as deep as the array is long."""
+    out: list[rig.ObjectPlan] = []
+    stack = [root]
+    while stack:
+        plan = stack.pop()
+        out.append(plan)
+        stack.extend(reversed(plan.children))
+    return out
 
 
 def _file_name(path: Path) -> str:
@@ -165,7 +179,7 @@ def prepare(path: str | os.PathLike, options: ImportOptions) -> FilePlan:
     root = rig.plan(anim, name)
     frame = anim.frame(t0)
     fp = FilePlan(path, name, anim, root, frame)
-    if any(p.dynamic for p in root.walk()):
+    if any(p.dynamic for p in _walk(root)):
         fp.text = _scene_text(scene)
     states: dict[m.Instance, Any] = {}
 
@@ -176,7 +190,7 @@ def prepare(path: str | os.PathLike, options: ImportOptions) -> FilePlan:
         return st
 
     static_meshes: dict[tuple[int, bool], MeshPlan] = {}
-    for plan in root.walk():
+    for plan in _walk(root):
         parent = fp.objects[plan.parent].world if plan.parent is not None else np.eye(4)
         world = parent @ plan.local_matrix(t0)
         info = fp.objects[plan] = ObjectInfo(world)
@@ -197,7 +211,7 @@ def prepare(path: str | os.PathLike, options: ImportOptions) -> FilePlan:
             fp.meshes.append(mp)
         info.mesh = mp
     fp.skipped_faces = sum(mp.arrays.skipped for mp in fp.meshes)
-    fp.bounds = _bounds(frame)
+    fp.bounds = _bounds(frame, {k[0]: mp.arrays.coords for k, mp in static_meshes.items()})
     fp.frame_count = _frame_count(anim, options)
     return fp
 
@@ -225,13 +239,10 @@ def _mirror_parity(plan: rig.ObjectPlan, state) -> bool:
 def _colors_of(scope: Scope, geo: Geometry, inherited: m.Color | None) -> list[m.Color | None]:
     """The resolved colour of every face of ``geo`` (the inherited one where it names none)."""
     cache: dict[str | None, m.Color | None] = {None: inherited}
-    out = []
-    for name in geo.colors:
-        c = cache.get(name, cache)
-        if c is cache:
-            c = cache[name] = scope.lookup("colors", name)
-        out.append(c)
-    return out
+    for name in dict.fromkeys(geo.colors):  # each name looked up once, no loop per face
+        if name is not None:
+            cache[name] = scope.lookup("colors", name)
+    return list(map(cache.__getitem__, geo.colors))
 
 
 def _static_mesh(plan: rig.ObjectPlan, flipped: bool, file_name: str) -> MeshPlan:
@@ -244,17 +255,24 @@ def _static_mesh(plan: rig.ObjectPlan, flipped: bool, file_name: str) -> MeshPla
     inherited_slot = None
     face_slots = None
     if faces is not None:
-        own = _colors_of(sc, faces, None)
-        has_none = any(c is None for c in own)
-        for c in own:
-            if c is not None and id(c) not in index:
+        # slots in first-use order, the inherited one last; per name, not per face
+        slot_of: dict[str | None, int] = {}
+        inherit: list[str | None] = []
+        for name in dict.fromkeys(faces.colors):
+            c = sc.lookup("colors", name) if name is not None else None
+            if c is None:
+                inherit.append(name)
+                continue
+            if id(c) not in index:
                 index[id(c)] = len(slots)
                 slots.append(c)
-        if has_none:
+            slot_of[name] = index[id(c)]
+        if inherit:  # some faces name no colour
             inherited_slot = len(slots)
             slots.append(None)
-        face_slots = np.array([inherited_slot if c is None else index[id(c)] for c in own],
-                              dtype=np.int64)
+            slot_of.update(dict.fromkeys(inherit, inherited_slot))
+        face_slots = np.fromiter(map(slot_of.__getitem__, faces.colors), dtype=np.int64,
+                                 count=len(faces.colors))
     wires = sc.wires if sc.wires is not None and sc.wires.face_count else None
     arrays = meshes.mesh_arrays(sc.coords, faces, wires, face_slots, flipped)
     name = sc.name or file_name
@@ -310,18 +328,26 @@ class _Default:
 _DEFAULT: Any = _Default()
 
 
-def _bounds(frame: Frame) -> tuple[np.ndarray, np.ndarray] | None:
-    """The bounding box of the flattened frame (UG world coordinates)."""
+def _bounds(frame: Frame, known: Mapping[int, np.ndarray] | None = None,
+            ) -> tuple[np.ndarray, np.ndarray] | None:
+    """The bounding box of the flattened frame (UG world coordinates). ``known``: the used
+    vertices of a def's scope by ``id``, where a mesh plan already has them."""
     boxes: dict[int, np.ndarray] = {}
+    known = known or {}
     los, his = [], []
     for piece in frame.pieces:
         sc = piece.scope
         box = boxes.get(id(sc))
         if box is None:
-            used = [g.loops for g in (sc.faces, sc.wires) if g is not None and len(g.loops)]
-            if not used:
+            pts = known.get(id(sc))
+            if pts is None:
+                used = [g.loops for g in (sc.faces, sc.wires) if g is not None and len(g.loops)]
+                in_use = np.zeros(len(sc.coords), dtype=bool)
+                for loops in used:
+                    in_use[loops] = True
+                pts = sc.coords[in_use]
+            if not len(pts):
                 continue
-            pts = sc.coords[np.unique(np.concatenate(used))]
             lo, hi = pts.min(axis=0), pts.max(axis=0)
             box = boxes[id(sc)] = np.array([[x, y, z] for x in (lo[0], hi[0])
                                             for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
@@ -444,6 +470,19 @@ def _where(node: m.Node | None) -> tuple[str, int] | None:
     return filename, line
 
 
+def _all_colors(anim: Animation) -> list[m.Color]:
+    """Every colour statement of the file and its defs (includes spliced in), in file order."""
+    out: list[m.Color] = []
+
+    def walk(sc: Scope) -> None:
+        out.extend(sc.colors.values())
+        for d in sc.defs.values():
+            walk(anim.def_scope(d))
+
+    walk(anim.root)
+    return out
+
+
 def _tag(idb: bpy.types.ID, node: m.Node | None, fallback: str, label: str) -> None:
     where = _where(node)
     idb["ug_source"] = where[0] if where else fallback
@@ -480,11 +519,13 @@ class _Builder:
         t0 = opts.time_initial
         collection = bpy.data.collections.new(fp.name)
         self._parent_collection().children.link(collection)
+        for color in _all_colors(fp.anim):  # every UG colour is a material, used or not
+            self.materials.get(color)
         mesh_of = {id(mp): self.mesh(mp) for mp in fp.meshes}
         objects: dict[rig.ObjectPlan, bpy.types.Object] = {}
         link = collection.objects.link
         source = str(fp.path)
-        for plan in fp.root.walk():
+        for plan in _walk(fp.root):
             info = fp.objects[plan]
             data = mesh_of[id(info.mesh)] if info.mesh is not None else None
             obj = bpy.data.objects.new(plan.name, data)

@@ -5,10 +5,12 @@
   along (x, y, z) in the frame of the object it hangs on (so a light in a def moves with each
   instance), its strength is ``i`` and its colour the light's colour.
 * ``cam``: ``-ep`` eye, ``-vc`` centre looked at, ``-ud`` up, ``-va`` full view angle(s) in
-  degrees, ``-fl`` focal length (mm), ``-fs`` film size (mm), ``-cl`` near and far clip,
-  ``-og``/``-ps`` orthographic/perspective. What the file leaves out is fitted to the scene's
-  bounding box; with no ``cam`` at all, a camera looks at the whole scene from the front right,
-  above (not UG's default: UG had none we know of).
+  degrees (one: across the frame's larger side; two: x and y, the y angle kept as the film's
+  height, while the render's shape stays the scene's resolution), ``-fl`` focal length (mm),
+  ``-fs`` film size (mm), ``-cl`` near and far clip, ``-og``/``-ps`` orthographic/perspective.
+  What the file leaves out is fitted to the scene's bounding box; with no ``cam`` at all, a
+  camera looks at the whole scene from the front right, above (not UG's default: UG had none
+  we know of).
 
 Everything here works in UG coordinates: the objects hang below the file's root object.
 """
@@ -129,6 +131,7 @@ def new_camera(
     if fl:
         data.lens = float(fl[0])
     if va:
+        # one angle spans the frame's larger side; two are the x and the y angle
         data.sensor_fit = "HORIZONTAL" if len(va) > 1 else "AUTO"
         angle = math.radians(float(va[0]))
         if 0.0 < angle < math.pi:
@@ -137,6 +140,9 @@ def new_camera(
                 data.sensor_height = data.sensor_width
             else:
                 data.angle = angle
+        angle_y = math.radians(float(va[1])) if len(va) > 1 else 0.0
+        if 0.0 < angle_y < math.pi and not fs:  # the film's height gives the y angle
+            data.sensor_height = 2.0 * data.lens * math.tan(angle_y / 2.0)
         data["ug_view_angle"] = [float(v) for v in va]
     if "-og" in opts:
         data.type = "ORTHO"

@@ -28,7 +28,10 @@ _TOLERANCE = 1e-6
 def _matches(mat: bpy.types.Material, values: tuple[float, ...]) -> bool:
     if mat.library is not None or PROPERTY not in mat:
         return False
-    have = list(mat[PROPERTY])
+    try:  # someone else's property of that name may hold anything
+        have = [float(v) for v in mat[PROPERTY]]
+    except (TypeError, ValueError):
+        return False
     return len(have) == 4 and all(abs(a - b) <= _TOLERANCE for a, b in zip(have, values,
                                                                              strict=True))
 

@@ -85,12 +85,15 @@ def mesh_arrays(
         # drop consecutive repeats (cyclically) inside every contour
         keep = loops != loops[_contour_next(cs, len(loops))] if len(loops) else np.zeros(0, bool)
         kept_len = np.bincount(corner_contour[keep], minlength=ncont)
-        # contours still repeating a vertex somewhere
-        order = np.lexsort((loops[keep], corner_contour[keep]))
-        kc, kv = corner_contour[keep][order], loops[keep][order]
+        # contours still repeating a vertex somewhere: only possible with four or more corners
+        # left (with three, all differ), so triangle meshes skip the sort
         rep = np.zeros(ncont, dtype=bool)
-        same = (kc[1:] == kc[:-1]) & (kv[1:] == kv[:-1])
-        rep[kc[1:][same]] = True
+        many = keep & (kept_len >= 4)[corner_contour]
+        if many.any():
+            order = np.lexsort((loops[many], corner_contour[many]))
+            kc, kv = corner_contour[many][order], loops[many][order]
+            same = (kc[1:] == kc[:-1]) & (kv[1:] == kv[:-1])
+            rep[kc[1:][same]] = True
         single = np.diff(fs) == 1
         first = fs[:-1]  # the outline contour of each face
         simple = single & ~rep[first]
@@ -98,12 +101,15 @@ def mesh_arrays(
         too_small = kept_len[first[simple_faces]] < 3
         skipped += int(too_small.sum())
         simple_faces = simple_faces[~too_small]
-        if len(simple_faces):
+        if len(simple_faces) == nf and ncont == nf and keep.all():
+            corners, lengths = loops, clen  # the usual case: nothing to drop
+        elif len(simple_faces):
             take = np.zeros(ncont, dtype=bool)
             take[first[simple_faces]] = True
             mask = keep & take[corner_contour]
             corners = loops[mask]  # faces in order, since contours are in face order
             lengths = kept_len[first[simple_faces]]
+        if len(simple_faces):
             if flip:
                 starts = np.concatenate(([0], np.cumsum(lengths)[:-1]))
                 owner = np.repeat(np.arange(len(lengths)), lengths)
@@ -125,8 +131,11 @@ def mesh_arrays(
     edges = _wire_edges(wires)
     corners = np.concatenate(corner_parts) if corner_parts else _empty_i()
     lengths = np.concatenate(length_parts) if length_parts else _empty_i()
-    # keep only the vertices faces and wires use
-    used = np.unique(np.concatenate((corners, edges.ravel())))
+    # keep only the vertices faces and wires use (in their order in the def)
+    in_use = np.zeros(len(coords), dtype=bool)
+    in_use[corners] = True
+    in_use[edges.ravel()] = True
+    used = np.flatnonzero(in_use)
     remap = np.full(len(coords), -1, dtype=np.int64)
     remap[used] = np.arange(len(used))
     return MeshArrays(
@@ -215,26 +224,45 @@ def concat(parts: list[MeshArrays]) -> MeshArrays:
 
 def new_mesh(name: str, arrays: MeshArrays, materials: list[bpy.types.Material | None]) -> (
         bpy.types.Mesh):
-    """A new mesh datablock holding ``arrays``, flat-shaded, with ``materials`` as its slots."""
+    """A new mesh datablock holding ``arrays``, flat-shaded, with ``materials`` as its slots.
+
+    Written through the generic attributes (``position``, ``.corner_vert``, ``sharp_face``,
+    ``material_index``): their ``foreach_set`` copies a buffer, where the legacy
+    ``vertices``/``loops``/``polygons`` properties go element by element."""
     me = bpy.data.meshes.new(name)
     a = arrays
     if len(a.coords):
         me.vertices.add(len(a.coords))
-        me.vertices.foreach_set("co", np.ascontiguousarray(a.coords, dtype=np.float32).ravel())
+        _set_attribute(me, "position", "vector",
+                       np.ascontiguousarray(a.coords, dtype=np.float32).ravel())
     if len(a.edges):
         me.edges.add(len(a.edges))
         me.edges.foreach_set("vertices", np.ascontiguousarray(a.edges, dtype=np.int32).ravel())
     if a.polygon_count:
+        n = a.polygon_count
         me.loops.add(len(a.corner_verts))
-        me.loops.foreach_set("vertex_index", a.corner_verts.astype(np.int32))
-        me.polygons.add(a.polygon_count)
+        _set_attribute(me, ".corner_vert", "value", a.corner_verts.astype(np.int32))
+        me.polygons.add(n)
         me.polygons.foreach_set("loop_start", a.face_starts.astype(np.int32))
-        me.polygons.foreach_set("use_smooth", np.zeros(a.polygon_count, dtype=bool))
+        sharp = me.attributes.new("sharp_face", "BOOLEAN", "FACE")
+        sharp.data.foreach_set("value", np.ones(n, dtype=bool))
         if len(materials) > 1:
-            me.polygons.foreach_set("material_index", a.face_slots.astype(np.int32))
+            mi = me.attributes.new("material_index", "INT", "FACE")
+            mi.data.foreach_set("value", a.face_slots.astype(np.int32))
         attr = me.attributes.new("ug_face", "INT", "FACE")
         attr.data.foreach_set("value", a.ug_face.astype(np.int32))
     for mat in materials:
         me.materials.append(mat)
     me.update(calc_edges=True)
     return me
+
+
+def _set_attribute(me: bpy.types.Mesh, name: str, prop: str, values: np.ndarray) -> None:
+    """``foreach_set`` on a built-in attribute, falling back to the legacy property."""
+    attr = me.attributes.get(name)
+    if attr is not None:
+        attr.data.foreach_set(prop, values)
+    elif name == "position":
+        me.vertices.foreach_set("co", values)
+    else:
+        me.loops.foreach_set("vertex_index", values)
