@@ -252,16 +252,34 @@ def decompose(mtx: np.ndarray) -> tuple[list[float], list[float], list[float]]:
     if np.linalg.det(r) < 0:  # a reflection: carry it in the scale
         r[:, 2] *= -1
         scale[2] *= -1
-    d0, d1, d2 = r[0, 0], r[1, 1], r[2, 2]
+    return [float(v) for v in mtx[:3, 3]], rotation_quaternion(r), [float(v) for v in scale]
 
-    def part(v: float, sign: float) -> float:
-        return math.copysign(math.sqrt(max(0.0, v)) / 2.0, sign)
 
-    w = math.sqrt(max(0.0, 1.0 + d0 + d1 + d2)) / 2.0
-    x = part(1.0 + d0 - d1 - d2, r[2, 1] - r[1, 2])
-    y = part(1.0 - d0 + d1 - d2, r[0, 2] - r[2, 0])
-    z = part(1.0 - d0 - d1 + d2, r[1, 0] - r[0, 1])
-    return [float(v) for v in mtx[:3, 3]], [w, x, y, z], [float(v) for v in scale]
+def rotation_quaternion(r: np.ndarray) -> list[float]:
+    """The unit quaternion (w, x, y, z) of a proper rotation matrix, by Shepperd's method:
+    divide by the largest of 4w², 4x², 4y², 4z², so that rotations by 180° (w = 0), where the
+    signs of x, y and z are only in the off-diagonal sums, come out right."""
+    d0, d1, d2 = float(r[0, 0]), float(r[1, 1]), float(r[2, 2])
+    tr = d0 + d1 + d2
+    if tr >= max(d0, d1, d2):
+        q = math.sqrt(max(0.0, 1.0 + tr)) * 2.0  # 4w
+        w, x, y, z = (0.25 * q, (r[2, 1] - r[1, 2]) / q, (r[0, 2] - r[2, 0]) / q,
+                      (r[1, 0] - r[0, 1]) / q)
+    elif d0 >= d1 and d0 >= d2:
+        q = math.sqrt(max(0.0, 1.0 + d0 - d1 - d2)) * 2.0  # 4x
+        w, x, y, z = ((r[2, 1] - r[1, 2]) / q, 0.25 * q, (r[0, 1] + r[1, 0]) / q,
+                      (r[0, 2] + r[2, 0]) / q)
+    elif d1 >= d2:
+        q = math.sqrt(max(0.0, 1.0 - d0 + d1 - d2)) * 2.0  # 4y
+        w, x, y, z = ((r[0, 2] - r[2, 0]) / q, (r[0, 1] + r[1, 0]) / q, 0.25 * q,
+                      (r[1, 2] + r[2, 1]) / q)
+    else:
+        q = math.sqrt(max(0.0, 1.0 - d0 - d1 + d2)) * 2.0  # 4z
+        w, x, y, z = ((r[1, 0] - r[0, 1]) / q, (r[0, 2] + r[2, 0]) / q,
+                      (r[1, 2] + r[2, 1]) / q, 0.25 * q)
+    if w < 0.0:  # one of the two equal quaternions: w ≥ 0
+        w, x, y, z = -w, -x, -y, -z
+    return [float(w), float(x), float(y), float(z)]
 
 
 # --- slots from an instance's list ---
@@ -412,6 +430,10 @@ class PlanBuilder:
                 self._fill(obj, child, d, inner_color, p, (*copies, 0))
                 continue
             base = static_slots(inst.transforms, label, inst)
+            if not moving:  # a constant increment: each copy placed directly, no chain
+                self._flat_array(inst, parent, base, child, d, inner_color, name, p, copies,
+                                 label)
+                continue
             inc = [*static_slots(inst.increment, f"{label} increment", inst), *moving]
             step_parent = parent
             for k in range(inst.count):
@@ -421,6 +443,32 @@ class PlanBuilder:
                 obj = self._chain(step_parent, base, f"{name} [{k}]", inst, p, (*copies, k),
                                   label)
                 self._fill(obj, child, d, inner_color, p, (*copies, k))
+
+    def _flat_array(self, inst: m.Instance, parent: ObjectPlan, base: list[Slot], child: Scope,
+                    d: m.Definition, color, name: str, path, copies, label: str) -> None:
+        """Copy k of an array whose increment never moves: the instance list, then the
+        increment's matrix to the power k as one constant slot, so a long array is a flat list
+        of siblings instead of a parent chain as deep as the array (which Blender evaluates
+        slowly). A pure translation stays a ``-ta`` that shares the copy's channels."""
+        inc = np.eye(4)
+        for t in inst.increment:
+            inc = transform_matrix(t) @ inc
+        power = np.eye(4)
+        for k in range(inst.count):
+            if k:
+                power = inc @ power
+            slots = list(base)
+            if k:
+                what = f"{label} increment ×{k}"
+                if np.array_equal(power[:3, :3], np.eye(3)) and not power[3, :3].any() \
+                        and power[3, 3] == 1.0:
+                    slots.append(Slot("-ta", static=tuple(float(x) for x in power[:3, 3]),
+                                      label=what, node=inst))
+                else:  # -M4 numbers are row by row in the row-vector convention
+                    slots.append(Slot("-M4", static=tuple(float(x) for x in power.T.ravel()),
+                                      label=what, node=inst))
+            obj = self._chain(parent, slots, f"{name} [{k}]", inst, path, (*copies, k), label)
+            self._fill(obj, child, d, color, path, (*copies, k))
 
     def _fill(self, obj: ObjectPlan, sc: Scope, d: m.Definition, color, path, copies) -> None:
         obj.scope, obj.definition, obj.inherited = sc, d, color

@@ -144,3 +144,28 @@ def test_cspline_keys_sit_on_the_source_keys_inside_the_window(anim: Animation) 
     assert ck.co[1:].tolist() == [[1.25, 50.0], [3.25, 100.0]]
     assert ck.co[0].tolist() == [0.25, 0.0]  # the identity, a frame before it acts
     assert ck.interpolation == ["CONSTANT", "BEZIER", "CONSTANT"]
+
+
+def test_rotation_quaternion_of_half_turns_and_others():
+    """Shepperd's method: 180° turns about skew axes (w = 0) keep the signs of x, y, z."""
+    from bump_blender.core.rig import rotation_quaternion
+
+    def matrix_of(q):
+        w, x, y, z = q
+        return np.array([
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ])
+
+    rng = np.random.default_rng(3)
+    axes = [(1, 0, 0), (0, 1, 0), (0, 0, 1), (1, 1, 0), (1, 0, -1), (0.3, -0.7, 0.2),
+            *rng.normal(size=(20, 3))]
+    for axis in axes:
+        a = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+        for angle in (0.0, 0.3, 2.0, np.pi - 1e-9, np.pi, 4.0):
+            q = np.array([np.cos(angle / 2), *(np.sin(angle / 2) * a)])
+            r = matrix_of(q)
+            got = rotation_quaternion(r)
+            assert np.allclose(matrix_of(got), r, atol=1e-9), (axis, angle)
+            assert abs(np.linalg.norm(got) - 1.0) < 1e-9
