@@ -25,6 +25,7 @@ import atexit
 import hashlib
 import json
 
+import bmesh
 import bpy
 import numpy as np
 from bpy.app.handlers import persistent
@@ -168,40 +169,30 @@ def write_mesh(me: bpy.types.Mesh, arrays: meshes.MeshArrays,
         loops = np.empty(len(me.loops), dtype=np.int32)
         me.loops.foreach_get("vertex_index", loops)
         same = bool(np.array_equal(loops, arrays.corner_verts))
+    if same and len(me.polygons):  # the faces' materials too
+        slots = np.empty(len(me.polygons), dtype=np.int32)
+        me.polygons.foreach_get("material_index", slots)
+        same = bool(np.array_equal(slots, arrays.face_slots))
     if same:
         me.vertices.foreach_set("co", np.ascontiguousarray(arrays.coords, np.float32).ravel())
         me.update()
         return False
     fresh = meshes.new_mesh("bump tmp", arrays, materials)
-    me.clear_geometry()
-    me.materials.clear()
-    # copy the fresh mesh's arrays over (a mesh cannot be swapped under a shared name)
-    if len(fresh.vertices):
-        me.vertices.add(len(fresh.vertices))
-        co = np.empty(len(fresh.vertices) * 3, dtype=np.float32)
-        fresh.vertices.foreach_get("co", co)
-        me.vertices.foreach_set("co", co)
-    if len(fresh.edges):
-        me.edges.add(len(fresh.edges))
-        ev = np.empty(len(fresh.edges) * 2, dtype=np.int32)
-        fresh.edges.foreach_get("vertices", ev)
-        me.edges.foreach_set("vertices", ev)
-    if len(fresh.polygons):
-        me.loops.add(len(fresh.loops))
-        lv = np.empty(len(fresh.loops), dtype=np.int32)
-        fresh.loops.foreach_get("vertex_index", lv)
-        me.loops.foreach_set("vertex_index", lv)
-        me.polygons.add(len(fresh.polygons))
-        ls = np.empty(len(fresh.polygons), dtype=np.int32)
-        fresh.polygons.foreach_get("loop_start", ls)
-        me.polygons.foreach_set("loop_start", ls)
-        mi = np.empty(len(fresh.polygons), dtype=np.int32)
-        fresh.polygons.foreach_get("material_index", mi)
-        me.polygons.foreach_set("material_index", mi)
-    for mat in materials:
-        me.materials.append(mat)
-    me.update(calc_edges=True)
-    bpy.data.meshes.remove(fresh)
+    try:
+        # a mesh cannot be swapped under the objects that use it: copy the fresh one over, all
+        # of its attributes (flat shading, ug_face, …) at once, through BMesh in C
+        bm = bmesh.new()
+        try:
+            bm.from_mesh(fresh)
+            bm.to_mesh(me)
+        finally:
+            bm.free()
+        me.materials.clear()
+        for mat in materials:
+            me.materials.append(mat)
+        me.update()
+    finally:
+        bpy.data.meshes.remove(fresh)
     return True
 
 
