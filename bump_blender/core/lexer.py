@@ -49,20 +49,25 @@ TEXT_KEYWORDS = frozenset(("meval", "mexecute"))
 
 # --- the bulk path ------------------------------------------------------------------------------
 # A run ends at the first ';' after which a statement starts that is not a plain v or f.
-_RUN_END_RE = re.compile(r";\s*(?!v\s|f[\s(])(?=\S)")
+_RUN_END_RE = re.compile(r";\s*+(?!v\s|f[\s(])(?=\S)")
 # Each pattern starts at the ';' before its statement and stops before the ';' after it, so with
 # a ';' prefixed to the run, every statement is matched exactly once if and only if the number of
 # matches equals the number of statements: that count is the whole validation.
-# Numbers are captured loosely and checked by the float conversion (which fails on "1.2.3");
-# contours may hold only name characters, so anything else leaves the run to the ordinary path
-# (a digit-led word there is simply an unknown vertex).
+# Numbers are captured loosely and checked by the float conversion (which fails on "1.2.3").
+# A contour must be one or more names: '()' is no contour, and a word led by a digit, '.', '+'
+# or '-' is a number or a flag. The pattern refuses those as the first word; the others are
+# found by _names_only (one numpy pass: a pattern that tells words apart is much slower).
+# Anything else leaves the run to the ordinary path, which reports it where it stands.
 # Possessive quantifiers (*+) spare the regex engine backtracking it can never need here.
-_NUM = r"([-+.0-9][-+.0-9eE]*+)"
+_NUM = r"[-+.0-9][-+.0-9eE]*+"
 _PNAME = NAME + "+"
-_BULK_V_RE = re.compile(rf";\s*+v\s++({_PNAME})\s++{_NUM}\s++{_NUM}\s++{_NUM}(?=\s*;)")
+# (one group for the three numbers: fewer strings and tuples to make, one split to part them)
+_BULK_V_RE = re.compile(rf";\s*+v\s++({_PNAME})\s++({_NUM}\s++{_NUM}\s++{_NUM})(?=\s*;)")
 _BULK_F_RE = re.compile(
-    rf";\s*+f(?:\s++({_PNAME}))?\s*+\(([A-Za-z0-9_:#.\-\s]*+)\)(?:\s*+({_PNAME}))?(?=\s*;)"
+    rf";\s*+f(?:\s++({_PNAME}))?\s*+\(\s*+(?![-+.0-9)])([A-Za-z0-9_:#.\-\s]*+)\)"
+    rf"(?:\s*+({_PNAME}))?(?=\s*;)"
 )
+_BULK_STOPS = ("{", "}", "$", '"')  # what a run never holds: comments, fields, quoted names
 _BULK_MIN_STATEMENTS = 16  # below this the ordinary path is as fast and simpler
 
 
@@ -97,6 +102,9 @@ class _Scanner:
         self.text = inp.source.text
         self.literal = literal
         self.no_bulk_before = 0
+        # the last run-end search: from run_from, the first run end is at run_stop (its ';')
+        self.run_from = self.run_stop = self.run_end = -1
+        self.stop_at = [-2] * len(_BULK_STOPS)  # next offset of each stop character, -1: none
 
     def error(self, message: str, offset: int) -> UfoError:
         return self.src.error(message, offset)
@@ -263,15 +271,36 @@ class _Scanner:
         raise self.error("'(' is never closed", open_at)
 
     # --- the bulk path ----------------------------------------------------------------------------
+    def next_stop(self, pos: int) -> int:
+        """The offset of the first stop character at or after ``pos`` (len(text) if none).
+
+        Each one's next offset is kept until the scanner (which only moves forward) passes it,
+        so the text is searched for each about once, however many runs are tried."""
+        text, at = self.text, self.stop_at
+        first = len(text)
+        for j, ch in enumerate(_BULK_STOPS):
+            k = at[j]
+            if k < pos and k != -1:
+                k = at[j] = text.find(ch, pos)
+            if 0 <= k < first:
+                first = k
+        return first
+
     def bulk(self, pos: int) -> int:
         """Read a run of plain v/f statements at ``pos``; return its end, or 0 to fall back."""
         text = self.text
-        m = _RUN_END_RE.search(text, pos)
-        end = m.start() + 1 if m else text.rfind(";") + 1
-        for stop in ("{", "}", "$", '"'):  # never inside a comment or anything unusual
-            k = text.find(stop, pos, end)
-            if k >= 0:
-                end = text.rfind(";", pos, k) + 1
+        if not self.run_from <= pos <= self.run_stop:
+            # Searching again from any pos up to run_stop would find the same run end: keep
+            # it, so that a run whose statements are read one by one is not scanned again at
+            # each (which made lexing quadratic in the run's length).
+            m = _RUN_END_RE.search(text, pos)
+            self.run_from = pos
+            self.run_stop = m.start() if m else len(text)
+            self.run_end = m.start() + 1 if m else text.rfind(";") + 1
+        end = self.run_end
+        stop = self.next_stop(pos)  # never inside a comment or anything unusual
+        if stop < end:
+            end = text.rfind(";", pos, stop) + 1
         if end <= pos:
             self.no_bulk_before = pos + 1
             return 0
@@ -287,9 +316,9 @@ class _Scanner:
             return 0
         chunks: list[VertexChunk | FaceChunk] = []
         if vs:
-            names, xs, ys, zs = zip(*vs, strict=True)
+            names, numbers = zip(*vs, strict=True)
             try:
-                coords = np.array((xs, ys, zs), dtype=float).T.copy()
+                coords = np.array(" ".join(numbers).split(), dtype=float).reshape(-1, 3)
             except ValueError:  # a malformed number: the ordinary path names it
                 coords = None
             if coords is None or not np.isfinite(coords).all():  # or 1e999
@@ -298,6 +327,9 @@ class _Scanner:
             chunks.append(VertexChunk(self.src, pos, list(names), coords, None, (pos, end)))
         if fs:
             fnames, contours, colors = zip(*fs, strict=True)
+            if not _names_only(contours):
+                self.no_bulk_before = end
+                return 0
             chunks.append(
                 FaceChunk(
                     self.src, pos, "f", _none_for_empty(fnames), list(contours),
@@ -306,6 +338,18 @@ class _Scanner:
             )
         self.inp.bulk[pos] = chunks
         return end
+
+
+def _names_only(contours: tuple[str, ...]) -> bool:
+    """Whether no word after the first of a contour is led by a digit, '.', '+' or '-'."""
+    text = " ".join(contours)
+    if not text.isascii():  # white space beyond ASCII: the ordinary path judges it
+        return False
+    b = np.frombuffer(text.encode("ascii"), dtype=np.uint8)
+    # ASCII white space is all <= 32 and a contour holds no other control character;
+    # '+' ... '9' (43 ... 57) holds ',' and '/' too, which a contour never does
+    lead = b[1:][b[:-1] <= 32]
+    return not ((lead >= 43) & (lead <= 57)).any()
 
 
 def _none_for_empty(words: tuple[str, ...]) -> list[str | None]:

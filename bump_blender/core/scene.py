@@ -10,6 +10,7 @@ outside it (the report calls the contrary a defect).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NoReturn
 
 import numpy as np
 
@@ -198,18 +199,20 @@ def _geometry(sc: Scope, chunks: list[m.FaceChunk], index_of) -> Geometry:
     colors: list[str | None] = []
     names: list[str | None] = []
     for ch in chunks:
-        for k, color in enumerate(ch.colors):
-            if color is not None and sc.lookup("colors", color) is None:
-                raise ch.source.error(f"unknown colour '{color}'", ch.offset_of(k))
+        # errors come in text order: a face's colour is checked before its vertices (as the
+        # ordinary path, one chunk per face, does), and face k before face k + 1
+        bad_color = _first_unknown_colour(sc, ch.colors)
         colors.extend(ch.colors)
         names.extend(ch.names)
         if ch.offsets is None:  # a bulk chunk: one contour per face, names as text
-            idx, lengths = _bulk_indices(sc, ch, index_of)
+            idx, lengths = _bulk_indices(sc, ch, index_of, bad_color)
             loops.append(idx)
             contour_lengths.append(lengths)
             face_contours.append(np.ones(len(lengths), dtype=np.int64))
             continue
         for k in range(len(ch.names)):
+            if k == bad_color:
+                _unknown_colour(ch, k)
             conts = ch.contour_names(k)
             ids = []
             for cont in conts:
@@ -235,8 +238,24 @@ def _geometry(sc: Scope, chunks: list[m.FaceChunk], index_of) -> Geometry:
     )
 
 
-def _bulk_indices(sc: Scope, ch: m.FaceChunk, index_of) -> tuple[np.ndarray, np.ndarray]:
-    """Vertex indices and contour lengths of a bulk chunk, without a Python loop per face."""
+def _first_unknown_colour(sc: Scope, colors: list[str | None]) -> int | None:
+    """The index of the first face whose colour is unknown (each distinct name looked up once)."""
+    bad = {c for c in set(colors) if c is not None and sc.lookup("colors", c) is None}
+    if not bad:
+        return None
+    return next(k for k, c in enumerate(colors) if c in bad)
+
+
+def _unknown_colour(ch: m.FaceChunk, k: int) -> NoReturn:
+    raise ch.source.error(f"unknown colour '{ch.colors[k]}'", ch.offset_of(k))
+
+
+def _bulk_indices(sc: Scope, ch: m.FaceChunk, index_of,
+                  bad_color: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Vertex indices and contour lengths of a bulk chunk, without a Python loop per face.
+
+    ``bad_color`` is the first face with an unknown colour: the first error in text order is
+    reported, that one or an unknown vertex of an earlier face."""
     joined = "\x00".join(ch.contours)
     words = joined.replace("\x00", " ").split()
     lookup = sc.vertex_index.get
@@ -247,7 +266,11 @@ def _bulk_indices(sc: Scope, ch: m.FaceChunk, index_of) -> tuple[np.ndarray, np.
                 idx[j] = index_of(words[j])
                 if idx[j] is None:
                     face = _face_of_word(ch, j)
+                    if bad_color is not None and bad_color <= face:
+                        _unknown_colour(ch, bad_color)
                     raise ch.source.error(f"unknown vertex '{words[j]}'", ch.offset_of(face))
+    if bad_color is not None:
+        _unknown_colour(ch, bad_color)
     # names per contour = bytes that start a name (a name byte after a space or a separator)
     b = np.frombuffer(joined.encode("latin-1"), dtype=np.uint8)
     sep = b == 0

@@ -71,7 +71,9 @@ def _statement(st: m.Statement, ind: str) -> str:
     if isinstance(st, m.Escape):
         return f"{ind}{st.text}\n"
     if isinstance(st, m.Execute):
-        return f'{ind}execute "{st.path}";\n'
+        # a name read bare may hold a '"' (never white space): it can only be written bare
+        path = st.path if '"' in st.path else f'"{st.path}"'
+        return f"{ind}execute {path};\n"
     if isinstance(st, m.Template):
         return f"{ind}({st.kind}{st.text})\n"
     if isinstance(st, m.MotionDef):

@@ -396,32 +396,35 @@ def test_mixed_v_and_f_run_keeps_each_order(monkeypatch):
     assert Animation(fast).frame(0).face_count() == 19
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: write_block quotes an execute file name that holds "
-                                       "a '\"' (legal in a bare name), and the text no longer "
-                                       "parses")
 def test_execute_name_with_a_quote_round_trips():
     scene = parse_text('execute a"b;')
     again = parse_text(write_block(scene.block))
     assert dump(again.block) == dump(scene.block)
 
 
-def _time_parse(text: str) -> float:
+class _Kinds(dict):
+    """The lexer's table of literal token kinds, for lexing without the parser: any kind."""
+
+    def __missing__(self, key: str) -> str:
+        return key
+
+
+def _time_lex(text: str) -> float:
+    """Seconds to lex ``text`` (the bug was in the lexer; the parser after it is linear and
+    would only dilute the measure)."""
     import time
 
     t0 = time.perf_counter()
-    parse_text(text)
+    for _ in lexer._Scanner(lexer.LexInput(m.Source(text)), _Kinds()).tokens():
+        pass
     return time.perf_counter() - t0
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="BUG: quadratic lexing: a '{' inside the first statement "
-                                       "of a v/f run makes lexer.bulk() return at once (end <= "
-                                       "pos) after scanning to the run's end, and it does so again "
-                                       "at every following v/f statement")
 def test_comments_inside_statements_parse_in_linear_time():
     n = 8000
     # the same statements without comments, kept off the bulk path by a colour every 10 lines
     plain = "".join(f"v a{k} 0 0 0;\n" + ("c x 1;\n" if k % 10 == 9 else "") for k in range(n))
     commented = "".join(f"v a{k} 0 0 {{ z }} 0;\n" for k in range(n))
-    reference = _time_parse(plain)
-    assert _time_parse(commented) < 3 * reference + 0.3
+    reference = _time_lex(plain)
+    assert _time_lex(commented) < 3 * reference + 0.1

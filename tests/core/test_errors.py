@@ -491,7 +491,7 @@ def test_deep_nesting_of_defs():
 
     def go():
         with pytest.raises(LimitError) as info:
-            run(_nested_defs(5000))
+            run(_nested_defs(2000))  # twice Python's recursion limit
         box["e"] = info.value
 
     assert _peak_mb(go) < 100

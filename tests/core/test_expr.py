@@ -18,6 +18,8 @@ from bump_blender.core import expr as expr_module
 from bump_blender.core.errors import LimitError, UfoError
 from bump_blender.core.expr import MAX_DEPTH, MAX_LENGTH, compile_expr, format_number
 
+N = settings().max_examples  # 100 in the default Hypothesis profile (tests/core/conftest.py)
+
 
 def ev(text: str, T: float = 0.0) -> float | int:
     return compile_expr(text)(T)
@@ -569,7 +571,7 @@ SOUP_TOKENS = [
 ]  # fmt: skip
 
 
-@settings(max_examples=400, deadline=1000, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=4 * N, deadline=1000, suppress_health_check=[HealthCheck.too_slow])
 @given(
     st.lists(st.sampled_from(SOUP_TOKENS), max_size=40),
     st.lists(st.sampled_from(["", " ", "  "]), min_size=40, max_size=40),
@@ -593,7 +595,7 @@ def test_token_soup_only_raises_ufo_error(tokens: list[str], gaps: list[str]) ->
         format_number(value)
 
 
-@settings(max_examples=100, deadline=2000)
+@settings(max_examples=N, deadline=2000)
 @given(st.text(max_size=200))
 def test_arbitrary_text_only_raises_ufo_error(text: str) -> None:
     try:
@@ -864,7 +866,7 @@ def check_against_reference(tree: tuple, full: bool, times: list[float]) -> None
             assert got == want, (text, T, got, want)
 
 
-@settings(max_examples=600, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=6 * N, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(TREES, st.booleans(), st.lists(TIMES, min_size=1, max_size=3))
 def test_differential_against_direct_evaluation(
     tree: tuple, full: bool, times: list[float]
@@ -872,7 +874,7 @@ def test_differential_against_direct_evaluation(
     check_against_reference(tree, full, times)
 
 
-@settings(max_examples=600, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=6 * N, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(OPERATOR_TREES, st.booleans(), st.sampled_from([-1.5, 0.0, 2.0, 7.25]))
 def test_differential_operators_on_small_numbers(tree: tuple, full: bool, T: float) -> None:
     check_against_reference(tree, full, [T])
@@ -892,7 +894,7 @@ def test_every_pair_of_binary_operators() -> None:
             check_against_reference(tree, False, [2.5])
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=3 * N, deadline=None)
 @given(st.one_of(TREES, OPERATOR_TREES))
 def test_minimal_and_full_parentheses_agree(tree: tuple) -> None:
     a = compile_expr(render(tree, False)[0])

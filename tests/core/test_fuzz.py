@@ -11,7 +11,9 @@ For every input:
 
 mexecute is never allowed here, so no shell ever runs. Includes resolve against an empty folder
 (and the shipped shape library). The default runs take a fixed number of examples and a fixed
-seed (``derandomize``); the ``slow`` one explores with fresh randomness.
+seed (``derandomize``); the ``slow`` ones explore with fresh randomness. How many examples each
+takes scales with the Hypothesis profile (tests/core/conftest.py): ``HYPOTHESIS_PROFILE=thorough``
+runs ten times as many.
 """
 
 from __future__ import annotations
@@ -79,8 +81,21 @@ def empty_dir(tmp_path_factory) -> Path:
 
 
 def exercise(text: str, base_dir: Path) -> str:
-    """Run one input through everything; return what happened ('parse', 'anim' or 'ok')."""
-    tracemalloc.reset_peak()
+    """Run one input through everything; return what happened ('parse', 'anim' or 'ok').
+
+    Memory is traced around the example only: tracing Hypothesis's own work as well made the
+    fuzz tests several times slower."""
+    tracemalloc.start()
+    try:
+        what = _exercise(text, base_dir)
+        peak = tracemalloc.get_traced_memory()[1] / 1e6
+    finally:
+        tracemalloc.stop()
+    assert peak < PEAK_MB, f"peak {peak:.0f} MB ({what})"
+    return what
+
+
+def _exercise(text: str, base_dir: Path) -> str:
     with deadline(TIMEOUT_S):
         try:
             scene = parse_text(text, "fuzz.ufo", base_dir=base_dir, search_path=[],
@@ -97,16 +112,7 @@ def exercise(text: str, base_dir: Path) -> str:
                 write_frame(anim.frame(T, k))
         except UfoError:
             return "anim"
-    peak = tracemalloc.get_traced_memory()[1] / 1e6
-    assert peak < PEAK_MB, f"peak {peak:.0f} MB"
     return "ok"
-
-
-@pytest.fixture
-def traced():
-    tracemalloc.start()
-    yield
-    tracemalloc.stop()
 
 
 # --- the alphabet ---------------------------------------------------------------------------------
@@ -227,30 +233,32 @@ def mutants(draw, seeds: list[str] = SEEDS) -> str:
     return text
 
 
-FAST = settings(max_examples=300, deadline=None, derandomize=True, database=None,
+# examples per test: 100 in the default profile, 1000 in the thorough one (conftest.py)
+N = settings().max_examples
+FAST = settings(max_examples=3 * N, deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                                        HealthCheck.function_scoped_fixture])
 
 
 @FAST
 @given(text=soups())
-def test_token_soup(text, empty_dir, traced):
+def test_token_soup(text, empty_dir):
     exercise(text, empty_dir)
 
 
 @FAST
 @given(text=statement_soups())
-def test_statement_soup(text, empty_dir, traced):
+def test_statement_soup(text, empty_dir):
     exercise(text, empty_dir)
 
 
 @FAST
 @given(text=mutants())
-def test_mutated_examples(text, empty_dir, traced):
+def test_mutated_examples(text, empty_dir):
     exercise(text, empty_dir)
 
 
-def test_seeds_are_what_they_should_be(empty_dir, traced):
+def test_seeds_are_what_they_should_be(empty_dir):
     """The seeds parse (so mutations start from valid text), and the fuzz harness does reach
     the engine: a non-trivial share of the statement soups parse and animate."""
     assert len(SEEDS) >= 3
@@ -263,11 +271,11 @@ def test_seeds_are_what_they_should_be(empty_dir, traced):
 
 
 @pytest.mark.slow
-@settings(max_examples=3000, deadline=None, database=None,
+@settings(max_examples=5 * N, deadline=None, database=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                                  HealthCheck.function_scoped_fixture])
 @given(text=st.one_of(soups(), statement_soups(), mutants()))
-def test_fuzz_long(text, empty_dir, traced):
+def test_fuzz_long(text, empty_dir):
     exercise(text, empty_dir)
 
 
@@ -286,44 +294,14 @@ def outcome(text: str, bulk: bool):
         lexer._BULK_MIN_STATEMENTS = saved
 
 
-_CONTOUR_SYNTAX = re.compile(r"unexpected (number|flag) '[^']*'; expected (\S+ or )?a name$"
-                             r"|: bad number '[^']*'$")
-_LINE = re.compile(r"^fuzz\.ufo:(\d+):")
-
-
-def known_discrepancy(fast, slow) -> bool:
-    """Differences between the paths that a pinned xfail test already reports:
-    - the bulk path takes a digit-led or '-'-led word in a contour for a vertex name where the
-      ordinary path stops at a (bad) number or flag (test_number_or_flag_in_a_bulk_face); the bulk
-      path then reports an unknown vertex, or whatever error comes next in the file;
-    - the bulk path accepts an empty contour, ``f ()``, which the grammar refuses
-      (test_empty_contour_in_a_bulk_run);
-    - the bulk path checks a run's colours before its vertices, so it may report an unknown
-      colour after the first error (test_bulk_reports_the_first_error_first)."""
-    if not (fast != slow and slow[0] == "error"):
-        return False
-    if _CONTOUR_SYNTAX.search(slow[1]):
-        return True
-    if slow[1].endswith(": unexpected ')'; expected a name"):  # test_empty_contour_in_a_bulk_run
-        return True
-    return (fast[0] == "error" and "unknown colour" in fast[1] and "unknown vertex" in slow[1]
-            and int(_LINE.match(slow[1])[1]) < int(_LINE.match(fast[1])[1]))
-
-
 @FAST
 @given(text=mutants([BULK_SEED]))
 def test_bulk_and_ordinary_paths_agree(text):
     """Differential: on any mutation of a bulk-sized run, the bulk path gives what the ordinary
     path gives: the same model and positions, or the same error at the same place."""
-    fast, slow = outcome(text, bulk=True), outcome(text, bulk=False)
-    if not known_discrepancy(fast, slow):
-        assert fast == slow
+    assert outcome(text, bulk=True) == outcome(text, bulk=False)
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: in a bulk run a digit-led or '-'-led word in a "
-                                       "contour is an 'unknown vertex' at the face; the ordinary "
-                                       "path (and ug-language §2: it is a number or a flag) says "
-                                       "'unexpected number/flag' at the word")
 @pytest.mark.parametrize(("word", "message"), [
     ("0", "unexpected number '0'; expected a name"),
     ("-tx", "unexpected flag '-tx'; expected a name"),
@@ -337,9 +315,24 @@ def test_number_or_flag_in_a_bulk_face(word, message):
     assert outcome(text, bulk=True) == outcome(text, bulk=False)
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: scene._geometry checks all colours of a bulk face "
-                                       "chunk before any vertex, so the bulk path reports an "
-                                       "unknown colour on a later line than the first error")
+@pytest.mark.parametrize("word", ["0", "-tx", ".5", "+1", "1e"])
+@pytest.mark.parametrize(("before", "column"), [("p1 ", 10), ("p1\t", 10), ("p1  ", 11)])
+def test_number_or_flag_later_in_a_bulk_contour(word, before, column):
+    """The same after the contour's first word (the bulk path checks those apart)."""
+    text = BULK_SEED.replace("f F1 (p1 p2 p3) c;", f"f F1 ({before}{word} p3) c;")
+    slow = outcome(text, bulk=False)
+    assert slow[0] == "error" and slow[1].startswith(f"fuzz.ufo:43:{column}: "), slow
+    assert outcome(text, bulk=True) == slow
+
+
+@pytest.mark.parametrize("contour", ["( )", "(\n)", "(\t \t)"])
+def test_blank_contour_in_a_bulk_run(contour):
+    text = BULK_SEED.replace("f F1 (p1 p2 p3) c;", f"f F1 {contour} c;")
+    slow = outcome(text, bulk=False)
+    assert slow[0] == "error" and "unexpected ')'; expected a name" in slow[1], slow
+    assert outcome(text, bulk=True) == slow
+
+
 def test_bulk_reports_the_first_error_first():
     # face 0 (lines 41-42) gets an unknown vertex, face 31 (line 84: 40 + 2 + 42) a bad colour
     text = (BULK_SEED.replace("f(p0\tp1\np2);", "f(p0\tzz\np2);")
@@ -348,9 +341,6 @@ def test_bulk_reports_the_first_error_first():
     assert outcome(text, bulk=True) == outcome(text, bulk=False)
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: the bulk f pattern accepts an empty contour "
-                                       "'f ()'; the grammar (contour: '(' NAME+ ')') and the "
-                                       "ordinary path refuse it")
 def test_empty_contour_in_a_bulk_run():
     text = BULK_SEED.replace("f F1 (p1 p2 p3) c;", "f F1 () c;")  # face 1: line 43, ")" col 7
     assert outcome(text, bulk=False) == ("error", "fuzz.ufo:43:7: unexpected ')'; expected a name")
@@ -363,10 +353,8 @@ def test_bulk_seed_takes_the_bulk_path():
 
 
 @pytest.mark.slow
-@settings(max_examples=2000, deadline=None, database=None,
+@settings(max_examples=5 * N, deadline=None, database=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(text=mutants([BULK_SEED]))
 def test_bulk_and_ordinary_paths_agree_long(text):
-    fast, slow = outcome(text, bulk=True), outcome(text, bulk=False)
-    if not known_discrepancy(fast, slow):
-        assert fast == slow
+    assert outcome(text, bulk=True) == outcome(text, bulk=False)

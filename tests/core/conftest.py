@@ -1,0 +1,23 @@
+"""Settings shared by the core tests: the Hypothesis profiles.
+
+The core is tested in milliseconds, so the whole of tests/core runs in about a minute with the
+default profile. Choose another with ``HYPOTHESIS_PROFILE=NAME``:
+
+- ``core`` (default): 100 examples per property test unless a test asks for a multiple (the
+  fuzz and differential tests scale theirs from ``settings().max_examples``), and no deadline:
+  the machine is shared, and a per-example deadline only fails a test on a loaded machine (the
+  fuzz harness has its own hang timer);
+- ``thorough``: ten times as many examples everywhere, for a long exploration, e.g.
+  ``HYPOTHESIS_PROFILE=thorough .venv/bin/pytest tests/core -m slow``.
+"""
+
+from __future__ import annotations
+
+import os
+
+from hypothesis import HealthCheck, settings
+
+settings.register_profile("core", max_examples=100, deadline=None,
+                          suppress_health_check=[HealthCheck.too_slow])
+settings.register_profile("thorough", settings.get_profile("core"), max_examples=1000)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "core"))
