@@ -148,13 +148,15 @@ def main() -> int:
         per_frame = min(frame_change(bpy, args.keys) for _ in range(args.repeat))
     base_s = min(baseline(bpy, args.objects, args.keys) for _ in range(args.repeat))
     exact_s = min(baseline(bpy, args.objects, args.keys, True) for _ in range(args.repeat))
-    expected = args.objects * args.keys
+    # each curve also has its identity key a frame before the motion acts (nothing before)
+    expected = args.objects * (args.keys + 1)
     result = {
         "benchmark": "F-curves: keys on animated objects vs keyframe_insert",
         "blender": bpy.app.version_string,
         "python": platform.python_version(),
         "machine": platform.machine(),
         "objects": args.objects,
+        "source_keys": args.objects * args.keys,
         "keys": keys,
         "keys_expected": expected,
         "ours_animate_seconds": round(animate_s, 4),
