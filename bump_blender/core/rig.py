@@ -301,6 +301,8 @@ def motion_slots(entries: list[Use | Visibility], target: str, timing: Timing = 
             if tj is None:
                 break  # later repetitions start later still
             what = label if isinstance(e.node, m.Move) else f"{label}: {e.motion.name}"
+            if e.repetitions > 1:  # each repetition is its own slot: say which
+                what += f" #{j + 1}"
             out.extend(_expand(e.motion, tj, what, depth + 1))
     return out
 
@@ -316,7 +318,8 @@ def _expand(motion: Motion, timing: Timing, label: str, depth: int) -> list[Slot
                 tj = timing.through(c, j)
                 if tj is None:
                     break
-                out.extend(_expand(c.motion, tj, f"{label}/{c.motion.name}", depth + 1))
+                rep = f" #{j + 1}" if c.repetitions > 1 else ""
+                out.extend(_expand(c.motion, tj, f"{label}/{c.motion.name}{rep}", depth + 1))
     return out
 
 
@@ -401,6 +404,9 @@ class PlanBuilder:
         for k, seg in enumerate(reversed(segs)):  # the last-applied segment is outermost
             innermost = k == len(segs) - 1
             what = " ".join(dict.fromkeys(s.op for s in seg.slots))
+            reps = [s.label.rsplit(" #", 1)[1].split()[0] for s in seg.slots if " #" in s.label]
+            if reps:  # a repetition of a motion: name it, not Blender's ".001"
+                what += f" #{reps[-1]}"
             parts = ["outer", "inner"] if seg.matrix_slot else [None]
             for part in parts:
                 inner_obj = innermost and part in (None, "inner")
