@@ -169,3 +169,15 @@ def test_rotation_quaternion_of_half_turns_and_others():
             got = rotation_quaternion(r)
             assert np.allclose(matrix_of(got), r, atol=1e-9), (axis, angle)
             assert abs(np.linalg.norm(got) - 1.0) < 1e-9
+
+
+def test_repetitions_name_their_objects():
+    text = ("def tri; v a 0 0 0; v b 1 0 0; v c 0 1 0; f (a b c); end;\ni b (tri);\n"
+            "(mdef spin 0 1 (linear -ry (0 0) (1 360)))\n(mapply b (spin 5 10 2))\n")
+    root = rig.plan(Animation(parse_text(text, "t.ufo")), "t")
+    names = sorted(p.name for p in root.walk())
+    # the innermost object (the mesh, carrying repetition 1) keeps the instance's name
+    assert names == ["b", "b -ry #2", "t"]
+    labels = sorted(s.label for p in root.walk() if p.segment for s in p.segment.slots)
+    assert labels == ["mapply b: spin #1 linear -ry", "mapply b: spin #2 linear -ry"]
+    assert len(set(names)) == len(names)
