@@ -10,10 +10,13 @@ Why hand-written: UFO is context-sensitive in three ways a regular lexer cannot 
 And for speed: the bulk of a big file is plain ``v`` and ``f`` statements. A run of them is
 recognised and read with a few whole-run regex passes and numpy, and handed to the parser as
 one BULK token, so a 10 MB mesh costs no parse-tree node (and no Python loop) per token.
+Plain instance statements (``i (cube -tx 3);``) are read the same way, one regex match each,
+and handed over as finished Instances in a BULK token.
 """
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -23,7 +26,8 @@ from lark import Token
 from lark.lexer import Lexer
 
 from .errors import UfoError
-from .model import FaceChunk, Source, VertexChunk
+from .model import FaceChunk, Instance, Source, Transform, VertexChunk
+from .transforms import ARITY
 
 NAME = r"[A-Za-z_:#][A-Za-z0-9_:#.\-]*"
 NUMBER = r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"
@@ -61,8 +65,9 @@ _RUN_END_RE = re.compile(r";\s*+(?!v\s|f[\s(])(?=\S)")
 # Possessive quantifiers (*+) spare the regex engine backtracking it can never need here.
 _NUM = r"[-+.0-9][-+.0-9eE]*+"
 _PNAME = NAME + "+"
-# (one group for the three numbers: fewer strings and tuples to make, one split to part them)
-_BULK_V_RE = re.compile(rf";\s*+v\s++({_PNAME})\s++({_NUM}\s++{_NUM}\s++{_NUM})(?=\s*;)")
+# (one group for the name and the three numbers: one string per statement, no tuple; one split
+# of them all parts the words)
+_BULK_V_RE = re.compile(rf";\s*+v\s++({_PNAME}\s++{_NUM}\s++{_NUM}\s++{_NUM})(?=\s*;)")
 _BULK_F_RE = re.compile(
     rf";\s*+f(?:\s++({_PNAME}))?\s*+\(\s*+(?![-+.0-9)])([A-Za-z0-9_:#.\-\s]*+)\)"
     rf"(?:\s*+({_PNAME}))?(?=\s*;)"
@@ -71,12 +76,27 @@ _BULK_STOPS = ("{", "}", "$", '"')  # what a run never holds: comments, fields, 
 _BULK_MIN_STATEMENTS = 16  # below this the ordinary path is as fast and simpler
 
 
+# --- the instance fast path ---------------------------------------------------------------------
+# A plain instance statement, i [name] (def [colour] {flag number*}), is read by one regex and
+# handed over (a run of them as one BULK token) as a finished Instance: lark's tree builder costs
+# far more per statement. Every word must end where the ordinary lexer ends it (_WORD_END, which
+# is stricter); a statement the pattern refuses, or whose flags or numbers the builder would
+# reject, is left to the ordinary path, which reports it.
+_WORD_END = r"(?![A-Za-z0-9_:#.+\-])"
+_INSTANCE_FAST_PATH = True  # (the tests compare the two paths)
+_INSTANCE_RE = re.compile(
+    rf"\s*+(i)(?:\s++({NAME}){_WORD_END})?\s*+\(\s*+({NAME}){_WORD_END}"
+    rf"(?:\s++({NAME}){_WORD_END})?"
+    rf"((?:\s++-[A-Za-z][A-Za-z0-9]*+{_WORD_END}(?:\s++{NUMBER}{_WORD_END})*+)*+)\s*+\)\s*+;"
+)
+
+
 @dataclass
 class LexInput:
     """What the parser hands the lexer: the source, and a place for the bulk chunks it reads."""
 
     source: Source
-    bulk: dict[int, list[VertexChunk | FaceChunk]] = field(default_factory=dict)
+    bulk: dict[int, list[VertexChunk | FaceChunk | Instance]] = field(default_factory=dict)
     text_starts: dict[int, int] = field(default_factory=dict)  # meval/mexecute: '(' -> text
 
 
@@ -102,6 +122,7 @@ class _Scanner:
         self.text = inp.source.text
         self.literal = literal
         self.no_bulk_before = 0
+        self.no_instances_before = 0
         # the last run-end search: from run_from, the first run end is at run_stop (its ';')
         self.run_from = self.run_stop = self.run_end = -1
         self.stop_at = [-2] * len(_BULK_STOPS)  # next offset of each stop character, -1: none
@@ -156,6 +177,12 @@ class _Scanner:
                     continue
                 if ch in "vf" and pos >= self.no_bulk_before:
                     end = self.bulk(pos)
+                    if end:
+                        yield _token("BULK", "", pos)
+                        pos = end
+                        continue
+                if ch == "i" and _INSTANCE_FAST_PATH and pos >= self.no_instances_before:
+                    end = self.instances(pos)
                     if end:
                         yield _token("BULK", "", pos)
                         pos = end
@@ -316,15 +343,17 @@ class _Scanner:
             return 0
         chunks: list[VertexChunk | FaceChunk] = []
         if vs:
-            names, numbers = zip(*vs, strict=True)
+            words = " ".join(vs).split()  # name x y z, name x y z, ...
+            names = words[0::4]
+            del words[0::4]
             try:
-                coords = np.array(" ".join(numbers).split(), dtype=float).reshape(-1, 3)
+                coords = np.array(words, dtype=float).reshape(-1, 3)
             except ValueError:  # a malformed number: the ordinary path names it
                 coords = None
             if coords is None or not np.isfinite(coords).all():  # or 1e999
                 self.no_bulk_before = end
                 return 0
-            chunks.append(VertexChunk(self.src, pos, list(names), coords, None, (pos, end)))
+            chunks.append(VertexChunk(self.src, pos, names, coords, None, (pos, end)))
         if fs:
             fnames, contours, colors = zip(*fs, strict=True)
             if not _names_only(contours):
@@ -338,6 +367,46 @@ class _Scanner:
             )
         self.inp.bulk[pos] = chunks
         return end
+
+    def instances(self, pos: int) -> int:
+        """Read a run of plain instance statements at ``pos``; return its end, or 0."""
+        text, src, out = self.text, self.src, []
+        end = pos
+        match = _INSTANCE_RE.match
+        while m := match(text, end):
+            tforms = _transforms(m.group(5))
+            if tforms is None:
+                break
+            out.append(Instance(src, m.start(1), m.group(2), m.group(3), m.group(4), tforms))
+            end = m.end()
+        if not out:
+            self.no_instances_before = pos + 1
+            return 0
+        self.inp.bulk[pos] = out
+        return end
+
+
+def _transforms(text: str) -> list[Transform] | None:
+    """The transformations of a plain instance, or None if the builder would refuse one."""
+    out: list[Transform] = []
+    op, args = None, []
+    for w in text.split():
+        if w[0] == "-" and w[1].isalpha():  # a flag ('-' and a digit or '.' is a number)
+            if op is not None:
+                if len(args) not in ARITY.get(op, ()):
+                    return None
+                out.append(Transform(op, tuple(args)))
+            op, args = w, []
+        else:
+            value = float(w)
+            if not math.isfinite(value):
+                return None
+            args.append(value)
+    if op is not None:
+        if len(args) not in ARITY.get(op, ()):
+            return None
+        out.append(Transform(op, tuple(args)))
+    return out
 
 
 def _names_only(contours: tuple[str, ...]) -> bool:

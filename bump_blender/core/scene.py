@@ -258,27 +258,44 @@ def _bulk_indices(sc: Scope, ch: m.FaceChunk, index_of,
     reported, that one or an unknown vertex of an earlier face."""
     joined = "\x00".join(ch.contours)
     words = joined.replace("\x00", " ").split()
-    lookup = sc.vertex_index.get
-    idx = list(map(lookup, words))
-    if None in idx:
-        for j, v in enumerate(idx):
-            if v is None:
-                idx[j] = index_of(words[j])
-                if idx[j] is None:
-                    face = _face_of_word(ch, j)
-                    if bad_color is not None and bad_color <= face:
-                        _unknown_colour(ch, bad_color)
-                    raise ch.source.error(f"unknown vertex '{words[j]}'", ch.offset_of(face))
+    try:  # the usual case: every name is the scope's own (one C loop, no list of ints)
+        idx = np.fromiter(map(sc.vertex_index.__getitem__, words), dtype=np.int64,
+                          count=len(words))
+    except KeyError:
+        idx = _indices_slowly(ch, words, sc.vertex_index, index_of, bad_color)
     if bad_color is not None:
         _unknown_colour(ch, bad_color)
-    # names per contour = bytes that start a name (a name byte after a space or a separator)
+    # names per contour = bytes that start a name (a name byte after a blank or a separator);
+    # a contour's length is the number of starts between its separators
     b = np.frombuffer(joined.encode("latin-1"), dtype=np.uint8)
-    sep = b == 0
-    blank = sep | (b == 32) | (b == 9) | (b == 10) | (b == 13) | (b == 11) | (b == 12)
-    starts = ~blank & np.concatenate(([True], blank[:-1]))
-    face_of = np.cumsum(sep)
-    lengths = np.bincount(face_of[starts], minlength=len(ch.contours))
-    return np.array(idx, dtype=np.int64), lengths.astype(np.int64)
+    blank = _BLANK[b]
+    starts = np.flatnonzero(blank[:-1] & ~blank[1:]) + 1
+    if len(b) and not blank[0]:
+        starts = np.concatenate(([0], starts))
+    before = np.searchsorted(starts, np.flatnonzero(b == 0))
+    lengths = np.diff(np.concatenate(([0], before, [len(starts)])))
+    return idx, lengths.astype(np.int64)
+
+
+# the separator and the ASCII white space str.split() splits at (0x1c-0x1f too); the lexer
+# leaves a contour holding any other character (0x85, 0xa0) to the ordinary path
+_BLANK = np.zeros(256, dtype=bool)
+_BLANK[[0, 9, 10, 11, 12, 13, 28, 29, 30, 31, 32]] = True
+
+
+def _indices_slowly(ch: m.FaceChunk, words: list[str], own: dict[str, int], index_of,
+                    bad_color: int | None) -> np.ndarray:
+    """Indices of a bulk chunk's words when some are not the scope's own vertices."""
+    idx = list(map(own.get, words))
+    for j, v in enumerate(idx):
+        if v is None:
+            idx[j] = index_of(words[j])
+            if idx[j] is None:
+                face = _face_of_word(ch, j)
+                if bad_color is not None and bad_color <= face:
+                    _unknown_colour(ch, bad_color)
+                raise ch.source.error(f"unknown vertex '{words[j]}'", ch.offset_of(face))
+    return np.array(idx, dtype=np.int64)
 
 
 def _face_of_word(ch: m.FaceChunk, j: int) -> int:
