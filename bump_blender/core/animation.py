@@ -23,7 +23,7 @@ from .limits import DEFAULT_LIMITS, Limits
 from .model import Transform
 from .motion import MotionTable, Use, Visibility, evaluate_uses
 from .scene import Scope, check_names, declare, resolve
-from .template import render_mapped
+from .template import render, render_mapped
 
 CAMERA_TARGETS = ("-ep", "-vc", "-ud", "-va", "-fs", "-fl", "-cl")
 
@@ -163,7 +163,7 @@ class Animation:
             return hit[1]
         texts: list[tuple[str, object, str]] = []  # (text, offset map, command stderr)
         for tpl in sc.templates:
-            text, back = render_mapped(tpl.parts, tpl.spans, T)
+            text, back = render(tpl.parts, T), _offset_map(tpl, T)
             stderr = ""
             if tpl.kind == "mexecute":
                 text, stderr = self._execute(tpl, text, T)
@@ -323,6 +323,19 @@ class Animation:
                 if any(not isinstance(p, str) and p.uses_time for p in tpl.parts):
                     lo, hi = min(lo, 0.0), max(hi, 1.0)
         return None if lo == np.inf else (float(lo), float(hi))
+
+
+def _offset_map(tpl: m.Template, T: float):
+    """Offsets in the rendered text → offsets in the template, worked out only when an error
+    needs one (rendering the map every frame costs as much as evaluating the fields)."""
+    found: list = []
+
+    def back(offset: int) -> int:
+        if not found:
+            found.append(render_mapped(tpl.parts, tpl.spans, T)[1])
+        return found[0](offset)
+
+    return back
 
 
 def _at_frame(e: UfoError, T: float, frame_index: int | None) -> UfoError:
