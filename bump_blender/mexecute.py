@@ -128,16 +128,18 @@ def contents_at(anim: Animation, definition: m.Definition | None, T: float,
         faces = sc.faces if sc.faces is not None and sc.faces.face_count else None
         face_slots = None
         if faces is not None:
-            ids = []
-            for k in range(faces.face_count):
-                c = piece.face_color(k, faces)
+            # one lookup per distinct colour name, not per face
+            slot_of_name: dict[str | None, int] = {}
+            for name in dict.fromkeys(faces.colors):
+                c = piece.inherited if name is None else sc.lookup("colors", name)
                 key = id(c) if c is not None else 0
                 j = index.get(key)
                 if j is None:
                     j = index[key] = len(slots)
                     slots.append(c)
-                ids.append(j)
-            face_slots = np.array(ids, dtype=np.int64)
+                slot_of_name[name] = j
+            face_slots = np.fromiter(map(slot_of_name.__getitem__, faces.colors),
+                                     dtype=np.int64, count=faces.face_count)
         wires = sc.wires if sc.wires is not None and sc.wires.face_count else None
         parts.append(meshes.mesh_arrays(piece.world_coords(), faces, wires, face_slots,
                                         piece.flip != flip))
