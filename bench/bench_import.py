@@ -34,7 +34,7 @@ sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
 import bpy  # noqa: E402
-from bench_parse import generate  # noqa: E402
+from bench_parse import generate, mesh  # noqa: E402
 
 from bump_blender import importer  # noqa: E402
 from bump_blender.core.animation import Animation  # noqa: E402
@@ -46,20 +46,10 @@ GOAL_RATIO = 3.0
 
 def write_obj(path: Path, n_vertices: int, n_faces: int) -> int:
     """The same mesh as :func:`bench_parse.generate`, as OBJ (1-based indices)."""
-    cols = 500
+    verts, tris = mesh(n_vertices, n_faces)
     lines = ["# bench_import: the bench_parse mesh as OBJ\n", "o mesh_200k\n"]
-    for k in range(n_vertices):
-        r, c = divmod(k, cols)
-        z = ((k * 7919) % 10007) / 1000.0 - 5.0
-        lines.append(f"v {c * 2} {r * 2} {z:.2f}\n")
-    rows = max(1, n_vertices // cols - 1)
-    for j in range(n_faces):
-        quad, half = divmod(j, 2)
-        r, c = divmod(quad % (rows * (cols - 1)), cols - 1)
-        a, b = r * cols + c, r * cols + c + 1
-        d, e = a + cols, b + cols
-        tri = (a, b, e) if half == 0 else (a, e, d)
-        lines.append(f"f {tri[0] + 1} {tri[1] + 1} {tri[2] + 1}\n")
+    lines += [f"v {x} {y} {z}\n" for x, y, z in verts]
+    lines += [f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in tris]
     text = "".join(lines)
     path.write_text(text, encoding="ascii")
     return len(text)

@@ -41,23 +41,33 @@ FLOOR_MBPS = 15.0
 GOAL_MBPS = 40.0
 
 
-def generate(path: Path, n_vertices: int, n_faces: int) -> int:
-    """A deterministic mesh: a wavy grid of vertices, triangles over neighbouring rows."""
+def mesh(n_vertices: int, n_faces: int):
+    """A deterministic mesh: a wavy grid of vertices (x, y, z text) and triangles over
+    neighbouring rows (vertex indices); shared with bench_import.py's OBJ copy."""
     cols = 500
-    lines = ["{ bench_parse: generated mesh }\n", "c_rgb grey 0.5 0.5 0.5;\n"]
+    verts = []
     for k in range(n_vertices):
         r, c = divmod(k, cols)
         z = ((k * 7919) % 10007) / 1000.0 - 5.0
-        lines.append(f"v p{k} {c * 2} {r * 2} {z:.2f};\n")
+        verts.append((c * 2, r * 2, f"{z:.2f}"))
     rows = max(1, n_vertices // cols - 1)
+    tris = []
     for j in range(n_faces):
         quad, half = divmod(j, 2)
         r, c = divmod(quad % (rows * (cols - 1)), cols - 1)
         a, b = r * cols + c, r * cols + c + 1
         d, e = a + cols, b + cols
-        tri = (a, b, e) if half == 0 else (a, e, d)
-        color = " grey" if j % 10 == 0 else ""
-        lines.append(f"f (p{tri[0]} p{tri[1]} p{tri[2]}){color};\n")
+        tris.append((a, b, e) if half == 0 else (a, e, d))
+    return verts, tris
+
+
+def generate(path: Path, n_vertices: int, n_faces: int) -> int:
+    """The mesh as UFO, every tenth face coloured; returns its size in bytes."""
+    verts, tris = mesh(n_vertices, n_faces)
+    lines = ["{ bench_parse: generated mesh }\n", "c_rgb grey 0.5 0.5 0.5;\n"]
+    lines += [f"v p{k} {x} {y} {z};\n" for k, (x, y, z) in enumerate(verts)]
+    lines += [f"f (p{a} p{b} p{c}){' grey' if j % 10 == 0 else ''};\n"
+              for j, (a, b, c) in enumerate(tris)]
     text = "".join(lines)
     path.write_text(text, encoding="latin-1")
     return len(text.encode("latin-1"))

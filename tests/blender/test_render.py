@@ -12,15 +12,12 @@ tests/core/test_record.py. Everything renders at 64x48 (Cycles with 2 samples).
 
 from __future__ import annotations
 
-import json
 import os
-import select
 import signal
 import subprocess
 import sys
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +29,9 @@ ROOT = Path(__file__).resolve().parents[2]
 FIXTURES = ROOT / "tests" / "fixtures"
 SQUARE = FIXTURES / "render" / "moving_square.ufo"
 SLOW_SQUARE = FIXTURES / "render" / "slow_square.ufo"
-SIM = FIXTURES / "recorder_sim.py"
+sys.path.insert(0, str(FIXTURES))
+from simulators import Sim, Simulators  # noqa: E402
+
 RENDER = ROOT / "standalone" / "render.py"
 TINY = ("--resolution", "64x48", "--samples", "2")
 TIMEOUT = 300  # seconds for one bump-render run (a loaded machine, Cycles' first frame)
@@ -115,40 +114,12 @@ def saved_frames(stdout: str) -> list[int]:
             if "Saved:" in line and "frame_" in line]
 
 
-@dataclass
-class Sim:
-    proc: subprocess.Popen[str]
-    tty: str
-    log: Path
-
-    def entries(self) -> list[dict]:
-        if not self.log.exists():
-            return []
-        return [json.loads(line) for line in self.log.read_text().splitlines()]
-
-
 @pytest.fixture
 def sim(tmp_path: Path) -> Iterator[Callable[..., Sim]]:
     """Start tests/fixtures/recorder_sim.py on a pty; stopped after the test."""
-    started: list[subprocess.Popen[str]] = []
-
-    def start(*options: str) -> Sim:
-        log = tmp_path / f"sim{len(started)}.jsonl"
-        proc = subprocess.Popen([sys.executable, str(SIM), "--log", str(log), *options],
-                                stdout=subprocess.PIPE, text=True)
-        started.append(proc)
-        assert proc.stdout is not None
-        ready, _, _ = select.select([proc.stdout], [], [], 20)
-        assert ready, "the simulator did not start"
-        word, tty = proc.stdout.readline().split()
-        assert word == "READY"
-        return Sim(proc, tty, log)
-
-    yield start
-    for proc in started:
-        if proc.poll() is None:
-            proc.terminate()
-        proc.wait(10)
+    sims = Simulators(tmp_path)
+    yield sims.start
+    sims.stop()
 
 
 def journal_frames(out: Path) -> list[int]:

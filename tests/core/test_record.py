@@ -10,7 +10,6 @@ in a subprocess.  No Blender is needed (attach_to_blender is checked with a stan
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import select
 import signal
@@ -19,7 +18,6 @@ import sys
 import time
 import types
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -44,7 +42,9 @@ from bump_blender.record import (
 pytestmark = pytest.mark.skipif(not hasattr(os, "openpty"), reason="needs POSIX ptys")
 
 ROOT = Path(__file__).resolve().parents[2]
-SIM = ROOT / "tests" / "fixtures" / "recorder_sim.py"
+sys.path.insert(0, str(ROOT / "tests" / "fixtures"))
+from simulators import Sim, Simulators  # noqa: E402
+
 DRIVER = ROOT / "tests" / "fixtures" / "record_driver.py"
 FAST = {"timeout": 0.2, "wait": 0}  # keep the suite fast
 
@@ -53,53 +53,12 @@ FAST = {"timeout": 0.2, "wait": 0}  # keep the suite fast
 # The simulator
 
 
-@dataclass
-class Sim:
-    proc: subprocess.Popen[str]
-    tty: str
-    log: Path
-
-    def entries(self) -> list[dict]:
-        if not self.log.exists():
-            return []
-        return [json.loads(line) for line in self.log.read_text().splitlines()]
-
-    def commands(self) -> list[str]:
-        return [e["command"] for e in self.entries()]
-
-    def recorded(self) -> list[str]:
-        """What is on the tape: the commands the simulator recorded, in order."""
-        return [e["command"] for e in self.entries() if e["recorded"]]
-
-    def wait_for_entries(self, n: int, timeout: float = 10.0) -> None:
-        deadline = time.monotonic() + timeout
-        while len(self.entries()) < n:
-            assert time.monotonic() < deadline, f"simulator got {self.entries()}, wanted {n}"
-            time.sleep(0.01)
-
-
 @pytest.fixture
 def sim(tmp_path: Path) -> Iterator[Callable[..., Sim]]:
-    """Start recorder_sim.py with the given options; stopped after the test."""
-    started: list[subprocess.Popen[str]] = []
-
-    def start(*options: str) -> Sim:
-        log = tmp_path / f"sim{len(started)}.jsonl"
-        proc = subprocess.Popen([sys.executable, str(SIM), "--log", str(log), *options],
-                                stdout=subprocess.PIPE, text=True)
-        started.append(proc)
-        assert proc.stdout is not None
-        ready, _, _ = select.select([proc.stdout], [], [], 10)
-        assert ready, "the simulator did not start"
-        word, tty = proc.stdout.readline().split()
-        assert word == "READY"
-        return Sim(proc, tty, log)
-
-    yield start
-    for proc in started:
-        if proc.poll() is None:
-            proc.terminate()
-        proc.wait(5)
+    """Start tests/fixtures/recorder_sim.py on a pty; stopped after the test."""
+    sims = Simulators(tmp_path)
+    yield sims.start
+    sims.stop()
 
 
 def frame_file(out: Path, frame: int) -> Path:
