@@ -6,7 +6,8 @@ The scene (generated): 1,000 instances of a triangle, each with its own ``move``
 
 * **ours**: the import's keying step, ``motion_to_fcurves.animate`` (timed inside a real
   ``importer.import_ug`` by wrapping it), which writes each curve's keys in bulk through
-  ``action_api`` (``keyframe_points.add`` + ``foreach_set``);
+  ``action_api`` (``keyframe_points.add`` + ``foreach_set``) into one action for the file, a
+  slot per object;
 * **baseline**: 1,000 empties keyed with ``obj.keyframe_insert("location", index=0,
   frame=…)`` once per key, the way a script usually animates (only the key insertion is timed),
   and again with the per-key interpolation and FREE handles such a script must then set to get
@@ -67,18 +68,11 @@ def ours(bpy, importer, motion_to_fcurves, path: Path) -> tuple[float, float, in
 
 
 def _fcurves(root):
+    """The location curves of every object below root, through its own action slot."""
+    from bump_blender import action_api
+
     for obj in root.children_recursive:
-        ad = obj.animation_data
-        if ad is None or ad.action is None:
-            continue
-        action = ad.action
-        if hasattr(action, "layers") and len(action.layers):
-            for layer in action.layers:
-                for strip in layer.strips:
-                    for bag in strip.channelbags:
-                        yield from (fc for fc in bag.fcurves if fc.data_path == "location")
-        else:
-            yield from (fc for fc in action.fcurves if fc.data_path == "location")
+        yield from (fc for fc in action_api.fcurves_of(obj) if fc.data_path == "location")
 
 
 def baseline(bpy, objects: int, keys: int, handles: bool = False) -> float:

@@ -80,7 +80,8 @@ def chord_handles(co: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def ensure_action(
-    id_data: bpy.types.ID, name: str, action: bpy.types.Action | None = None
+    id_data: bpy.types.ID, name: str, action: bpy.types.Action | None = None,
+    reuse_slot: bool = True,
 ) -> bpy.types.Action:
     """Give ``id_data`` an assigned action and slot, and return the action.
 
@@ -94,6 +95,10 @@ def ensure_action(
         return anim.action
     if action is None:
         action = bpy.data.actions.new(name)
+    elif not reuse_slot:  # the caller knows this ID has no slot there yet: skip the search
+        anim.action = action
+        anim.action_slot = action.slots.new(id_type=id_data.id_type, name=id_data.name)
+        return action
     slot = next(
         (
             s

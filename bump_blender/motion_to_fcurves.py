@@ -1,13 +1,13 @@
 """bump motions as keyframed F-curves on the objects the importer made from the plan.
 
 The keys come from :mod:`.core.fcurves` (exact, the source's keys); this module only writes them
-through :mod:`.action_api`. Each object gets one action (its own slot); each slot's curves are
-grouped under the statement and component they come from (``mapply planet2: spin linear -ry``),
-so the Graph Editor shows where every curve was written. Matrix transformations that no
-F-curve form carries (an animated ``-M3``/``-M4``/``-sv``/``-mv``/``-tv``) are sampled once per
-frame instead, which is exact on frames only. Visibility is CONSTANT keys on ``hide_viewport``
-and ``hide_render`` of every object that shows geometry, since Blender does not hide children
-with their parent.
+through :mod:`.action_api`. A file's objects share one action, each with its own slot; each
+slot's curves are grouped under the statement and component they come from (``mapply planet2:
+spin linear -ry``), so the Graph Editor shows where every curve was written. Matrix
+transformations that no F-curve form carries (an animated ``-M3``/``-M4``/``-sv``/``-mv``/
+``-tv``) are sampled once per frame instead, which is exact on frames only. Visibility is
+CONSTANT keys on ``hide_viewport`` and ``hide_render`` of every object that shows geometry,
+since Blender does not hide children with their parent.
 """
 
 from __future__ import annotations
@@ -32,10 +32,11 @@ def animate(
     """Key every moving object and every object whose visibility changes; return the number of
     F-curves written. ``frame_range`` bounds the per-frame samples of matrix motions."""
     count = 0
+    shared = _SharedAction(f"{root.name} motion")
     for plan_obj, obj in objects.items():
         seg = plan_obj.segment
         if seg is not None and seg.animated:
-            action_api.ensure_action(obj, f"{obj.name} motion")
+            shared.assign(obj)
             if plan_obj.matrix_part is not None:
                 count += _sampled(plan_obj, obj, fmap, frame_range)
             else:
@@ -44,8 +45,23 @@ def animate(
                         count += _slot(slot, obj, fmap)
             obj["bump_motion"] = plan_obj.label
         if plan_obj.has_geometry:
-            count += _visibility(anim, plan_obj, obj, fmap)
+            count += _visibility(anim, plan_obj, obj, fmap, shared)
     return count
+
+
+class _SharedAction:
+    """One action for a whole import, with a slot per animated object: the file's motion is one
+    datablock in the Action editor, and a thousand objects do not make a thousand actions."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self.action: bpy.types.Action | None = None
+
+    def assign(self, obj: bpy.types.Object) -> None:
+        ad = obj.animation_data
+        if ad is not None and ad.action is not None and ad.action_slot is not None:
+            return
+        self.action = action_api.ensure_action(obj, self.name, self.action, reuse_slot=False)
 
 
 def _slot(slot: rig.Slot, obj: bpy.types.Object, fmap: FrameMap) -> int:
@@ -80,7 +96,8 @@ def _sampled(plan_obj: rig.ObjectPlan, obj: bpy.types.Object, fmap: FrameMap,
     return n
 
 
-def _visibility(anim, plan_obj: rig.ObjectPlan, obj: bpy.types.Object, fmap: FrameMap) -> int:
+def _visibility(anim, plan_obj: rig.ObjectPlan, obj: bpy.types.Object, fmap: FrameMap,
+                shared: _SharedAction) -> int:
     times = rig.visibility_times(anim, plan_obj.path)
     if not times:
         return 0
@@ -95,7 +112,7 @@ def _visibility(anim, plan_obj: rig.ObjectPlan, obj: bpy.types.Object, fmap: Fra
             points.append((t, h))
     if len(points) == 1 and points[0][1] == 0.0:
         return 0  # visible throughout
-    action_api.ensure_action(obj, f"{obj.name} motion")
+    shared.assign(obj)
     co = np.array([(fmap.frame(t), h) for t, h in points], dtype=float)
     keys = action_api.Keys(co, interpolation="CONSTANT")
     for path in ("hide_viewport", "hide_render"):

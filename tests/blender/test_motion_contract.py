@@ -175,3 +175,30 @@ def test_moving_a_key_changes_the_animation(extension, tmp_path):
     assert not bpy.app.handlers.frame_change_pre or all(
         "bump" not in getattr(h, "__module__", "") or "mexecute" in h.__module__
         for h in bpy.app.handlers.frame_change_pre)
+
+
+def test_one_action_per_file_with_a_slot_per_animated_object(extension, tmp_path):
+    path = tmp_path / "slots.ufo"
+    path.write_text(TRI + """i x (tri);
+i y (tri -tx 3);
+i z (tri -tx 6);
+(move x 0 10 (linear -tx (0 0) (10 5)))
+(mdef spin 0 1 (linear -ry (0 0) (1 360)))
+(mapply y (spin 0 10))
+(mapply z (disappear 2 3))
+""")
+    root = extension.module("importer").import_ug(path, frame_count=11)
+    animated = [o for o in root.children_recursive if o.animation_data
+                and o.animation_data.action is not None]
+    # y turns after its -tx: the turn is a parent empty of its own (rotate after translate)
+    assert sorted(o.name for o in animated) == ["x", "y -ry", "z"]
+    actions = {o.animation_data.action for o in animated}
+    assert len(actions) == 1
+    (action,) = actions
+    assert action.name.startswith("slots motion")
+    slots = {o.animation_data.action_slot.name_display for o in animated}
+    assert slots == {"x", "y -ry", "z"} and len(action.slots) == 3
+    # each object sees only its own curves
+    paths = {o.name: sorted(fc.data_path for fc in _fcurves(o)) for o in animated}
+    assert paths == {"x": ["location"], "y -ry": ["rotation_euler"],
+                     "z": ["hide_render", "hide_viewport"]}
