@@ -45,8 +45,11 @@ _FRIENDLY = {
 
 @cache
 def _lark() -> Lark:
+    # cache=True keeps the LALR tables in the temp folder, keyed by the grammar and options:
+    # building them takes ~60 ms, which every short-lived process (a filter called by
+    # mexecute each frame, the bump command) would otherwise pay; loading them takes ~5 ms
     return Lark.open("ufo.lark", rel_to=__file__, parser="lalr", lexer=UfoLexer,
-                     propagate_positions=True)
+                     propagate_positions=True, cache=True)
 
 
 def parse_file(
