@@ -18,12 +18,9 @@ and prints where the time goes.
 from __future__ import annotations
 
 import argparse
-import cProfile
-import io
 import json
 import os
 import platform
-import pstats
 import sys
 import tempfile
 import time
@@ -34,7 +31,7 @@ sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
 import bpy  # noqa: E402
-from bench_parse import generate, mesh  # noqa: E402
+from bench_parse import generate, mesh, profile  # noqa: E402
 
 from bump_blender import importer  # noqa: E402
 from bump_blender.core.animation import Animation  # noqa: E402
@@ -104,15 +101,7 @@ def mesh_counts() -> tuple[int, int]:
 
 def profile_import(path: Path, top: int = 30) -> str:
     empty_scene()
-    prof = cProfile.Profile()
-    prof.enable()
-    ours(path)
-    prof.disable()
-    out = io.StringIO()
-    pstats.Stats(prof, stream=out).sort_stats("cumulative").print_stats(top)
-    out.write("\n--- by own time ---\n")
-    pstats.Stats(prof, stream=out).sort_stats("tottime").print_stats(top)
-    return out.getvalue()
+    return profile(lambda: ours(path), top)
 
 
 def main(argv: list[str] | None = None) -> int:

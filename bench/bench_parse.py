@@ -87,9 +87,14 @@ def read_split(path: Path) -> int:
 
 
 def profile_parse(path: Path, top: int = 25) -> str:
+    return profile(lambda: parse_file(path), top)
+
+
+def profile(fn, top: int = 25) -> str:
+    """A cProfile of one call of ``fn``, by cumulative and by own time, as text."""
     prof = cProfile.Profile()
     prof.enable()
-    parse_file(path)
+    fn()
     prof.disable()
     out = io.StringIO()
     pstats.Stats(prof, stream=out).sort_stats("cumulative").print_stats(top)

@@ -47,12 +47,13 @@ SIM = ROOT / "tests" / "fixtures" / "recorder_sim.py"
 RESULTS = HERE / "results" / "record.json"
 
 
-def start_simulator(log: Path, *options: str) -> tuple[subprocess.Popen[str], str]:
+def start_simulator(log: Path, *options: str, timeout: float = 10.0
+                    ) -> tuple[subprocess.Popen[str], str]:
     """Start the simulated recorder; returns the process and the pty's slave name."""
     proc = subprocess.Popen([sys.executable, str(SIM), "--log", str(log), *options],
                             stdout=subprocess.PIPE, text=True)
     assert proc.stdout is not None
-    ready, _, _ = select.select([proc.stdout], [], [], 10)
+    ready, _, _ = select.select([proc.stdout], [], [], timeout)
     if not ready:
         proc.kill()
         raise SystemExit("the simulated recorder did not start")

@@ -33,7 +33,6 @@ import contextlib
 import json
 import os
 import platform
-import select
 import shutil
 import subprocess
 import sys
@@ -46,6 +45,7 @@ from typing import Any
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(HERE))
 
 try:
     import bpy
@@ -53,27 +53,19 @@ except ImportError:
     raise SystemExit("bench_record_render needs the bpy module: run it with "
                      ".venv-bpy45/bin/python or .venv-bpy52/bin/python") from None
 
+import bench_record  # noqa: E402
+
 from bump_blender import importer, record, record_panel  # noqa: E402
 from standalone import render  # noqa: E402
 
 SQUARE = ROOT / "tests" / "fixtures" / "render" / "moving_square.ufo"
-SIM = ROOT / "tests" / "fixtures" / "recorder_sim.py"
 RESULTS = HERE / "results" / "bench_record_render.json"
 ENGINES = {"workbench": "BLENDER_WORKBENCH", "cycles": "CYCLES"}
 
 
 def start_simulator(log: Path) -> tuple[subprocess.Popen[str], str]:
     """The simulated recorder, acknowledging every command at once; (process, tty name)."""
-    proc = subprocess.Popen([sys.executable, str(SIM), "--log", str(log), "--then", "ack"],
-                            stdout=subprocess.PIPE, text=True)
-    assert proc.stdout is not None
-    ready, _, _ = select.select([proc.stdout], [], [], 20)
-    if not ready:
-        proc.kill()
-        raise SystemExit("the simulated recorder did not start")
-    word, tty = proc.stdout.readline().split()
-    assert word == "READY"
-    return proc, tty
+    return bench_record.start_simulator(log, "--then", "ack", timeout=20.0)
 
 
 class HookClock:
@@ -172,20 +164,6 @@ def run_cli(out: Path, frames: int, engine: str, size: str, samples: int,
     return seconds
 
 
-def filesystem_of(path: Path) -> str:
-    """The file system type holding ``path`` (Linux /proc/mounts), or "?"."""
-    best, kind = "", "?"
-    try:
-        with open("/proc/mounts") as f:
-            for line in f:
-                _dev, mount, fstype, *_ = line.split()
-                if str(path).startswith(mount) and len(mount) > len(best):
-                    best, kind = mount, fstype
-    except OSError:
-        pass
-    return kind
-
-
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--frames", type=int, default=24)
@@ -254,7 +232,7 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         sim.terminate()
         sim.wait(10)
-        fstype = filesystem_of(work.resolve())
+        fstype = bench_record.filesystem_of(work.resolve())
         shutil.rmtree(work, ignore_errors=True)
         shutil.rmtree(os.environ["XDG_CONFIG_HOME"], ignore_errors=True)
         record_panel.unregister()

@@ -12,22 +12,26 @@ from __future__ import annotations
 import numpy as np
 
 
-def blender_faces(bpy, root) -> list[np.ndarray]:
-    """Every polygon of every visible mesh object below ``root``, in UG coordinates."""
+def shown_meshes(bpy, root):
+    """(object, evaluated mesh, its vertices in UG coordinates, object → UG matrix) for every
+    visible mesh object of ``root`` (the root included), as Blender evaluates them now."""
     dg = bpy.context.evaluated_depsgraph_get()
     inv = np.array(root.evaluated_get(dg).matrix_world.inverted())
-    out: list[np.ndarray] = []
     for obj in [root, *root.children_recursive]:
         if obj.type != "MESH" or obj.hide_render or obj.hide_viewport:
             continue
         ev = obj.evaluated_get(dg)
         me = ev.data
-        n = len(me.vertices)
-        co = np.empty(n * 3)
+        co = np.empty(len(me.vertices) * 3)
         me.vertices.foreach_get("co", co)
-        co = co.reshape(-1, 3)
         mtx = inv @ np.array(ev.matrix_world)
-        world = co @ mtx[:3, :3].T + mtx[:3, 3]
+        yield obj, me, co.reshape(-1, 3) @ mtx[:3, :3].T + mtx[:3, 3], mtx
+
+
+def blender_faces(bpy, root) -> list[np.ndarray]:
+    """Every polygon of every visible mesh object below ``root``, in UG coordinates."""
+    out: list[np.ndarray] = []
+    for _obj, me, world, _mtx in shown_meshes(bpy, root):
         loops = np.empty(len(me.loops), dtype=np.int64)
         me.loops.foreach_get("vertex_index", loops)
         starts = np.empty(len(me.polygons), dtype=np.int64)

@@ -25,7 +25,7 @@ import pytest
 bpy = pytest.importorskip("bpy")
 
 from bpy_extras.object_utils import world_to_camera_view  # noqa: E402
-from contract import blender_faces, compare, core_faces, scene_size  # noqa: E402
+from contract import blender_faces, compare, core_faces, scene_size, shown_meshes  # noqa: E402
 from mathutils import Matrix, Vector  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -85,10 +85,6 @@ class Poly:
     material: Any
 
 
-def _shown(obj) -> bool:
-    return not (obj.hide_render or obj.hide_viewport)
-
-
 def blender_polys(root) -> list[Poly]:
     """Every polygon of every visible mesh object below ``root``, with its object, UG face index
     and effective material (object-linked slots resolved by ``MaterialSlot.material``).
@@ -96,18 +92,8 @@ def blender_polys(root) -> list[Poly]:
     Blender transforms normals by the inverse transpose, so under a negative-determinant matrix
     the side it shows as front is the one the transformed vertex order turns away: ``front``
     is that order reversed there (what the viewer sees, and what DECISIONS 2 is about)."""
-    dg = bpy.context.evaluated_depsgraph_get()
-    inv = np.array(root.evaluated_get(dg).matrix_world.inverted())
     out = []
-    for obj in [root, *root.children_recursive]:
-        if obj.type != "MESH" or not _shown(obj):
-            continue
-        ev = obj.evaluated_get(dg)
-        me = ev.data
-        co = np.empty(len(me.vertices) * 3)
-        me.vertices.foreach_get("co", co)
-        mtx = inv @ np.array(ev.matrix_world)
-        world = co.reshape(-1, 3) @ mtx[:3, :3].T + mtx[:3, 3]
+    for obj, me, world, mtx in shown_meshes(bpy, root):
         n = len(me.polygons)
         loops = np.empty(len(me.loops), dtype=np.int64)
         me.loops.foreach_get("vertex_index", loops)
@@ -129,18 +115,8 @@ def blender_polys(root) -> list[Poly]:
 
 def blender_segments(root) -> list[np.ndarray]:
     """Every loose edge (an edge no polygon uses) below ``root``, in UG coordinates."""
-    dg = bpy.context.evaluated_depsgraph_get()
-    inv = np.array(root.evaluated_get(dg).matrix_world.inverted())
     out = []
-    for obj in [root, *root.children_recursive]:
-        if obj.type != "MESH" or not _shown(obj):
-            continue
-        ev = obj.evaluated_get(dg)
-        me = ev.data
-        co = np.empty(len(me.vertices) * 3)
-        me.vertices.foreach_get("co", co)
-        mtx = inv @ np.array(ev.matrix_world)
-        world = co.reshape(-1, 3) @ mtx[:3, :3].T + mtx[:3, 3]
+    for _obj, me, world, _mtx in shown_meshes(bpy, root):
         used = np.empty(len(me.loops), dtype=np.int64)
         me.loops.foreach_get("edge_index", used)
         ev_ = np.empty(len(me.edges) * 2, dtype=np.int64)
