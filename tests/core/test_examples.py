@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rotations import ry, rz
 
 from bump_blender.core.animation import Animation
 from bump_blender.core.parser import SHAPES_DIR, parse_file
@@ -111,18 +112,6 @@ def points(outlines) -> np.ndarray:
 
 def has_point(outlines, p, tol=1e-6) -> bool:
     return bool((np.abs(np.concatenate(outlines) - np.asarray(p, float)).max(axis=1) < tol).any())
-
-
-def ry(p, deg):
-    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
-    x, y, z = p
-    return (x * c + z * s, y, -x * s + z * c)
-
-
-def rz(p, deg):
-    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
-    x, y, z = p
-    return (x * c - y * s, x * s + y * c, z)
 
 
 @pytest.fixture(scope="module")

@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rotations import rx, ry, rz
 
 from bump_blender.core.animation import Animation, ExecNotAllowed
 from bump_blender.core.errors import UfoError
@@ -44,27 +45,6 @@ PLANET = [(1, 0, 0), (0, 1, 0), (0, 0, 1), (-1, -1, -1)]  # fixtures/report/plan
 
 
 # --- hand-made geometry ---------------------------------------------------------------------------
-def rx(p, deg):
-    """Right-handed rotation about x: y goes toward z."""
-    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
-    x, y, z = p
-    return (x, y * c - z * s, y * s + z * c)
-
-
-def ry(p, deg):
-    """Right-handed rotation about y: z goes toward x (and x toward -z)."""
-    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
-    x, y, z = p
-    return (x * c + z * s, y, -x * s + z * c)
-
-
-def rz(p, deg):
-    """Right-handed rotation about z: x goes toward y."""
-    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
-    x, y, z = p
-    return (x * c - y * s, x * s + y * c, z)
-
-
 def add(p, q):
     return tuple(a + b for a, b in zip(p, q, strict=True))
 
