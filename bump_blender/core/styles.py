@@ -346,42 +346,14 @@ def compile_curve(
     return f
 
 
-def segment_bezier(
-    style: str, times: np.ndarray, values_1d: np.ndarray, x0: float, x1: float
-) -> tuple[float, float, float, float]:
-    """Bézier control values (P0, P1, P2, P3) of the curve over [x0, x1], a part of one key
-    interval (or of the hold after the last key), with handles meant at x0 + (x1−x0)/3 and
-    x1 − (x1−x0)/3. Exact: the curve there is one cubic in u, so in (x − x0)/(x1 − x0) too.
-    The interval is the one that starts at or before x0 (a time on a key belongs to the
-    interval that starts there)."""
-    ts = np.asarray(times, dtype=float)
-    vp = _padded(np.asarray(values_1d, dtype=float)[:, None])[:, 0]
-    n = ts.size
-    i = int(np.searchsorted(ts, x0, side="right"))
-    if i == 0:
-        raise ValueError("segment_bezier: x0 is before the first key")
-    if i >= n:  # the hold after the last key
-        v = float(evaluate(style, ts, vp[2:-2, None], x0)[0])
-        return v, v, v, v
-    h = ts[i] - ts[i - 1]
-    u0, u1 = (x0 - ts[i - 1]) / h, (x1 - ts[i - 1]) / h
-    coef = _MATRICES[style] @ vp[i : i + 4]  # p(u) = c0 + c1 u + c2 u² + c3 u³
-
-    def p(u: float) -> float:
-        return float(((coef[3] * u + coef[2]) * u + coef[1]) * u + coef[0])
-
-    def dp(u: float) -> float:
-        return float((3.0 * coef[3] * u + 2.0 * coef[2]) * u + coef[1])
-
-    du = u1 - u0
-    return p(u0), p(u0) + dp(u0) * du / 3.0, p(u1) - dp(u1) * du / 3.0, p(u1)
-
-
 def segment_bezier_many(
     style: str, times: np.ndarray, values_1d: np.ndarray, x0: np.ndarray, x1: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The inner control values (P1, P2) of :func:`segment_bezier` for many segments at once
-    (arrays of x0 and x1, each segment inside one key interval or the hold); equal to it."""
+    """The inner Bézier control values (P1, P2) of the curve over each [x0, x1] (arrays), each a
+    part of one key interval or of the hold after the last key, with handles meant at
+    x0 + (x1−x0)/3 and x1 − (x1−x0)/3; P0 and P3 are the curve's values at x0 and x1. Exact:
+    the curve there is one cubic in u, so in (x − x0)/(x1 − x0) too. The interval is the one
+    that starts at or before x0 (a time on a key belongs to the interval that starts there)."""
     ts = np.asarray(times, dtype=float)
     vp = _padded(np.asarray(values_1d, dtype=float)[:, None])[:, 0]
     x0 = np.asarray(x0, dtype=float)
@@ -389,7 +361,7 @@ def segment_bezier_many(
     n = ts.size
     i = np.searchsorted(ts, x0, side="right")
     if np.any(i == 0):
-        raise ValueError("segment_bezier: x0 is before the first key")
+        raise ValueError("segment_bezier_many: x0 is before the first key")
     hold = i >= n
     ic = np.minimum(i, n - 1)
     h = ts[ic] - ts[ic - 1]
