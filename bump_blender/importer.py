@@ -43,7 +43,7 @@ from . import lights_camera, materials, meshes, mexecute, motion_to_fcurves
 from .core import model as m
 from .core import parser, rig, writer
 from .core.animation import Animation
-from .core.flatten import Frame, Piece
+from .core.flatten import Frame
 from .core.framemap import FrameMap
 from .core.scene import Geometry, Scope
 from .core.transforms import compose
@@ -117,6 +117,7 @@ class ObjectInfo:
     world: np.ndarray  # world matrix at T0, UG coordinates (column vectors)
     mesh: MeshPlan | None = None
     visible: bool = True
+    flipped: bool = False  # its mesh's faces are reversed (Blender's side vs the file's)
 
 
 @dataclass
@@ -197,13 +198,12 @@ def prepare(path: str | os.PathLike, options: ImportOptions) -> FilePlan:
         info.visible = all(state(inst).visible for inst in rig.visibility_chain(plan))
         if not plan.has_geometry:
             continue
-        if plan.dynamic:
-            info.mesh = _dynamic_mesh(plan, world, frame)
-            if info.mesh is not None:
-                fp.meshes.append(info.mesh)
-            continue
         parity = _mirror_parity(plan, state)
-        flipped = (np.linalg.det(world[:3, :3]) < 0.0) != parity
+        flipped = info.flipped = (np.linalg.det(world[:3, :3]) < 0.0) != parity
+        if plan.dynamic:
+            info.mesh = _dynamic_mesh(anim, plan, t0, flipped)
+            fp.meshes.append(info.mesh)
+            continue
         key = (id(plan.scope), flipped)
         mp = static_meshes.get(key)
         if mp is None:
@@ -279,53 +279,13 @@ def _static_mesh(plan: rig.ObjectPlan, flipped: bool, file_name: str) -> MeshPla
     return MeshPlan(name + (" reversed" if flipped else ""), arrays, slots, inherited_slot)
 
 
-def _inside(piece: Piece, plan: rig.ObjectPlan) -> bool:
-    n = len(plan.path)
-    return piece.path[:n] == plan.path and piece.copies[:n] == plan.copies[:n]
-
-
-def _dynamic_mesh(plan: rig.ObjectPlan, world: np.ndarray, frame: Frame) -> MeshPlan | None:
-    """The flattened contents of a meval/mexecute def at T0, in the object's own frame,
-    colours resolved (issue 5 rebuilds it per frame)."""
-    inv = np.linalg.inv(world)
-    obj_negative = np.linalg.det(world[:3, :3]) < 0.0
-    parts: list[meshes.MeshArrays] = []
-    slots: list[m.Color | None] = []
-    index: dict[int, int] = {}
-    for piece in frame.pieces:
-        if not _inside(piece, plan):
-            continue
-        local = inv @ piece.matrix
-        coords = piece.scope.coords @ local[:3, :3].T + local[:3, 3]
-        sc = piece.scope
-        faces = sc.faces if sc.faces is not None and sc.faces.face_count else None
-        face_slots = None
-        if faces is not None:
-            cols = _colors_of(sc, faces, piece.inherited)
-            ids = []
-            for c in cols:
-                k = index.get(id(c))
-                if k is None:
-                    k = index[id(c)] = len(slots)
-                    slots.append(c)
-                ids.append(k)
-            face_slots = np.array(ids, dtype=np.int64)
-        wires = sc.wires if sc.wires is not None and sc.wires.face_count else None
-        parts.append(meshes.mesh_arrays(coords, faces, wires, face_slots,
-                                        piece.flip != obj_negative))
-    if not parts:
-        parts.append(meshes.mesh_arrays(np.zeros((0, 3)), None, None))
-    # slots here hold resolved colours; None is the neutral default, not an inherited slot
-    mp = MeshPlan(plan.name, meshes.concat(parts), slots, None)
-    mp.slots = [c if c is not None else _DEFAULT for c in slots]
-    return mp
-
-
-class _Default:
-    """Marks the neutral default material in a dynamic mesh's slots."""
-
-
-_DEFAULT: Any = _Default()
+def _dynamic_mesh(anim: Animation, plan: rig.ObjectPlan, t0: float, flipped: bool) -> MeshPlan:
+    """The contents of a meval/mexecute def at T0, in the def's own frame, exactly as the
+    frame-change handler rebuilds them (:func:`.mexecute.contents_at`); faces without a colour
+    show the instance's inherited one (or the neutral default)."""
+    arrays, slots = mexecute.contents_at(anim, plan.definition, t0, flipped)
+    return MeshPlan(plan.name, arrays, [c if c is not None else plan.inherited for c in slots],
+                    None)
 
 
 def _bounds(frame: Frame, known: Mapping[int, np.ndarray] | None = None,
@@ -511,7 +471,7 @@ class _Builder:
     def mesh(self, mp: MeshPlan) -> bpy.types.Mesh:
         mats = []
         for c in mp.slots:
-            mats.append(self.materials.get(None if c is _DEFAULT else c))
+            mats.append(self.materials.get(c))
         return meshes.new_mesh(mp.name, mp.arrays, mats)
 
     def build_file(self, fp: FilePlan, progress: _Progress) -> bpy.types.Object:
@@ -575,9 +535,8 @@ class _Builder:
                 continue
             path = (mexecute.def_path(fp.anim, plan.definition) if plan.definition is not None
                     else mexecute.FILE_DEF)
-            world = fp.objects[plan].world
             inherited = self.materials.get(plan.inherited).name if plan.inherited else ""
-            mexecute.tag_dynamic(obj, path, inherited, bool(np.linalg.det(world[:3, :3]) < 0))
+            mexecute.tag_dynamic(obj, path, inherited, fp.objects[plan].flipped)
 
     def _lights(self, fp: FilePlan, objects, link) -> None:
         datas: dict[int, bpy.types.Light] = {}

@@ -14,7 +14,7 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from contract import blender_faces, check_frames, compare  # noqa: E402
+from contract import blender_faces, check_frames, compare, core_faces  # noqa: E402
 
 QUAD = """def quadrilateral;
   (meval
@@ -260,3 +260,40 @@ def test_free_standing_meval_at_the_top_of_the_file(extension, tmp_path):
     root, anim = _import(extension, path)
     assert root.get("bump_def") == "*"
     _check_frames(bpy, anim, root, 0.0, 0.1, range(1, 12), (0.0, 0.5))
+
+
+def _shown_sides(root) -> list[np.ndarray]:
+    """Each visible polygon's Newell normal as Blender shows it, in UG coordinates (under a
+    negative-determinant matrix the shown front is the transformed order reversed)."""
+    from contract import shown_meshes
+
+    out = []
+    for _obj, me, world, mtx in shown_meshes(bpy, root):
+        flip = np.linalg.det(mtx[:3, :3]) < 0
+        for poly in me.polygons:
+            p = world[list(poly.vertices)]
+            out.append(_newell(p[::-1] if flip else p))
+    return out
+
+
+def _newell(p: np.ndarray) -> np.ndarray:
+    q = np.roll(p, -1, axis=0)
+    n = np.array((np.sum((p[:, 1] - q[:, 1]) * (p[:, 2] + q[:, 2])),
+                  np.sum((p[:, 2] - q[:, 2]) * (p[:, 0] + q[:, 0])),
+                  np.sum((p[:, 0] - q[:, 0]) * (p[:, 1] + q[:, 1]))))
+    return n / np.linalg.norm(n)
+
+
+@pytest.mark.parametrize("outer", ["-mx", "-sx -1", "-mz -my"])
+def test_live_faces_keep_the_side_the_file_gives_them(outer, extension, tmp_path):
+    """Under an outer mirror the live mesh must face as the engine says (DECISIONS 2), at the
+    import frame and after every update."""
+    path = tmp_path / "quad.ufo"
+    path.write_text(QUAD.replace("(quadrilateral -tx 3)", f"(quadrilateral {outer} -tx 3)"))
+    root, anim = _import(extension, path)
+    scene = bpy.context.scene
+    for f in (1, 4, 1, 9):
+        scene.frame_set(f)
+        (face,) = core_faces(anim.frame((f - 1) * 0.1))
+        (shown,) = _shown_sides(root)
+        assert np.allclose(shown, _newell(face), atol=1e-6), (outer, f, shown, _newell(face))
