@@ -58,9 +58,7 @@ class _SharedAction:
         self.action: bpy.types.Action | None = None
 
     def assign(self, obj: bpy.types.Object) -> None:
-        ad = obj.animation_data
-        if ad is not None and ad.action is not None and ad.action_slot is not None:
-            return
+        """Give ``obj`` its slot (once: an object that has one keeps it)."""
         self.action = action_api.ensure_action(obj, self.name, self.action, reuse_slot=False)
 
 

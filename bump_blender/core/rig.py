@@ -25,6 +25,7 @@ import numpy as np
 from . import model as m
 from .motion import Motion, Track, Use, Visibility
 from .scene import Scope
+from .transforms import compose
 from .transforms import matrix as transform_matrix
 
 _AXIS = {"x": 0, "y": 1, "z": 2}
@@ -456,9 +457,7 @@ class PlanBuilder:
         increment's matrix to the power k as one constant slot, so a long array is a flat list
         of siblings instead of a parent chain as deep as the array (which Blender evaluates
         slowly). A pure translation stays a ``-ta`` that shares the copy's channels."""
-        inc = np.eye(4)
-        for t in inst.increment:
-            inc = transform_matrix(t) @ inc
+        inc, _flips = compose(inst.increment)  # the faces' side is the importer's business
         power = np.eye(4)
         for k in range(inst.count):
             if k:
