@@ -38,6 +38,7 @@ from .core.framemap import FrameMap
 from .core.parser import parse_text
 
 TEXT_PROP = "bump_scene_text"  # on the root: the name of the Text datablock
+TEXT_PREFIX = "bump: "  # that Text's name starts so
 OPTIONS_PROP = "bump_options"  # on the root: JSON of the import options
 DEF_PROP = "bump_def"  # on a dynamic object: the def's path, outer/inner
 INHERIT_PROP = "bump_inherited"  # its inherited colour's material name ('' for none)
@@ -52,7 +53,7 @@ _errors: dict[str, str] = {}
 # --- what the importer stores -----------------------------------------------------------------
 def store_scene(root: bpy.types.Object, text: str, name: str, options: dict) -> bpy.types.Text:
     """Keep the scene's text and the import options in the .blend, on ``root``."""
-    txt = bpy.data.texts.new(f"bump: {name}")
+    txt = bpy.data.texts.new(TEXT_PREFIX + name)
     txt.from_string(text)
     root[TEXT_PROP] = txt.name
     root[OPTIONS_PROP] = json.dumps(options, sort_keys=True)
@@ -237,6 +238,8 @@ def update_root(root: bpy.types.Object, frame: float) -> int:
 
 
 def update_scene(scene: bpy.types.Scene) -> int:
+    if not any(t.name.startswith(TEXT_PREFIX) for t in bpy.data.texts):
+        return 0  # no live scene in this file: a frame change costs no walk over its objects
     frame = scene.frame_current + scene.frame_subframe
     return sum(update_root(o, frame) for o in scene.objects if o.get(TEXT_PROP))
 
