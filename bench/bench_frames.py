@@ -9,7 +9,8 @@ over by T = 26 (frame 520 at the default step), so from then on each frame is th
 work: a completed repetition appends its list to the instance's list (DECISIONS 10), so frame
 cost grows with the number of completed repetitions, which is not what this benchmark measures.
 
-The run is the real command, in process: ``standalone.bump.main([file, 0, 0.05, 2000, -p …])``.
+The run is the real command, in process: ``bump_blender.cli.bump.main([file, 0, 0.05, 2000,
+-p …])``.
 Its frame writer is wrapped (the frame is still written, atomically, by bump's own code) to time
 each frame and to sample memory after frames 100, 1000 and 2000: the process's peak RSS
 (``resource.getrusage``), its current RSS (``/proc/self/statm``), the number of objects the
@@ -42,9 +43,9 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
+from bump_blender.cli import bump  # noqa: E402
 from bump_blender.core import model as m  # noqa: E402
 from bump_blender.core.parser import parse_file  # noqa: E402
-from standalone import bump  # noqa: E402
 
 SAMPLES = (100, 1000, 2000)
 GROWTH_LIMIT_MB = 8.0  # RSS or traced heap, frame 2000 against frame 100

@@ -11,7 +11,7 @@ The scene is tests/fixtures/render/moving_square.ufo (a red square sliding acros
 
 * ``F12``: ``bpy.ops.render.render(animation=True)`` with the Output Properties ▸ Frame
   Recorder options (bump_blender.record_panel) off, then on;
-* ``bump-render``: ``standalone/render.py``'s ``main`` without, then with ``--record``
+* ``bump-render``: ``bump_blender/cli/render.py``'s ``main`` without, then with ``--record``
   (it includes the import of the scene, as a run of the command does).
 
 The recorder is tests/fixtures/recorder_sim.py on a pty acknowledging at once, so the hook's
@@ -56,7 +56,7 @@ except ImportError:
 import bench_record  # noqa: E402
 
 from bump_blender import importer, record, record_panel  # noqa: E402
-from standalone import render  # noqa: E402
+from bump_blender.cli import render  # noqa: E402
 
 SQUARE = ROOT / "tests" / "fixtures" / "render" / "moving_square.ufo"
 RESULTS = HERE / "results" / "bench_record_render.json"

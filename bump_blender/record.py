@@ -570,7 +570,7 @@ class Recorder:
 CONFIG_ENV = "BUMP_CONFIG"
 
 # The keys bumprc.toml may hold, with their TOML types.  Every key is optional; the command
-# line overrides them.  [render] is read by the renderer (standalone/render.py), [record] here.
+# line overrides them.  [render] is read by the renderer (cli/render.py), [record] here.
 RENDER_KEYS: dict[str, tuple[type, ...]] = {
     "engine": (str,),  # "eevee", "cycles" or "workbench"              (--engine)
     "resolution": (str,),  # "WxH", e.g. "1920x1080"                    (--resolution)

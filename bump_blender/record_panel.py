@@ -17,7 +17,7 @@ After the first failure (a vanished port, a timeout, a wrong answer) nothing mor
 in that render: the message names the frame and shows in the panel and on stderr.
 
 Handlers cannot stop a render, so a failure does not stop the rendering itself; use
-``bump-render --record`` (standalone/render.py) to stop at once.
+``bump-render --record`` (bump_blender/cli/render.py) to stop at once.
 """
 
 from __future__ import annotations

@@ -75,6 +75,8 @@ def main() -> int:
     failures: list[str] = []
     if run([py, "-m", "ruff", "check", "."]) != 0:
         failures.append("ruff")
+    if run([py, "tools/check_imports.py"]) != 0:
+        failures.append("check_imports (absolute self-imports)")
     code, counts = pytest(py, "core", ["tests/core"])
     for k in total:
         total[k] += counts[k]

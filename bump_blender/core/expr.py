@@ -45,7 +45,7 @@ import re
 from collections.abc import Callable
 from typing import Any
 
-from bump_blender.core.errors import LimitError, UfoError
+from .errors import LimitError, UfoError
 
 __all__ = ["FUNCTIONS", "MAX_DEPTH", "MAX_LENGTH", "Expr", "compile_expr", "format_number"]
 

@@ -2,7 +2,7 @@
 real renders, and the Output Properties ▸ Frame Recorder panel for F12 renders.
 
 bump-render runs as a subprocess (this process has imported bpy already) with this venv's
-python and ``standalone/render.py``, always with a timeout; its frames are checked here with
+python and ``bump_blender/cli/render.py``, always with a timeout; its frames are checked here with
 bpy (pixels, the MP4's frame count). The fixtures are tests/fixtures/render/: a red square
 sliding left to right (x = -3 + 2T, T in [0, 3]) before a fixed camera, and a variant whose
 every frame sleeps 0.4 s in an mexecute command, so that a render can be killed between two
@@ -32,7 +32,7 @@ SLOW_SQUARE = FIXTURES / "render" / "slow_square.ufo"
 sys.path.insert(0, str(FIXTURES))
 from simulators import Sim, Simulators  # noqa: E402
 
-RENDER = ROOT / "standalone" / "render.py"
+RENDER = ROOT / "bump_blender" / "cli" / "render.py"
 TINY = ("--resolution", "64x48", "--samples", "2")
 TIMEOUT = 300  # seconds for one bump-render run (a loaded machine, Cycles' first frame)
 
@@ -57,7 +57,7 @@ def clean_env(tmp_path: Path, **extra: str) -> dict[str, str]:
 
 def bump_render(tmp_path: Path, *args: str | Path, check: bool = True
                 ) -> subprocess.CompletedProcess[str]:
-    """Run ``python standalone/render.py ARGS`` in a child process (with a timeout)."""
+    """Run ``python bump_blender/cli/render.py ARGS`` in a child process (with a timeout)."""
     proc = subprocess.run([sys.executable, str(RENDER), *map(str, args)], cwd=tmp_path,
                           env=clean_env(tmp_path), capture_output=True, text=True,
                           timeout=TIMEOUT)
@@ -190,7 +190,7 @@ def test_bump_without_p_or_r_renders(tmp_path, how):
         if not Path(python).exists():
             pytest.skip("no core venv (.venv) to run bump without bpy")
         env = clean_env(tmp_path, BUMP_FRAMES=str(frames), BUMP_BLENDER=sys.executable)
-    proc = subprocess.run([python, "-m", "standalone.bump", str(SQUARE), "0", "1", "3"],
+    proc = subprocess.run([python, "-m", "bump_blender.cli.bump", str(SQUARE), "0", "1", "3"],
                           cwd=ROOT, env=env, capture_output=True, text=True, timeout=TIMEOUT)
     assert proc.returncode == 0, proc.stderr
     if how == "BUMP_BLENDER":

@@ -17,13 +17,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from bump_blender.cli.bump import main as bump
 from bump_blender.core.animation import Animation, ExecNotAllowed
 from bump_blender.core.colors import DEFAULT_RGBA, rgba
 from bump_blender.core.errors import UfoError
 from bump_blender.core.limits import Limits
 from bump_blender.core.model import Definition, Instance, MApply, MotionDef, Move
 from bump_blender.core.parser import parse_file, parse_text
-from standalone.bump import main as bump
 
 CUBE = [(x, y, z) for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]  # the library cube
 TRI = "def tri;\n  v a 0 0 0;\n  v b 1 0 0;\n  v c 0 1 0;\n  f (a b c);\nend;\n"
@@ -780,9 +780,9 @@ def test_d18_zero_frames_write_nothing(tmp_path, capsys):
 def test_d18_no_output_and_no_blender_exits_2(tmp_path, capsys, monkeypatch):
     # without -p/-r bump renders with Blender (tests/blender/test_render.py renders for real);
     # when no Blender can be found it says how to get one, or to choose -p/-r
-    import standalone.bump
+    import bump_blender.cli.bump
 
-    monkeypatch.setattr(standalone.bump, "find_blender", lambda: None)
+    monkeypatch.setattr(bump_blender.cli.bump, "find_blender", lambda: None)
     (tmp_path / "s.ug").write_text(MOVING)
     code, err = run_bump(capsys, tmp_path / "s.ug", 0, 1, 2)
     assert code == 2

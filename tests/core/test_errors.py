@@ -16,12 +16,12 @@ from pathlib import Path
 
 import pytest
 
+from bump_blender.cli import bump
 from bump_blender.core import model as m
 from bump_blender.core.animation import Animation, ExecNotAllowed
 from bump_blender.core.errors import LimitError, UfoError
 from bump_blender.core.limits import Limits
 from bump_blender.core.parser import parse_file, parse_text
-from standalone import bump
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -677,8 +677,8 @@ def test_bump_meval_error_via_subprocess(tmp_path):
     """The installed entry point: exit status 2, one line on stderr, no traceback."""
     src = tmp_path / "fails.ufo"
     src.write_text(FAILS_AT_3)
-    proc = subprocess.run([sys.executable, "-m", "standalone.bump", str(src), "2", "1", "3", "-p",
-                           str(tmp_path / "f")], capture_output=True, text=True, cwd=REPO,
+    proc = subprocess.run([sys.executable, "-m", "bump_blender.cli.bump", str(src), "2", "1", "3",
+                           "-p", str(tmp_path / "f")], capture_output=True, text=True, cwd=REPO,
                           timeout=60)
     assert proc.returncode == 2
     assert proc.stderr == f"{src}:2:16: division by zero at T=3 (at frame 1)\n"

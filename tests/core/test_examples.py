@@ -24,9 +24,9 @@ import numpy as np
 import pytest
 from rotations import ry, rz
 
+from bump_blender.cli.bump import main as bump
 from bump_blender.core.animation import Animation
 from bump_blender.core.parser import SHAPES_DIR, parse_file
-from standalone.bump import main as bump
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ROOT / "examples"

@@ -25,8 +25,8 @@ from bump_blender.core.animation import Animation
 from bump_blender.core.errors import UfoError
 from bump_blender.core.parser import SHAPES_DIR, parse_file, parse_text
 from bump_blender.core.scene import declare, resolve
-from standalone import mkrobot, ugstar, ugtrunc
-from standalone.polyhedra import (
+from bump_blender.filters import mkrobot, ugstar, ugtrunc
+from bump_blender.filters.polyhedra import (
     Polyhedron,
     PolyhedronError,
     from_faces,
@@ -427,7 +427,7 @@ def sh(command: str, cwd: Path) -> subprocess.CompletedProcess:
 
 
 def cmd(name: str) -> str:
-    return f'"{sys.executable}" -m standalone.{name}'
+    return f'"{sys.executable}" -m bump_blender.filters.{name}'
 
 
 def test_pipeline_trunc_then_star(tmp_path):

@@ -3,7 +3,7 @@
 Each complete scene of the report (§3.2, §3.3, §3.4, §4.1.2, §4.1.3, Appendix A, the tutorial of
 Appendix C and the man page of Appendix D) is parsed, compiled into an :class:`Animation` and asked
 for its state and flattened frames; most are also run through the ``bump`` command
-(``standalone.bump.main``), and a written frame is parsed back. Fragments are completed in the
+(``bump_blender.cli.bump.main``), and a written frame is parsed back. Fragments are completed in the
 smallest way (a def for an instance that the report leaves out) and said so; where the report's
 text itself is wrong (an unbalanced parenthesis, a flag without its number) the verbatim text must
 give a located error and a corrected copy must run.
@@ -28,12 +28,12 @@ import numpy as np
 import pytest
 from rotations import rx, ry, rz
 
+from bump_blender.cli.bump import main as bump
 from bump_blender.core.animation import Animation, ExecNotAllowed
 from bump_blender.core.errors import UfoError
 from bump_blender.core.model import Template
 from bump_blender.core.parser import parse_file, parse_text
 from bump_blender.core.template import render
-from standalone.bump import main as bump
 
 FIXTURES = Path(__file__).resolve().parent.parent / "fixtures" / "report"
 SCRIPTS = ("ugtrunc", "ugrunc", "ugstar", "mkrobot", "ugplot")

@@ -31,11 +31,11 @@ from typing import NoReturn
 
 import numpy as np
 
-from bump_blender.core import model as m
-from bump_blender.core.errors import UfoError
-from bump_blender.core.parser import parse_text
-from bump_blender.core.scene import declare
-from bump_blender.core.writer import color_stmt, exact
+from ..core import model as m
+from ..core.errors import UfoError
+from ..core.parser import parse_text
+from ..core.scene import declare
+from ..core.writer import color_stmt, exact
 
 Face = tuple[int, ...]
 

@@ -24,8 +24,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from bump_blender.core.writer import exact
-from standalone.polyhedra import (
+from ..core.writer import exact
+from .polyhedra import (
     ArgumentParser,
     finite_float,
     join_number_values,

@@ -47,8 +47,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bump_blender.core.writer import exact
-from standalone.polyhedra import (
+from ..core.writer import exact
+from .polyhedra import (
     ArgumentParser,
     Polyhedron,
     UsageError,

@@ -1,6 +1,6 @@
 """``bump-render``: render a bump scene's frames with Blender, headless, frame by frame.
 
-    blender -b -P standalone/render.py -- infile initial increment number -o OUTPUT [options]
+    blender -b -P bump_blender/cli/render.py -- infile initial increment number -o OUTPUT [options]
     bump-render infile initial increment number -o OUTPUT [options]      (the bpy module)
 
 It imports the scene with the extension's importer (motions as F-curves, meval/mexecute
@@ -21,9 +21,6 @@ import os
 import sys
 import time
 from pathlib import Path
-
-if __package__ in (None, ""):  # run as a script (blender -b -P standalone/render.py): find us
-    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 ENGINES = {"eevee": None, "cycles": "CYCLES", "workbench": "BLENDER_WORKBENCH"}
 
@@ -68,7 +65,7 @@ def build_parser() -> argparse.ArgumentParser:
 def _defaults(args: argparse.Namespace) -> argparse.Namespace:
     """Fill what the command line left out from bumprc.toml, then from built-in defaults."""
     try:
-        from bump_blender.record import load_config
+        from ..record import load_config
         cfg = load_config()
     except Exception as e:  # a broken config file is reported, not fatal
         print(f"bump-render: ignoring config: {e}", file=sys.stderr)
@@ -100,11 +97,12 @@ def main(argv: list[str] | None = None) -> int:
     try:
         import bpy
     except ImportError:
-        print("bump-render: needs Blender: run it as `blender -b -P standalone/render.py -- …` "
-              "or with the bpy module installed", file=sys.stderr)
+        print("bump-render: needs Blender: run it as `blender -b -P "
+              "bump_blender/cli/render.py -- …` or with the bpy module installed",
+              file=sys.stderr)
         return 2
-    from bump_blender import importer
-    from bump_blender.core.errors import UfoError
+    from .. import importer
+    from ..core.errors import UfoError
 
     try:
         width, height = (int(x) for x in str(args.resolution).lower().split("x"))
@@ -127,7 +125,7 @@ def main(argv: list[str] | None = None) -> int:
     _setup(scene, bpy, args, width, height)
     recorder = None
     if args.record:
-        from bump_blender import record as rec
+        from .. import record as rec
 
         def given(value, default):
             return default if value is None else value
@@ -183,7 +181,7 @@ def main(argv: list[str] | None = None) -> int:
 def _ensure_extension_handlers() -> None:
     """Register the live meval/mexecute handler when run outside an installed extension."""
     try:
-        from bump_blender import mexecute
+        from .. import mexecute
     except ImportError:
         return
     mexecute.register_handlers()
@@ -247,5 +245,19 @@ def encode_video(bpy, paths: list[Path], video: Path, fps: float, width: int,
     bpy.data.scenes.remove(seq)
 
 
+def _script_main() -> int:
+    """Run as a script (``blender -b -P …/cli/render.py -- …``): through the extension if
+    Blender has it enabled (one copy of the package in the process), else through the package
+    this file belongs to."""
+    import importlib
+
+    for name in list(sys.modules):
+        if name.startswith("bl_ext.") and name.endswith(".bump_blender"):
+            return importlib.import_module(name + ".cli.render").main()
+    package_dir = Path(__file__).resolve().parents[1]
+    sys.path.insert(0, str(package_dir.parent))
+    return importlib.import_module(f"{package_dir.name}.cli.render").main()
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(_script_main())

@@ -17,11 +17,11 @@ import sys
 import time
 from pathlib import Path
 
-from bump_blender.core.animation import Animation
-from bump_blender.core.errors import UfoError
-from bump_blender.core.limits import DEFAULT_LIMITS
-from bump_blender.core.parser import parse_file
-from bump_blender.core.writer import tforms, write_frame, write_unflattened
+from ..core.animation import Animation
+from ..core.errors import UfoError
+from ..core.limits import DEFAULT_LIMITS
+from ..core.parser import parse_file
+from ..core.writer import tforms, write_frame, write_unflattened
 
 EXIT_INPUT = 2  # bad input or arguments: file:line:col: message
 EXIT_RUN = 1  # a renderer or the file system failed
@@ -128,7 +128,7 @@ def render_with_blender(args: argparse.Namespace) -> int:
               "BUMP_BLENDER; or give -p PREFIX / -r RENDERFILE", file=sys.stderr)
         return EXIT_INPUT
     if runner == "in-process":
-        from standalone import render
+        from . import render
 
         return render.main(argv)
     script = Path(__file__).with_name("render.py")
