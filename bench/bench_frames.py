@@ -6,7 +6,7 @@ library), 200 instances in a ring, each with its own motion: tracks in all four 
 linear, cspline, bspline), nested motions with repetitions through ``mapply``, ``move``
 statements with ``appear``/``disappear``, arrays, and a moving camera. Every repetition is
 over by T = 26 (frame 520 at the default step), so from then on each frame is the same amount of
-work: a completed repetition appends its list to the instance's list (DECISIONS 10), so frame
+work: a completed repetition appends its list to the instance's list (semantics §10), so frame
 cost grows with the number of completed repetitions, which is not what this benchmark measures.
 
 The run is the real command, in process: ``bump_blender.cli.bump.main([file, 0, 0.05, 2000,

@@ -15,9 +15,9 @@ The root object of each file is named after it and carries the axis conversion (
 +90° about X for ``up_axis='Y'``) and ``scale``; everything below it is in UG coordinates.
 
 Faces without a colour of their own use a last material slot that each object links
-(``link='OBJECT'``) to its inherited colour's material, or the neutral default (DECISIONS 5).
+(``link='OBJECT'``) to its inherited colour's material, or the neutral default (semantics §5).
 Blender shows a face mirrored by a negative-determinant matrix from the other side; UG flips
-faces only for ``-m*`` (DECISIONS 2). Where the two disagree (a negative ``-s*``, a
+faces only for ``-m*`` (semantics §2). Where the two disagree (a negative ``-s*``, a
 negative-determinant ``-M3``) the object gets a reversed copy of the def's mesh, so every face
 keeps the side the file gives it.
 

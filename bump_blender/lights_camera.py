@@ -1,4 +1,4 @@
-"""UG lights and cameras → Blender lights, world colour and camera (DECISIONS 6, issue 3).
+"""UG lights and cameras → Blender lights, world colour and camera (semantics §6, issue 3).
 
 * ``l name i;`` (ambient) adds ``i`` times its colour (white without one) to the world colour.
 * ``l name i x y z;`` is a Sun whose light comes from (x, y, z): the Sun object's +Z axis points

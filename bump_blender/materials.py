@@ -1,4 +1,4 @@
-"""UNIGRAFIX colours → Blender materials (DECISIONS 5).
+"""UNIGRAFIX colours → Blender materials (semantics §5).
 
 Each UG colour is one material named exactly like the colour, its RGBA from
 :func:`.core.colors.rgba`: the Principled BSDF's Base Color and Alpha, and the viewport colour

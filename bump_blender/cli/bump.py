@@ -1,4 +1,4 @@
-"""``bump``: animate a UNIGRAFIX file (the report's Appendix D man page, DECISIONS 18).
+"""``bump``: animate a UNIGRAFIX file (the report's Appendix D man page, semantics §18).
 
     bump infile initial increment number [-p prefix] [-r renderfile] [-d] [--allow-exec]
 

@@ -33,7 +33,7 @@ class InstanceState:
     """An instance's (or array's) transformation lists and visibility at one time."""
 
     transforms: list[Transform]
-    increment: list[Transform]  # arrays: the increment list, motions appended (DECISIONS 14)
+    increment: list[Transform]  # arrays: the increment list, motions appended (semantics §14)
     visible: bool
 
 

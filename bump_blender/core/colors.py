@@ -1,4 +1,4 @@
-"""UNIGRAFIX colours as RGBA (DECISIONS 5).
+"""UNIGRAFIX colours as RGBA (semantics §5).
 
 ``c name intensity [hue [saturation [translucency]]]`` is HSV: V = intensity, hue in degrees
 with 0 = red and 120 = green, saturation 0…1; a missing hue and saturation give a grey of that

@@ -1,6 +1,6 @@
 """Running a mexecute command: only when allowed, with a timeout and an output limit.
 
-DECISIONS 17: the command runs with ``/bin/sh -c`` (so ``~`` and ``$HOME`` expand, fixing the
+semantics §17: the command runs with ``/bin/sh -c`` (so ``~`` and ``$HOME`` expand, fixing the
 report's BUGS entry), in the folder of the file that holds it, and only when the user allowed
 it. A command that fails, times out or prints too much stops the run with a message naming
 the statement, the frame and the command's stderr.

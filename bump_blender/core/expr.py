@@ -1,4 +1,4 @@
-"""The safe evaluator for the ``$…$`` fields of ``meval`` and ``mexecute`` (DECISIONS 15).
+"""The safe evaluator for the ``$…$`` fields of ``meval`` and ``mexecute`` (semantics §15).
 
 A ``$…$`` field holds a C expression of ``T``, the global time. :func:`compile_expr` reads the
 text once (a hand-written tokenizer and a precedence-climbing parser) and turns it into a tree of

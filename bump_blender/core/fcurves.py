@@ -7,7 +7,7 @@ A slot's value at global time t is the identity before it acts, then its track a
   of a key interval written as an exact cubic Bézier (FREE handles at ⅓ and ⅔, values from the
   interval's polynomial, :func:`styles.segment_bezier_many`), CONSTANT for step and LINEAR
   for linear,
-- constant extrapolation after the last key (hold, DECISIONS 8).
+- constant extrapolation after the last key (hold, semantics §8).
 Time maps to frames by :class:`FrameMap`, an affine map, which keeps Bézier segments exact.
 """
 

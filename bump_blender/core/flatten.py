@@ -2,10 +2,10 @@
 
 The instance tree is walked from the file: each instance's list (own transformations, then its
 motions) is composed into a matrix, each array copy k gets its list and then the increment k
-times (DECISIONS 4), mirrors flip face winding (DECISIONS 2), a hidden instance hides its whole
-subtree, and a face's colour is its own, else the innermost instance or array colour (DECISIONS
-5). Geometry stays per placed def (:class:`Piece`: a def's arrays plus one matrix), so nothing
-is copied until a consumer asks for world coordinates.
+times (semantics §4), mirrors flip face winding (semantics §2), a hidden instance hides its whole
+subtree, and a face's colour is its own, else the innermost instance or array colour
+(semantics §5). Geometry stays per placed def (:class:`Piece`: a def's arrays plus one matrix),
+so nothing is copied until a consumer asks for world coordinates.
 """
 
 from __future__ import annotations
@@ -61,7 +61,7 @@ class PlacedLight:
         return self.light.values[0]
 
     def direction(self) -> tuple[float, float, float] | None:
-        """World direction toward the light (DECISIONS 6), or None for ambient light."""
+        """World direction toward the light (semantics §6), or None for ambient light."""
         if self.is_ambient:
             return None
         d = self.matrix[:3, :3] @ np.array(self.light.values[1:4], dtype=float)

@@ -2,7 +2,7 @@
 
 Why hand-written: UFO is context-sensitive in three ways a regular lexer cannot see.
 1. A keyword is a keyword only where a statement starts: real files name colours ``f`` and
-   faces ``end`` (corpus/real-ug/csb5.macro.ug).
+   faces ``end`` (the 1994 Soda Hall model's ``csb5.macro.ug``; semantics §1).
 2. ``( … )`` at a statement start is an escape; its text is raw (meval holds UFO text with
    ``$…$`` fields, mexecute a shell line), except for the three LISP-like bump statements.
 3. Comments ``{ … }`` nest and may stand between any two tokens.

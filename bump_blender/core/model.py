@@ -191,7 +191,7 @@ class Escape(Node):
 
 @dataclass(slots=True, eq=False)
 class Execute(Node):
-    """``execute file;`` (ug(5)); kept, never run: its meaning is unknown (ug-language §3.12)."""
+    """``execute file;`` (ug(5)); kept, never run: its meaning is unknown (semantics §S.2)."""
 
     path: str
 

@@ -1,6 +1,6 @@
 """The bump motion engine: what a motion appends to a transformation list at a time.
 
-Semantics (report §2.5, §3, §4.2; DECISIONS 8–14):
+Semantics (report §2.5, §3, §4.2; semantics §8–14):
 - An application (``mapply`` entry, or the one a ``move`` stands for) acts from its start on;
   before, it appends nothing.
 - Its window [s, s+d] maps linearly onto the mdef's [s', s'+d']; local time is clamped to s'+d'.

@@ -1,14 +1,14 @@
 """The plan of the Blender object tree for a scene (pure data: the Blender layer only builds it).
 
 Every instance's transformation list — its own transformations, then each motion's, repetitions
-and nested motions unrolled (DECISIONS 10, 13) — becomes a fixed list of :class:`Slot`\\ s. A slot
+and nested motions unrolled (semantics §10, §13) — becomes a fixed list of :class:`Slot`\\ s. A slot
 is one transformation whose value is a function of global time: a constant, or a motion track
 seen through a clamped affine time map, adding nothing (the identity) before it acts
-(DECISIONS 8, 9). Consecutive slots that one Blender object's scale, rotation and location can
+(semantics §8, §9). Consecutive slots that one Blender object's scale, rotation and location can
 carry — Blender applies scale, then rotation (an Euler order chosen to match), then location —
 share a :class:`Segment`; where the order forbids it (translate, then rotate: the report's
 planet2) the next segment goes on a parent object. Arrays become a chain of increment objects,
-copy k hanging under the k-th (DECISIONS 4, 14). A def holding meval or mexecute stays one mesh
+copy k hanging under the k-th (semantics §4, §14). A def holding meval or mexecute stays one mesh
 object whose geometry is rebuilt per frame.
 
 The world matrix of every object equals the engine's at every time: tests check exactly that in

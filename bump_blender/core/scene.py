@@ -1,7 +1,7 @@
 """Name resolution: a parsed Block becomes a :class:`Scope` that knows its geometry as arrays,
 its colours, definitions, instances and motions, and refers to its enclosing scope.
 
-Scoping (ug-language §5, DECISIONS 16): names are looked up in the def where they are used, then
+Scoping (semantics §S.2, §16): names are looked up in the def where they are used, then
 in the enclosing defs, up to the file; forward references are allowed. The text a meval or
 mexecute produces is parsed into the scope of its def for that frame, so it may use anything
 outside it (the report calls the contrary a defect).
@@ -23,7 +23,7 @@ class Geometry:
 
     Face k has contours ``face_start[k]:face_start[k+1]``; contour c has the vertex indices
     ``loops[contour_start[c]:contour_start[c+1]]`` into ``coords``. The first contour is the
-    outline, the rest are holes (DECISIONS 1).
+    outline, the rest are holes (semantics §1).
     """
 
     coords: np.ndarray  # (n, 3)

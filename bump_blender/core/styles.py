@@ -1,7 +1,7 @@
 """Motion styles: the report's four basis functions and the curves built from them.
 
 A motion component is a list of keys ``(t(j), v[j])``, ``j = 0 … n-1``, each value holding 1 to 16
-numbers. Report §4.2.5 and DECISIONS 8 and 11 fix how its value at a time T is found:
+numbers. Report §4.2.5 and semantics §8 and §11 fix how its value at a time T is found:
 
 * T before the first key: the component is not active and adds nothing (:func:`evaluate` gives
   ``None``, not an identity value).
@@ -15,8 +15,8 @@ numbers. Report §4.2.5 and DECISIONS 8 and 11 fix how its value at a time T is 
 The report uses ``u`` per interval whatever the key spacing ("bump implicitly assumes equal knot
 spacing", §5.1), so with unequal spacing the curves are smooth in u, not in T.
 
-:func:`bezier_keys` turns a component into exact Blender F-curve keys (see
-``reference/blender-notes.md`` §3). Nothing here imports ``bpy``.
+:func:`bezier_keys` turns a component into exact Blender F-curve keys (see semantics §BL.1).
+Nothing here imports ``bpy``.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """UNIGRAFIX transformations as 4×4 matrices (pure functions).
 
-Conventions (DECISIONS 2): a list applies left to right, each flag in the frame of the parent,
+Conventions (semantics §2): a list applies left to right, each flag in the frame of the parent,
 ``p' = Tn(…T1(p))``; internally matrices are column-vector, so the list's matrix is
 ``Tn @ … @ T1``. Angles are degrees, rotations right-handed (``-rz 90`` takes +x to +y).
 ``-M3``/``-M4`` take their numbers row by row in the row-vector convention of the period

@@ -119,7 +119,7 @@ def _components(comps: list[m.Component], ind: str) -> str:
 # --- flattened frames (bump -p) -------------------------------------------------------------------
 def write_frame(frame: Frame, header: str | None = None) -> str:
     """Every visible face and wire in world coordinates, keeping its colour name, after the
-    colour, light and camera statements it needs (DECISIONS 18)."""
+    colour, light and camera statements it needs (semantics §18)."""
     out: list[str] = []
     if header:
         out.append(f"{{ {header} }}\n")

@@ -3,7 +3,7 @@
 Every check is against the core engine (the installed extension's own ``core``): each face's
 evaluated world-space vertices, taken back through the root object's inverse into UG
 coordinates, equal the core's flattened frame at T = 0 (:mod:`contract`), with the orientation
-the file gives (DECISIONS 2) and the material of its colour (DECISIONS 5). Faces with holes are
+the file gives (semantics §2) and the material of its colour (semantics §5). Faces with holes are
 checked as regions (area, side, every triangle inside the outline and outside the holes), wires
 as loose edges. Then lights, world colour and camera against what :mod:`lights_camera` promises;
 atomicity (a broken file, or a failure in the Blender phase, leaves every ID collection of
@@ -91,7 +91,7 @@ def blender_polys(root) -> list[Poly]:
 
     Blender transforms normals by the inverse transpose, so under a negative-determinant matrix
     the side it shows as front is the one the transformed vertex order turns away: ``front``
-    is that order reversed there (what the viewer sees, and what DECISIONS 2 is about)."""
+    is that order reversed there (what the viewer sees, and what semantics §2 is about)."""
     out = []
     for obj, me, world, mtx in shown_meshes(bpy, root):
         n = len(me.polygons)

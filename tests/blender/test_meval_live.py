@@ -286,7 +286,7 @@ def _newell(p: np.ndarray) -> np.ndarray:
 
 @pytest.mark.parametrize("outer", ["-mx", "-sx -1", "-mz -my"])
 def test_live_faces_keep_the_side_the_file_gives_them(outer, extension, tmp_path):
-    """Under an outer mirror the live mesh must face as the engine says (DECISIONS 2), at the
+    """Under an outer mirror the live mesh must face as the engine says (semantics §2), at the
     import frame and after every update."""
     path = tmp_path / "quad.ufo"
     path.write_text(QUAD.replace("(quadrilateral -tx 3)", f"(quadrilateral {outer} -tx 3)"))

@@ -1,7 +1,7 @@
 """Motions as F-curves: the Blender scene, evaluated by real Blender at every frame and at the
 sub-frames .25 and .5, shows exactly the core engine's frame (issue 4's contract).
 
-Each case is a scene from the report, or a case of one reading of DECISIONS 8–14, imported
+Each case is a scene from the report, or a case of one reading of semantics §8–14, imported
 through the installed extension. :mod:`contract` compares every visible face's world vertices.
 Also: the F-curves carry the source's keys and interpolation modes, and moving a key changes
 the evaluated animation (nothing is driven by a handler).

@@ -2,7 +2,7 @@
 
 - ``corpus/real-ug/csb5.macro.ug`` (Soda Hall floor 5, 1994; used unchanged from the shared
   corpus, skipped when absent): 93 colours, 2,783 vertices, 1,685 faces (its own comment says
-  so), keyword-named colours and a face named ``end`` (DECISIONS 1).
+  so), keyword-named colours and a face named ``end`` (semantics §1).
 - ``tests/fixtures/all_statements.ufo``: every statement kind of extended UFO.
 - The bulk lexer (runs of plain v/f statements read by regex) must give the same model, and the
   same statement positions, as the ordinary token-by-token path.

@@ -1,4 +1,4 @@
-"""One test per reading of /work/shared/DECISIONS.md (issue 2, "Show" (b)).
+"""One test per reading of docs/semantics.md (issue 2, "Show" (b)).
 
 Each test is named after the reading it pins (``test_dNN_…``) and checks one rule, with the
 expected values worked out by hand in the comments. Reading 7 (Y-up to Blender's Z-up) concerns

@@ -1,4 +1,4 @@
-"""The `$…$` expression evaluator (DECISIONS 15; report §3.4, §4.2.6, Appendix A)."""
+"""The `$…$` expression evaluator (semantics §15; report §3.4, §4.2.6, Appendix A)."""
 
 from __future__ import annotations
 

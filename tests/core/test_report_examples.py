@@ -10,7 +10,7 @@ give a located error and a corrected copy must run.
 
 Every expected value is worked out by hand from the report's words, in the comments next to it.
 Rotations are written out from first principles (right-handed, degrees: ``-rz 90`` takes +x to +y,
-so ``-ry 90`` takes +z to +x and +x to -z; DECISIONS 2), never taken from the core.
+so ``-ry 90`` takes +z to +x and +x to -z; semantics §2), never taken from the core.
 
 The files the scenes include, and stand-ins for the 1987 generators they call (ugtrunc, ugstar,
 mkrobot, ugplot: small Python scripts), are in tests/fixtures/report/.
@@ -707,7 +707,7 @@ def test_appA_ugstar_verbatim_flag_without_number(tmp_path):
 def test_appA_ugstar_transcribed_blanks_break_the_shell_line(tmp_path, on_path):
     """With only "-ty" mended, the blanks after "\\" make the shell end the command there and
     run the field's value as a command of its own: the run stops with a message naming the
-    mexecute, the frame and the shell's complaint (DECISIONS 17)."""
+    mexecute, the frame and the shell's complaint (semantics §17)."""
     text = (FIXTURES / "ugstar.ug").read_text().replace("-sa 3 -ty);", "-sa 3);")
     anim = animate(tmp_path, text, "filter", "octa", "ugstar", allow_exec=True)
     row = text.splitlines().index("def larger;  ") + 2  # the (mexecute line

@@ -1,4 +1,4 @@
-"""Tests for the motion styles (report §4.2.5, DECISIONS 8 and 11) and their exact Bézier form."""
+"""Tests for the motion styles (report §4.2.5, semantics §8 and §11) and their exact Bézier form."""
 
 from __future__ import annotations
 
