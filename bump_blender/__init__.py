@@ -1,25 +1,73 @@
 """bump (UNIGRAFIX) importer: the Blender extension entry point.
 
-Nothing here imports ``bpy`` at module level, so ``bump_blender.core`` (the bpy-free parser
-and motion engine) can be imported by tests and the standalone tool without Blender.  The
-Blender-side modules are imported lazily in register()/unregister().  Inside Blender this
-package is ``bl_ext.<repo>.bump_blender``: only relative imports are used.
+Nothing here imports ``bpy`` at module level, so ``core`` (the bpy-free parser and motion
+engine), the ``bump`` command and the filters import without Blender. The Blender-side modules
+are imported in register()/unregister(). Inside Blender this package is
+``bl_ext.<repo>.bump_blender``: every import of it from inside is relative
+(``tools/check_imports.py`` checks).
+
+Registration is one table of steps (:data:`_STEPS`): :func:`register` runs them in order once
+per process (a second call is a no-op) and, if one fails, undoes those already done before the
+error propagates, so nothing is left half-registered. bpy as a Python module (not the Blender
+binary) does not exit while a Python operator, menu entry or handler is still registered
+(seen with bpy 4.5), so there :func:`register` also arms an ``atexit`` hook that unregisters
+everything: a script that enables the extension and ends without unregistering exits by itself.
 """
+
+from __future__ import annotations
+
+import atexit
+from collections.abc import Callable
+
+_registered = False
+_exit_hook_armed = False
+
+
+def _steps() -> list[tuple[Callable[[], None], Callable[[], None]]]:
+    """(register, unregister) of each Blender-side part, in registration order."""
+    from . import mexecute, operators, record_panel
+
+    return [
+        (operators.register, operators.unregister),
+        (record_panel.register, record_panel.unregister),
+        (mexecute.register_handlers, mexecute.unregister_handlers),
+    ]
 
 
 def register() -> None:
-    """Called by Blender when the extension is enabled."""
-    from . import mexecute, operators, record_panel
-
-    operators.register()
-    mexecute.register_handlers()
-    record_panel.register()
+    """Called by Blender when the extension is enabled (a second call does nothing)."""
+    global _registered
+    if _registered:
+        return
+    done: list[Callable[[], None]] = []
+    try:
+        for reg, unreg in _steps():
+            reg()
+            done.append(unreg)
+    except BaseException:
+        for unreg in reversed(done):
+            unreg()
+        raise
+    _registered = True
+    _arm_exit_hook()
 
 
 def unregister() -> None:
-    """Called by Blender when the extension is disabled."""
-    from . import mexecute, operators, record_panel
+    """Called by Blender when the extension is disabled (safe when nothing is registered)."""
+    global _registered
+    if not _registered:
+        return
+    for _reg, unreg in reversed(_steps()):
+        unreg()
+    _registered = False
 
-    record_panel.unregister()
-    mexecute.unregister_handlers()
-    operators.unregister()
+
+def _arm_exit_hook() -> None:
+    """In the bpy module only (the Blender binary unregisters add-ons itself when it quits)."""
+    global _exit_hook_armed
+    import bpy
+
+    if _exit_hook_armed or bpy.app.binary_path:
+        return
+    atexit.register(unregister)
+    _exit_hook_armed = True

@@ -21,7 +21,6 @@ extension off.
 
 from __future__ import annotations
 
-import atexit
 import hashlib
 import json
 
@@ -262,17 +261,9 @@ def _on_load(*_args) -> None:
     _errors.clear()
 
 
-_atexit_done = False
-
-
 def register_handlers() -> None:
-    """Add the handlers once (safe to call again)."""
-    global _atexit_done
-    if not _atexit_done:
-        # bpy 4.5 as a Python module never exits while a Python handler is registered;
-        # atexit runs ours before bpy's own shutdown (harmless inside the Blender binary)
-        atexit.register(unregister_handlers)
-        _atexit_done = True
+    """Add the handlers once (safe to call again). The package's register() calls this and
+    unregisters it at exit in the bpy module (see bump_blender/__init__.py)."""
     for lst, fn in ((bpy.app.handlers.frame_change_pre, _on_frame_change),
                     (bpy.app.handlers.render_init, _on_render_init),
                     (bpy.app.handlers.load_post, _on_load)):

@@ -26,6 +26,7 @@ __all__ = ["IMPORT_SCENE_OT_unigrafix", "IO_FH_unigrafix", "OBJECT_OT_bump_bake"
            "unregister"]
 
 EXTENSIONS = (".ug", ".ufo")
+SINGLE_PRECISION_TIMES = ("time_initial", "time_increment", "fps")
 
 
 class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
@@ -101,10 +102,13 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
     def execute(self, context):
         from . import importer
         from .core.errors import UfoError
+        from .core.framemap import intended_double
 
         options = {name: getattr(self, name) for name in (
             "time_initial", "time_increment", "frame_count", "frame_start", "fps",
             "up_axis", "scale", "allow_exec", "bake_geometry")}
+        for name in SINGLE_PRECISION_TIMES:  # FloatProperty is 32-bit (semantics §22)
+            options[name] = intended_double(options[name])
         try:
             roots = importer.import_files(context, self.filepaths(), options)
         except UfoError as e:

@@ -22,7 +22,6 @@ Handlers cannot stop a render, so a failure does not stop the rendering itself; 
 
 from __future__ import annotations
 
-import atexit
 import os
 import sys
 from typing import Any
@@ -236,7 +235,6 @@ _CLASSES = (BUMP_PG_record, BUMP_OT_record_check, RENDER_PT_bump_record)
 _HANDLERS = (("render_init", _on_render_init), ("render_write", _on_render_write),
              ("render_complete", _on_render_complete), ("render_cancel", _on_render_cancel))
 _registered = False
-_atexit_done = False
 
 
 def _remove_handlers() -> None:
@@ -250,13 +248,9 @@ def _remove_handlers() -> None:
 
 def register() -> None:
     """Register the options, the panel and the render handlers (once)."""
-    global _registered, _atexit_done
+    global _registered
     if _registered:
         return
-    if not _atexit_done:
-        # bpy 4.5 as a Python module never exits while a Python handler is registered
-        atexit.register(_remove_handlers)
-        _atexit_done = True
     for cls in _CLASSES:
         bpy.utils.register_class(cls)
     bpy.types.Scene.bump_record = PointerProperty(type=BUMP_PG_record)

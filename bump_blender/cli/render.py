@@ -111,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     output = Path(args.output)
     output.mkdir(parents=True, exist_ok=True)
-    _ensure_extension_handlers()
+    _register_extension()
     bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
     scene = bpy.context.scene
     try:
@@ -178,13 +178,12 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _ensure_extension_handlers() -> None:
-    """Register the live meval/mexecute handler when run outside an installed extension."""
-    try:
-        from .. import mexecute
-    except ImportError:
-        return
-    mexecute.register_handlers()
+def _register_extension() -> None:
+    """Register the package (the live meval/mexecute handler among it) when it is not enabled as
+    an extension already; a no-op when it is, and unregistered again at exit."""
+    from .. import register
+
+    register()
 
 
 def _setup(scene, bpy, args, width: int, height: int) -> None:

@@ -11,10 +11,10 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
-import sys
 import threading
 
 from .errors import UfoError
+from .launchers import command_env
 from .model import Template
 
 
@@ -37,13 +37,9 @@ def run_command(
     shown = " ".join(command.split())
     if len(shown) > 200:
         shown = shown[:197] + "..."
-    # The project's own UG filters (ugtrunc, ugstar, mkrobot) live beside the interpreter in
-    # its environment's bin folder, which need not be on PATH when bump is run by full path.
-    # It goes last: programs of the user's own come first.
-    env = dict(os.environ)
-    here = os.path.dirname(sys.executable)
-    if here and here not in env.get("PATH", "").split(os.pathsep):
-        env["PATH"] = env.get("PATH", "") + os.pathsep + here
+    # The project's own UG filters (ugtrunc, ugstar, mkrobot) are found first, with this
+    # interpreter and this copy of the package, inside Blender too (launchers.py).
+    env = command_env()
     try:
         proc = subprocess.Popen(
             ["/bin/sh", "-c", command], cwd=cwd or None, stdin=subprocess.DEVNULL,

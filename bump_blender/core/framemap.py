@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+import math
+import struct
 from dataclasses import dataclass
+from fractions import Fraction
+
+MAX_DENOMINATOR = 1000  # simple fractions recovered from single precision: 1/3, 2/7, 1/24 …
 
 
 @dataclass(frozen=True)
@@ -23,3 +28,38 @@ class FrameMap:
 
     def time(self, frame: float) -> float:
         return self.time_initial + (frame - self.frame_start) * self.time_increment
+
+
+def _single(x: float) -> float:
+    """``x`` rounded to single precision (what a Blender FloatProperty stores)."""
+    return struct.unpack("<f", struct.pack("<f", x))[0]
+
+
+def _shortest_single_decimal(x: float) -> str:
+    """The shortest decimal that rounds to the same single-precision number as ``x``."""
+    target = _single(x)
+    for digits in range(1, 10):
+        text = f"{x:.{digits}g}"
+        if _single(float(text)) == target:
+            return text
+    return repr(target)
+
+
+def intended_double(value: float) -> float:
+    """The double a user meant by a value that went through single precision (semantics §22).
+
+    Blender's FloatProperty is 32-bit, so a Time Increment of 0.05 arrives as 0.0500000007 and
+    T = 0 … 1 would span 20 frames, not 21. The value typed is recovered: the shortest decimal
+    that rounds to the same single (0.05, 0.04, 29.97) when it has at most 6 significant
+    digits, else the simplest fraction p/q (q ≤ MAX_DENOMINATOR) that does (``1/3`` typed as an
+    expression), else that shortest decimal. Exact doubles from scripts and the command line
+    never pass through here."""
+    if not math.isfinite(value):
+        return value
+    decimal = _shortest_single_decimal(value)
+    if len(decimal.lstrip("-0.").replace(".", "").split("e")[0]) <= 6:
+        return float(decimal)
+    fraction = Fraction(value).limit_denominator(MAX_DENOMINATOR)
+    if _single(float(fraction)) == _single(value):
+        return float(fraction)
+    return float(decimal)

@@ -810,3 +810,30 @@ def test_d18_failed_render_leaves_no_frame_and_exits_1(tmp_path, capsys, monkeyp
     assert code == 1
     assert "frame 0" in err and "render-broke" in err
     assert sorted(os.listdir(tmp_path)) == ["renderfile", "s.ug"]
+
+
+# --- 22: times keep double precision -------------------------------------------------------------
+@pytest.mark.parametrize(("typed", "frames"), [
+    (0.1, 11), (0.05, 21), (0.04, 26), (0.02, 51), (1 / 3, 4), (0.25, 5), (1.0, 2)])
+def test_d22_single_precision_times_are_recovered(typed, frames):
+    """A Blender FloatProperty hands over the single nearest to what was typed; the frame count
+    of T = 0 … 1 is that of the double typed (0.05 → 21 frames, not 20)."""
+    import struct
+
+    from bump_blender.core.framemap import intended_double
+
+    single = struct.unpack("<f", struct.pack("<f", typed))[0]
+    assert intended_double(single) == typed
+    assert math.floor(1.0 / intended_double(single) + 1e-9) + 1 == frames
+
+
+@pytest.mark.parametrize("value", [0.1234567, 23.976024627685547, 1e-6, -2.5, 1e30])
+def test_d22_other_singles_keep_their_shortest_decimal(value):
+    import struct
+
+    from bump_blender.core.framemap import intended_double
+
+    single = struct.unpack("<f", struct.pack("<f", value))[0]
+    got = intended_double(single)
+    assert struct.unpack("<f", struct.pack("<f", got))[0] == single
+    assert len(repr(got)) <= 12

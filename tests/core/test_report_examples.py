@@ -29,6 +29,7 @@ import pytest
 from rotations import rx, ry, rz
 
 from bump_blender.cli.bump import main as bump
+from bump_blender.core import execute
 from bump_blender.core.animation import Animation, ExecNotAllowed
 from bump_blender.core.errors import UfoError
 from bump_blender.core.model import Template
@@ -102,8 +103,17 @@ def animate(tmp_path: Path, text: str, *fixtures: str, **kw) -> Animation:
 
 @pytest.fixture
 def on_path(tmp_path, monkeypatch):
-    """The staged generators can be called by name from a mexecute or a renderfile."""
+    """The staged generators can be called by name from a mexecute or a renderfile, before
+    the project's own filters of the same names (whose launchers mexecute puts first)."""
     monkeypatch.setenv("PATH", f"{tmp_path}{os.pathsep}{os.environ.get('PATH', '')}")
+    real = execute.command_env
+
+    def staged_first(base=None):
+        env = real(base)
+        env["PATH"] = f"{tmp_path}{os.pathsep}{env['PATH']}"
+        return env
+
+    monkeypatch.setattr(execute, "command_env", staged_first)
     return tmp_path
 
 
