@@ -8,10 +8,13 @@
 * ``.venv-bpy45``: CPython 3.11 + ``bpy==4.5.*`` (the lowest supported LTS)
 * ``.venv-bpy52``: CPython 3.13 + ``bpy==5.2.*`` (the newest LTS; slotted actions only)
 
-Both also get numpy, lark, pyserial, pytest and hypothesis, and the repository itself with
-``pip install -e . --no-deps``.  Only the standard library is used, so this runs on a fresh
-machine where just ``python3`` and pip exist.  A venv whose interpreter cannot be found is
-skipped with a message (exit status stays 0); a failed install gives exit status 1.
+Both also get numpy, pytest and hypothesis, and nothing of this repository: the Blender tests
+test the extension zip as a user installs it (``bl_ext.<repo>.bump_blender``, with its own
+lark and pyserial wheels), so ``import bump_blender`` must fail in these venvs (a venv where it
+works, e.g. an editable install of an earlier layout, is repaired).  Only the standard library
+is used, so this runs on a fresh machine where just ``python3`` and pip exist.  A venv whose
+interpreter cannot be found is skipped with a message (exit status stays 0); a failed
+install gives exit status 1.
 Each bpy wheel is about 900 MB installed.
 """
 
@@ -28,8 +31,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-COMMON = ["numpy", "lark", "pyserial", "pytest", "hypothesis"]
-IMPORTS = ["bpy", "numpy", "lark", "serial", "pytest", "hypothesis", "bump_blender.core"]
+COMMON = ["numpy", "pytest", "hypothesis"]
+IMPORTS = ["bpy", "numpy", "pytest", "hypothesis"]
+# must NOT be importable there: the checkout, and what the zip's wheels are to provide
+ABSENT = ["bump_blender", "lark", "serial"]
 
 
 @dataclass(frozen=True)
@@ -111,10 +116,12 @@ def venv_state(env: Env) -> str | None:
         "import importlib, importlib.metadata as m, sys\n"
         f"assert m.version('bpy').startswith({prefix!r}), m.version('bpy')\n"
         f"for mod in {[i for i in IMPORTS if i != 'bpy']!r}: importlib.import_module(mod)\n"
-        "import bump_blender.core as c, pathlib\n"
-        f"assert pathlib.Path(c.__file__).resolve().is_relative_to({str(ROOT)!r}), c.__file__\n"
+        "import importlib.util\n"
+        f"found = [m for m in {ABSENT!r} if importlib.util.find_spec(m)]\n"
+        "assert not found, f'importable, would mask the zip: {found}'\n"
     )
-    out = subprocess.run([str(env.bin_python), "-c", probe], capture_output=True, text=True)
+    out = subprocess.run([str(env.bin_python), "-P", "-c", probe], capture_output=True,
+                         text=True, cwd=env.path)
     if out.returncode != 0:
         return "incomplete (" + (out.stderr.strip().splitlines() or ["?"])[-1] + ")"
     return None
@@ -148,7 +155,7 @@ def ensure(env: Env, force: bool) -> str:
     pip = [env.bin_python, "-m", "pip"]
     run([*pip, "install", "--upgrade", "pip"])
     run([*pip, "install", f"bpy=={env.bpy_spec}", *COMMON])
-    run([*pip, "install", "-e", ROOT, "--no-deps"])
+    run([*pip, "uninstall", "-y", "bump-blender", "lark", "pyserial"])  # an earlier layout's
     state = venv_state(env)
     if state is not None:
         say(f"{env.dirname} still {state}")

@@ -26,7 +26,8 @@ COUNTS = re.compile(r"(\d+) (passed|failed|errors?|skipped|xfailed|xpassed|desel
 
 def run_one(venv: Path, extra: list[str]) -> tuple[int, str, float]:
     """Run pytest in ``venv``, echoing its output; returns (exit code, summary, seconds)."""
-    cmd = [str(venv / "bin" / "python"), "-m", "pytest", "tests/blender", *extra]
+    # -P: the checkout (the current folder) is not on sys.path; only the installed zip is
+    cmd = [str(venv / "bin" / "python"), "-P", "-m", "pytest", "tests/blender", *extra]
     print(f"\n[run_blender_tests] === {venv.name}: {' '.join(cmd)}", flush=True)
     start = time.monotonic()
     proc = subprocess.Popen(

@@ -46,11 +46,16 @@ def setup_core() -> Path:
     return py
 
 
-def pytest(py: Path, name: str, paths: list[str]) -> tuple[int, dict[str, int]]:
+def pytest(py: Path, name: str, paths: list[str], isolated: bool = False
+           ) -> tuple[int, dict[str, int]]:
+    """``isolated``: ``python -P`` (the checkout, the current folder, is not on sys.path), for
+    the bpy venvs, where only the installed extension zip may provide the package."""
     RESULTS.mkdir(parents=True, exist_ok=True)
     xml = RESULTS / f"{name}.xml"
     xml.unlink(missing_ok=True)
-    code = run([py, "-m", "pytest", *paths, "-q", f"--junitxml={xml}", "-p", "no:cacheprovider"])
+    flags = ["-P"] if isolated else []
+    code = run([py, *flags, "-m", "pytest", *paths, "-q", f"--junitxml={xml}",
+                "-p", "no:cacheprovider"])
     counts = {"passed": 0, "failed": 0, "skipped": 0}
     if xml.exists():
         for suite in ET.parse(xml).getroot().iter("testsuite"):
@@ -90,7 +95,7 @@ def main() -> int:
             if not bpy_py.exists():
                 say(f"{venv} not available: its Blender tests did not run")
                 continue
-            code, counts = pytest(bpy_py, venv.lstrip("."), ["tests/blender"])
+            code, counts = pytest(bpy_py, venv.lstrip("."), ["tests/blender"], isolated=True)
             for k in total:
                 total[k] += counts[k]
             if code != 0:

@@ -19,6 +19,7 @@ from pathlib import Path
 
 from ..core.animation import Animation
 from ..core.errors import UfoError
+from ..core.launchers import bootstrap_code
 from ..core.limits import DEFAULT_LIMITS
 from ..core.parser import parse_file
 from ..core.writer import tforms, write_frame, write_unflattened
@@ -131,11 +132,12 @@ def render_with_blender(args: argparse.Namespace) -> int:
         from . import render
 
         return render.main(argv)
-    script = Path(__file__).with_name("render.py")
+    # this copy of the package, with its pure-Python dependencies, in that interpreter
+    code = bootstrap_code("cli.render")
     if Path(runner).name.startswith("python"):
-        cmd = [runner, str(script), *argv]
+        cmd = [runner, "-c", code, *argv]
     else:
-        cmd = [runner, "-b", "--factory-startup", "-P", str(script), "--", *argv]
+        cmd = [runner, "-b", "--factory-startup", "--python-expr", code, "--", *argv]
     print(f"bump: rendering with {runner} into {out}/", file=sys.stderr)
     return subprocess.call(cmd)
 
@@ -151,7 +153,7 @@ def find_blender() -> str | None:
     env = os.environ.get("BUMP_BLENDER")
     if env:
         return env
-    root = Path(__file__).resolve().parent.parent
+    root = Path(__file__).resolve().parents[2]  # a checkout: its bpy venvs
     for venv in (".venv-bpy45", ".venv-bpy52"):
         py = root / venv / "bin" / "python"
         if py.exists():

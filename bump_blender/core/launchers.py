@@ -25,25 +25,34 @@ PACKAGE_DIR = Path(__file__).resolve().parent.parent  # the folder holding core/
 _folder: str | None = None
 
 
-def _import_paths() -> list[str]:
-    """What a filter process needs on sys.path: the folder holding this package, then the
-    folders holding its dependencies (lark may be an extension wheel only Blender's sys.path
-    knows; numpy comes with Blender's Python)."""
+def dependency_paths() -> list[str]:
+    """The folders holding the pure-Python dependencies (lark, pyserial): inside Blender they are
+    extension wheels that only Blender's own sys.path knows. numpy is not among them: every
+    Python that runs this package has its own (Blender's comes with it), built for itself."""
     import lark
-    import numpy
+    import serial
 
-    paths = [str(PACKAGE_DIR.parent)]
-    for module in (lark, numpy):
+    paths: list[str] = []
+    for module in (lark, serial):
         where = str(Path(module.__file__).resolve().parent.parent)
         if where not in paths:
             paths.append(where)
     return paths
 
 
-def launcher_text(name: str, python: str, paths: list[str], package: str) -> str:
-    """The ``/bin/sh`` script that runs filter ``name`` with ``python``."""
-    code = (f"import sys; sys.path[:0] = {paths!r}; "
-            f"from {package}.filters.{name} import main; sys.exit(main())")
+def bootstrap_code(module: str, package_parent: str | None = None,
+                   package: str = PACKAGE_DIR.name, deps: list[str] | None = None) -> str:
+    """Python code (for ``python -c`` or ``blender --python-expr``) that runs
+    ``<package>.<module>.main()`` from this copy of the package, in any interpreter: the package's
+    folder first on sys.path, the dependencies last (after the interpreter's own)."""
+    parent = str(PACKAGE_DIR.parent) if package_parent is None else package_parent
+    deps = dependency_paths() if deps is None else deps
+    return (f"import sys; sys.path.insert(0, {parent!r}); sys.path.extend({deps!r}); "
+            f"from {package}.{module} import main; sys.exit(main())")
+
+
+def launcher_text(python: str, code: str) -> str:
+    """A ``/bin/sh`` script that runs ``code`` with ``python``, passing its arguments on."""
     return f'#!/bin/sh\nexec {shlex.quote(python)} -c {shlex.quote(code)} "$@"\n'
 
 
@@ -52,10 +61,11 @@ def folder() -> str:
     global _folder
     if _folder is None or not os.path.isdir(_folder):
         made = tempfile.mkdtemp(prefix="bump-filters-")
-        paths = _import_paths()
+        deps = dependency_paths()
         for name in FILTERS:
             path = Path(made) / name
-            path.write_text(launcher_text(name, sys.executable, paths, PACKAGE_DIR.name))
+            path.write_text(launcher_text(sys.executable, bootstrap_code(f"filters.{name}",
+                                                                         deps=deps)))
             path.chmod(0o755)
         atexit.register(shutil.rmtree, made, True)
         _folder = made

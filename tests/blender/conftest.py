@@ -7,6 +7,9 @@ without bpy every test here is skipped.
   imported, so preferences, extension repositories and the unpacked wheels stay out of ~/.
 * ``extension`` (session): builds the zip with tools/build_extension.py, adds a local
   extension repository and installs + enables the zip into it.
+* The checkout is not importable here (``python -P``, no editable install: tools/bpy_env.py);
+  every test reaches the package as ``bl_ext.<repo>.bump_blender``, and child processes run
+  it from the same installed files through ``user_blender.py`` (fixture ``installed_run``).
 * ``empty_scene`` (every test, autouse): ``wm.read_homefile(use_empty=True,
   use_factory_startup=True)``.  Not ``wm.read_factory_settings``: that also resets the
   preferences, which drops our repository, disables the extension and deletes its wheels.
@@ -98,6 +101,25 @@ def empty_scene() -> None:
     """Start every test from an empty file, keeping preferences (and the extension)."""
     bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
     assert not bpy.data.objects and not bpy.data.actions
+
+
+@pytest.fixture(scope="session")
+def installed_run(extension: InstalledExtension):
+    """Run ``<package>.MODULE.main(ARGS)`` (e.g. ``cli.render``) in a child bpy process that has
+    only the installed extension; returns the CompletedProcess (text output captured)."""
+    import user_blender
+
+    def run(module: str, *args: str | os.PathLike, env: dict[str, str] | None = None,
+            timeout: float = 300, cwd: str | os.PathLike | None = None,
+            check: bool = False) -> subprocess.CompletedProcess[str]:
+        cmd = user_blender.command(extension.repo_dir, run=module, args=tuple(map(str, args)))
+        proc = subprocess.run(cmd, env=env, cwd=cwd or tempfile.gettempdir(),
+                              capture_output=True, text=True, timeout=timeout)
+        if check:
+            assert proc.returncode == 0, f"{module} exited {proc.returncode}:\n{proc.stderr}"
+        return proc
+
+    return run
 
 
 @pytest.fixture(scope="session")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import re
 import subprocess
 import sys
@@ -69,7 +70,6 @@ def test_zip_layout(extension):
                 "tests/",
                 "tools/",
                 "bench/",
-                "standalone/",
                 "docs/",
                 ".venv",
                 "dist/",
@@ -117,15 +117,34 @@ def test_disable_and_enable_again(extension):
     assert name in bpy.context.preferences.addons
 
 
-def test_core_never_imports_bpy():
-    """Importing every module of bump_blender.core in a fresh interpreter leaves bpy unloaded."""
+def test_the_checkout_is_not_importable(extension):
+    """Only the installed zip may provide the package here: no editable install, no path to the
+    checkout (tools/bpy_env.py, ``python -P``). Otherwise these tests would test the checkout."""
+    import importlib.util
+
+    assert importlib.util.find_spec("bump_blender") is None
+    assert not any(m == "bump_blender" or m.startswith("bump_blender.") for m in sys.modules)
+    assert str(ROOT) not in [os.path.realpath(p or os.getcwd()) for p in sys.path]
+    for dependency in ("lark", "serial"):  # from the zip's wheels, not from this venv
+        spec = importlib.util.find_spec(dependency)
+        assert spec is not None and Path(spec.origin).resolve().is_relative_to(
+            extension.user_resources.resolve()), (dependency, spec and spec.origin)
+
+
+def test_core_never_imports_bpy(extension):
+    """Importing every module of the installed zip's core in a fresh interpreter (no bpy
+    imported) leaves bpy unloaded."""
+    site = next(extension.user_resources.glob("extensions/.local/lib/python3*/site-packages"))
     code = (
         "import importlib, pkgutil, sys\n"
-        "import bump_blender, bump_blender.core as core\n"
+        f"sys.path[:0] = [{str(extension.repo_dir)!r}, {str(site)!r}]\n"
+        "import bump_blender.core as core\n"
+        f"assert core.__file__.startswith({str(extension.repo_dir)!r}), core.__file__\n"
         "for m in pkgutil.walk_packages(core.__path__, core.__name__ + '.'):\n"
         "    importlib.import_module(m.name)\n"
         "bad = sorted(m for m in sys.modules if m == 'bpy' or m.startswith(('bpy.', '_bpy')))\n"
         "assert not bad, bad\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    out = subprocess.run([sys.executable, "-P", "-c", code], capture_output=True, text=True,
+                         cwd=extension.repo_dir)
     assert out.returncode == 0, out.stderr

@@ -30,7 +30,7 @@ from mathutils import Matrix, Vector  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 FIXTURES = ROOT / "tests" / "fixtures" / "import"
-CSB5 = ROOT.parent / "shared" / "corpus" / "real-ug" / "csb5.macro.ug"
+CSB5 = ROOT / "tests" / "fixtures" / "real-ug" / "csb5.macro.ug"
 TOL = 1e-5  # relative to the scene's size
 OP = "import_scene.unigrafix"
 

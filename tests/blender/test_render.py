@@ -1,13 +1,14 @@
 """Headless rendering (issue 6): bump-render, the bump default render, the record hook with
 real renders, and the Output Properties ▸ Frame Recorder panel for F12 renders.
 
-bump-render runs as a subprocess (this process has imported bpy already) with this venv's
-python and ``bump_blender/cli/render.py``, always with a timeout; its frames are checked here with
-bpy (pixels, the MP4's frame count). The fixtures are tests/fixtures/render/: a red square
-sliding left to right (x = -3 + 2T, T in [0, 3]) before a fixed camera, and a variant whose
-every frame sleeps 0.4 s in an mexecute command, so that a render can be killed between two
-frames. The recorder is tests/fixtures/recorder_sim.py on a pseudo-terminal, as in
-tests/core/test_record.py. Everything renders at 64x48 (Cycles with 2 samples).
+bump-render runs as a subprocess (this process has imported bpy already): this venv's python
+running ``cli.render`` of the installed extension (tests/blender/user_blender.py), always with
+a timeout; its frames are checked here with bpy (pixels, the MP4's frame count). The fixtures
+are tests/fixtures/render/: a red square sliding left to right (x = -3 + 2T, T in [0, 3])
+before a fixed camera, and a variant whose every frame sleeps 0.4 s in an mexecute command, so
+that a render can be killed between two frames. The recorder is tests/fixtures/recorder_sim.py
+on a pseudo-terminal, as in tests/core/test_record.py. Everything renders at 64x48 (Cycles
+with 2 samples).
 """
 
 from __future__ import annotations
@@ -30,9 +31,9 @@ FIXTURES = ROOT / "tests" / "fixtures"
 SQUARE = FIXTURES / "render" / "moving_square.ufo"
 SLOW_SQUARE = FIXTURES / "render" / "slow_square.ufo"
 sys.path.insert(0, str(FIXTURES))
+import user_blender  # noqa: E402  (tests/blender, on sys.path through pytest)
 from simulators import Sim, Simulators  # noqa: E402
 
-RENDER = ROOT / "bump_blender" / "cli" / "render.py"
 TINY = ("--resolution", "64x48", "--samples", "2")
 TIMEOUT = 300  # seconds for one bump-render run (a loaded machine, Cycles' first frame)
 
@@ -44,26 +45,27 @@ pytestmark = pytest.mark.skipif(not hasattr(os, "openpty"), reason="needs POSIX"
 
 
 def clean_env(tmp_path: Path, **extra: str) -> dict[str, str]:
-    """The environment of a child bpy: its own user resources, no bumprc unless given."""
+    """The environment of a child bpy: the session's user resources (where the extension and
+    its wheels are installed), no bumprc unless given."""
     env = dict(os.environ)
     env.pop("BUMP_CONFIG", None)
-    resources = tmp_path / "blender_user"
-    resources.mkdir(exist_ok=True)
-    env["BLENDER_USER_RESOURCES"] = str(resources)
     env["XDG_CONFIG_HOME"] = str(tmp_path / "config")
     env.update(extra)
     return env
 
 
-def bump_render(tmp_path: Path, *args: str | Path, check: bool = True
-                ) -> subprocess.CompletedProcess[str]:
-    """Run ``python bump_blender/cli/render.py ARGS`` in a child process (with a timeout)."""
-    proc = subprocess.run([sys.executable, str(RENDER), *map(str, args)], cwd=tmp_path,
-                          env=clean_env(tmp_path), capture_output=True, text=True,
-                          timeout=TIMEOUT)
-    if check:
-        assert proc.returncode == 0, f"bump-render failed ({proc.returncode}):\n{proc.stderr}"
-    return proc
+@pytest.fixture
+def bump_render(installed_run):
+    """Run bump-render (``cli.render`` of the installed extension) in a child process."""
+    def run(tmp_path: Path, *args: str | Path, check: bool = True
+            ) -> subprocess.CompletedProcess[str]:
+        proc = installed_run("cli.render", *args, env=clean_env(tmp_path), cwd=tmp_path,
+                             timeout=TIMEOUT)
+        if check:
+            assert proc.returncode == 0, f"bump-render failed ({proc.returncode}):\n{proc.stderr}"
+        return proc
+
+    return run
 
 
 def frame_files(out: Path, ext: str = "png") -> list[str]:
@@ -132,7 +134,7 @@ def journal_frames(out: Path) -> list[int]:
 # bump-render
 
 
-def test_workbench_frames_named_by_frame_skip_and_overwrite(tmp_path):
+def test_workbench_frames_named_by_frame_skip_and_overwrite(tmp_path, bump_render):
     out = tmp_path / "out"
     first = bump_render(tmp_path, SQUARE, 0, 1, 3, "-o", out, "--engine", "workbench",
                         "--frame-start", 11, *TINY)
@@ -158,7 +160,7 @@ def test_workbench_frames_named_by_frame_skip_and_overwrite(tmp_path):
     check_moving(out, names)
 
 
-def test_cycles_frames_and_video(tmp_path):
+def test_cycles_frames_and_video(tmp_path, bump_render):
     out = tmp_path / "out"
     video = tmp_path / "movie" / "square.mp4"
     bump_render(tmp_path, SQUARE, 0, 0.75, 4, "-o", out, "--engine", "cycles", *TINY,
@@ -176,22 +178,26 @@ def test_cycles_frames_and_video(tmp_path):
 
 
 @pytest.mark.parametrize("how", ["in-process", "BUMP_BLENDER"])
-def test_bump_without_p_or_r_renders(tmp_path, how):
+def test_bump_without_p_or_r_renders(tmp_path, how, installed_run):
     """`bump infile 0 1 3` renders into $BUMP_FRAMES, with bumprc.toml's render settings."""
     cfg = tmp_path / "config" / "bump" / "bumprc.toml"
     cfg.parent.mkdir(parents=True)
     cfg.write_text('[render]\nengine = "workbench"\nresolution = "64x48"\n')
     frames = tmp_path / "frames"
     if how == "in-process":  # this venv has bpy: bump renders in its own process
-        python = sys.executable
         env = clean_env(tmp_path, BUMP_FRAMES=str(frames))
     else:  # the core venv has no bpy: bump runs $BUMP_BLENDER (this venv's python)
         python = str(ROOT / ".venv" / "bin" / "python")
         if not Path(python).exists():
             pytest.skip("no core venv (.venv) to run bump without bpy")
         env = clean_env(tmp_path, BUMP_FRAMES=str(frames), BUMP_BLENDER=sys.executable)
-    proc = subprocess.run([python, "-m", "bump_blender.cli.bump", str(SQUARE), "0", "1", "3"],
-                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=TIMEOUT)
+    if how == "in-process":
+        proc = installed_run("cli.bump", SQUARE, "0", "1", "3", env=env, cwd=tmp_path,
+                             timeout=TIMEOUT)
+    else:
+        proc = subprocess.run([python, "-m", "bump_blender.cli.bump", str(SQUARE), "0", "1",
+                               "3"], cwd=ROOT, env=env, capture_output=True, text=True,
+                              timeout=TIMEOUT)
     assert proc.returncode == 0, proc.stderr
     if how == "BUMP_BLENDER":
         assert f"rendering with {sys.executable}" in proc.stderr
@@ -200,12 +206,13 @@ def test_bump_without_p_or_r_renders(tmp_path, how):
     check_moving(frames, names)  # also: 64x48 from bumprc.toml
 
 
-def test_rerun_after_kill_resumes(tmp_path):
+def test_rerun_after_kill_resumes(tmp_path, bump_render, extension):
     """SIGKILL after the first frame file appears; the rerun renders only the rest."""
     out = tmp_path / "out"
     n = 6
-    args = [sys.executable, str(RENDER), str(SLOW_SQUARE), "0", "0.5", str(n), "-o", str(out),
-            "--allow-exec", "--engine", "workbench", *TINY]
+    args = user_blender.command(extension.repo_dir, run="cli.render", args=(
+        str(SLOW_SQUARE), "0", "0.5", str(n), "-o", str(out), "--allow-exec", "--engine",
+        "workbench", *TINY))
     log = tmp_path / "killed.log"  # a file, not a pipe nobody reads while we poll
     with open(log, "w") as err:
         proc = subprocess.Popen(args, cwd=tmp_path, env=clean_env(tmp_path),
@@ -237,7 +244,7 @@ def test_rerun_after_kill_resumes(tmp_path):
     check_moving(out, names)
 
 
-def test_record_with_a_real_render(tmp_path, sim):
+def test_record_with_a_real_render(tmp_path, sim, bump_render):
     """--record against the simulated recorder: each frame recorded and journalled once."""
     recorder = sim("--then", "ack")
     out = tmp_path / "out"
@@ -255,7 +262,7 @@ def test_record_with_a_real_render(tmp_path, sim):
     assert len(recorder.entries()) == 3
 
 
-def test_record_fault_stops_the_render(tmp_path, sim):
+def test_record_fault_stops_the_render(tmp_path, sim, bump_render):
     recorder = sim("--plan", "ack,wrong")
     out = tmp_path / "out"
     proc = bump_render(tmp_path, SQUARE, 0, 1, 3, "-o", out, "--engine", "workbench", *TINY,

@@ -22,12 +22,9 @@ from bump_blender.core.animation import Animation
 from bump_blender.core.parser import parse_file, parse_text
 from bump_blender.core.writer import write_block, write_frame
 
-CSB5 = Path("/work/shared/corpus/real-ug/csb5.macro.ug")
+CSB5 = Path(__file__).resolve().parents[1] / "fixtures" / "real-ug" / "csb5.macro.ug"
 FIXTURES = Path(__file__).resolve().parent.parent / "fixtures"
 ALL = FIXTURES / "all_statements.ufo"
-
-needs_csb5 = pytest.mark.skipif(not CSB5.is_file(), reason=f"{CSB5} is not there")
-
 
 # --- a canonical dump of a model -----------------------------------------------------------------
 def _nums(xs) -> tuple[float, ...]:
@@ -141,12 +138,9 @@ def chunk_kinds(scene: m.Scene) -> list[tuple[str, bool]]:
 # --- csb5.macro.ug --------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def csb5() -> m.Scene:
-    if not CSB5.is_file():
-        pytest.skip(f"{CSB5} is not there")
     return parse_file(CSB5)
 
 
-@needs_csb5
 def test_csb5_counts(csb5):
     st = csb5.block.statements
     colors = [s for s in st if isinstance(s, m.Color)]
@@ -158,12 +152,10 @@ def test_csb5_counts(csb5):
     assert not any(isinstance(s, (m.Definition, m.Instance, m.Light, m.Escape)) for s in st)
 
 
-@needs_csb5
 def test_csb5_uses_the_bulk_path(csb5):
     assert chunk_kinds(csb5) == [("VertexChunk", True), ("FaceChunk", True)]
 
 
-@needs_csb5
 def test_csb5_colour_b_and_case(csb5):
     colors = {c.name: c for c in csb5.block.walk(m.Color)}
     assert colors["b"].rgb and colors["b"].values == (0.115166, 0.373934, 0.354029)
@@ -172,7 +164,6 @@ def test_csb5_colour_b_and_case(csb5):
     assert first.name == "b" and csb5.source.where(first.offset) == (str(CSB5), 49, 1)
 
 
-@needs_csb5
 def test_csb5_keyword_named_colours(csb5):
     colors = {c.name: c for c in csb5.block.walk(m.Color)}
     for name, line in (("c", 50), ("f", 53), ("i", 56), ("l", 59), ("v", 69), ("w", 70)):
@@ -181,7 +172,6 @@ def test_csb5_keyword_named_colours(csb5):
         assert csb5.source.where(c.offset)[1:] == (line, 1), name
 
 
-@needs_csb5
 def test_csb5_face_named_end(csb5):
     (faces,) = csb5.block.walk(m.FaceChunk)
     k = faces.names.index("end")
@@ -197,7 +187,6 @@ def test_csb5_face_named_end(csb5):
     assert verts.names[0] == "Ec" and verts.coords[0].tolist() == [2096.0, 2372.0, 990.0]
 
 
-@needs_csb5
 def test_csb5_resolves_and_flattens(csb5):
     frame = Animation(csb5).frame(0)
     assert frame.face_count() == 1685
@@ -208,7 +197,6 @@ def test_csb5_resolves_and_flattens(csb5):
                                                                         "BCb"]
 
 
-@needs_csb5
 def test_csb5_bulk_and_ordinary_paths_agree(csb5, monkeypatch):
     slow = slow_parse(monkeypatch, parse_file, CSB5)
     assert all(not bulk for _, bulk in chunk_kinds(slow))  # the switch did switch it off
@@ -216,7 +204,6 @@ def test_csb5_bulk_and_ordinary_paths_agree(csb5, monkeypatch):
     assert dump(slow.block, positions=True) == dump(csb5.block, positions=True)
 
 
-@needs_csb5
 def test_csb5_round_trip(csb5):
     text = write_block(csb5.block)
     again = parse_text(text, "rewritten.ug")

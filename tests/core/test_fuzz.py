@@ -47,7 +47,7 @@ except ImportError:  # pragma: no cover - another import mode
     dump = _mod.dump
 
 FIXTURES = Path(__file__).resolve().parent.parent / "fixtures"
-REPORT = Path("/work/shared/seed/bump-1987-report.txt")
+EXAMPLES = FIXTURES.parent.parent / "examples"
 
 SMALL = Limits(max_array_count=200, max_copies=5_000, max_faces=50_000, max_nesting=24,
                max_motion_depth=24, max_repetitions=200, max_text_bytes=1 << 20,
@@ -182,10 +182,10 @@ def statement_soups(draw) -> str:
 
 # --- mutations of real texts ----------------------------------------------------------------------
 def _seeds() -> list[str]:
-    seeds = [p.read_text(encoding="latin-1") for p in sorted(FIXTURES.glob("*.ufo"))]
-    if REPORT.is_file():
-        report = REPORT.read_text(encoding="utf-8")
-        seeds += [b for b in re.findall(r"```\n(.*?)```", report, re.S) if b.strip()]
+    """The fixtures, the examples and the report's scenes as the repository holds them."""
+    files = [*sorted(FIXTURES.glob("*.ufo")), *sorted(EXAMPLES.glob("*.ufo")),
+             *sorted((FIXTURES / "report").glob("*.ug"))]
+    seeds = [p.read_text(encoding="latin-1") for p in files]
     seeds.append(BULK_SEED)
     return seeds
 

@@ -56,7 +56,8 @@ def test_launcher_paths_with_spaces_and_quotes(tmp_path):
     odd = tmp_path / "my blender's"
     odd.mkdir()
     (odd / "python3").symlink_to(sys.executable)
-    text = launchers.launcher_text("ugtrunc", str(odd / "python3"), [str(odd)], "pkg")
+    code = launchers.bootstrap_code("filters.ugtrunc", str(odd), "pkg", [])
+    text = launchers.launcher_text(str(odd / "python3"), code)
     script = tmp_path / "ugtrunc"
     script.write_text(text)
     script.chmod(0o755)
