@@ -5,11 +5,14 @@
     python3 tools/main_job.py --engine eevee       # prettier, much slower (software GL here)
     python3 tools/main_job.py --resume             # keep frames already rendered
 
-1. Sets up ``.venv-bpy45`` (CPython 3.11 + the ``bpy`` 4.5 module from PyPI + this project)
-   with ``tools/bpy_env.py 45``, which does nothing when the venv is already complete.
-2. Renders Appendix A's first scene, ``examples/platonic.ufo`` (the box that produces the
-   Platonic solids), at T = 0, 1 … 100 with ``bump-render`` into ``out/platonic/`` and
-   encodes ``out/platonic.mp4`` (H.264, 30 frames a second, through Blender's own FFmpeg).
+1. Sets up ``.venv-bpy45`` (CPython 3.11 + the ``bpy`` 4.5 module from PyPI) with
+   ``tools/bpy_env.py 45``, which does nothing when the venv is already complete, and builds
+   the extension zip (``tools/build_extension.py``).
+2. Installs the zip into a fresh user folder under ``build/main_job/``, as a user would, and
+   with its bump-render (``tools/run_installed.py``) renders Appendix A's first scene,
+   ``examples/platonic.ufo`` (the box that produces the Platonic solids), at T = 0, 1 … 100,
+   into ``out/platonic/`` and encodes ``out/platonic.mp4`` (H.264, 30 frames a second, through
+   Blender's own FFmpeg).
 3. Copies the frame at T = 55 (the five solids in a row, the open box beside them) to
    ``out/platonic-poster.png``.
 
@@ -23,9 +26,11 @@ never leaves stale frames in the video. Standard library only: a fresh machine n
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -41,10 +46,28 @@ def say(msg: str) -> None:
     print(f"[main_job] {msg}", flush=True)
 
 
-def run(cmd: list[str | Path], quiet_stdout: bool = False) -> int:
+def run(cmd: list[str | Path], quiet_stdout: bool = False,
+        env: dict[str, str] | None = None) -> int:
     say("$ " + " ".join(str(c) for c in cmd))
-    return subprocess.call([str(c) for c in cmd], cwd=ROOT,
+    return subprocess.call([str(c) for c in cmd], cwd=ROOT, env=env,
                            stdout=subprocess.DEVNULL if quiet_stdout else None)
+
+
+def installed_render(python: Path) -> tuple[list[str | Path], dict[str, str]] | None:
+    """bump-render of the extension installed from a freshly built zip: the command's start
+    and its environment (a user folder of its own); None if the zip cannot be built."""
+    work = ROOT / "build" / "main_job"
+    work.mkdir(parents=True, exist_ok=True)
+    zip_path = work / "bump_blender.zip"
+    if run([python, ROOT / "tools" / "build_extension.py", "--output", zip_path],
+           quiet_stdout=True) != 0:
+        return None
+    user = Path(tempfile.mkdtemp(prefix="user_", dir=work))
+    (user / "repo").mkdir()
+    env = dict(os.environ, BLENDER_USER_RESOURCES=str(user))
+    cmd: list[str | Path] = [python, "-P", ROOT / "tools" / "run_installed.py", "--repo",
+                             user / "repo", "--zip", zip_path, "--run", "cli.render", "--"]
+    return cmd, env
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -56,21 +79,26 @@ def main(argv: list[str] | None = None) -> int:
     start = time.monotonic()
 
     code = run([sys.executable, ROOT / "tools" / "bpy_env.py", "45"])
-    render = VENV / "bin" / "bump-render"
-    if code != 0 or not render.exists():
+    python = VENV / "bin" / "python"
+    if code != 0 or not python.exists():
         say(f"could not set up {VENV.name} (needs python3.11 and pip; see tools/bpy_env.py)")
         return code or 1
+    found = installed_render(python)
+    if found is None:
+        say("could not build the extension zip")
+        return 1
+    render, env = found
     setup = time.monotonic() - start
 
     frames_dir = OUT / "platonic"
     video = OUT / "platonic.mp4"
-    cmd: list[str | Path] = [render, SCENE, str(T0), str(DT), str(FRAMES), "-o", frames_dir,
+    cmd: list[str | Path] = [*render, SCENE, str(T0), str(DT), str(FRAMES), "-o", frames_dir,
                              "--engine", args.engine, "--resolution", args.resolution,
                              "--video", video]
     if not args.resume:
         cmd.append("--overwrite")
     t_render = time.monotonic()
-    code = run(cmd, quiet_stdout=True)  # Blender's own chatter; bump-render's progress and
+    code = run(cmd, quiet_stdout=True, env=env)  # Blender's own chatter; bump-render's progress and
     if code != 0:                         # errors are on stderr
         say(f"bump-render failed (exit status {code})")
         return code

@@ -9,7 +9,7 @@ without bpy every test here is skipped.
   extension repository and installs + enables the zip into it.
 * The checkout is not importable here (``python -P``, no editable install: tools/bpy_env.py);
   every test reaches the package as ``bl_ext.<repo>.bump_blender``, and child processes run
-  it from the same installed files through ``user_blender.py`` (fixture ``installed_run``).
+  it from the same installed files through ``tools/run_installed.py`` (fixture ``installed_run``).
 * ``empty_scene`` (every test, autouse): ``wm.read_homefile(use_empty=True,
   use_factory_startup=True)``.  Not ``wm.read_factory_settings``: that also resets the
   preferences, which drops our repository, disables the extension and deletes its wheels.
@@ -38,6 +38,7 @@ except ImportError:  # core venv: every test module here skips itself with impor
     bpy = None  # (a skip raised in a conftest aborts `pytest tests/blender`, so none here)
 
 ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "tools"))  # run_installed.py: child processes of the installed zip
 EXTENSION_ID = "bump_blender"
 REPO_NAME = "bump_test_repo"
 
@@ -107,12 +108,12 @@ def empty_scene() -> None:
 def installed_run(extension: InstalledExtension):
     """Run ``<package>.MODULE.main(ARGS)`` (e.g. ``cli.render``) in a child bpy process that has
     only the installed extension; returns the CompletedProcess (text output captured)."""
-    import user_blender
+    import run_installed
 
     def run(module: str, *args: str | os.PathLike, env: dict[str, str] | None = None,
             timeout: float = 300, cwd: str | os.PathLike | None = None,
             check: bool = False) -> subprocess.CompletedProcess[str]:
-        cmd = user_blender.command(extension.repo_dir, run=module, args=tuple(map(str, args)))
+        cmd = run_installed.command(extension.repo_dir, run=module, args=tuple(map(str, args)))
         proc = subprocess.run(cmd, env=env, cwd=cwd or tempfile.gettempdir(),
                               capture_output=True, text=True, timeout=timeout)
         if check:

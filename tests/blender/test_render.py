@@ -2,7 +2,7 @@
 real renders, and the Output Properties ▸ Frame Recorder panel for F12 renders.
 
 bump-render runs as a subprocess (this process has imported bpy already): this venv's python
-running ``cli.render`` of the installed extension (tests/blender/user_blender.py), always with
+running ``cli.render`` of the installed extension (tools/run_installed.py), always with
 a timeout; its frames are checked here with bpy (pixels, the MP4's frame count). The fixtures
 are tests/fixtures/render/: a red square sliding left to right (x = -3 + 2T, T in [0, 3])
 before a fixed camera, and a variant whose every frame sleeps 0.4 s in an mexecute command, so
@@ -31,7 +31,7 @@ FIXTURES = ROOT / "tests" / "fixtures"
 SQUARE = FIXTURES / "render" / "moving_square.ufo"
 SLOW_SQUARE = FIXTURES / "render" / "slow_square.ufo"
 sys.path.insert(0, str(FIXTURES))
-import user_blender  # noqa: E402  (tests/blender, on sys.path through pytest)
+import run_installed  # noqa: E402  (tools/, put on sys.path by conftest.py)
 from simulators import Sim, Simulators  # noqa: E402
 
 TINY = ("--resolution", "64x48", "--samples", "2")
@@ -210,7 +210,7 @@ def test_rerun_after_kill_resumes(tmp_path, bump_render, extension):
     """SIGKILL after the first frame file appears; the rerun renders only the rest."""
     out = tmp_path / "out"
     n = 6
-    args = user_blender.command(extension.repo_dir, run="cli.render", args=(
+    args = run_installed.command(extension.repo_dir, run="cli.render", args=(
         str(SLOW_SQUARE), "0", "0.5", str(n), "-o", str(out), "--allow-exec", "--engine",
         "workbench", *TINY))
     log = tmp_path / "killed.log"  # a file, not a pipe nobody reads while we poll

@@ -24,7 +24,7 @@ from pathlib import Path
 import pytest
 
 bpy = pytest.importorskip("bpy")
-import user_blender  # noqa: E402  (tests/blender, on sys.path through pytest)
+import run_installed  # noqa: E402  (tools/, put on sys.path by conftest.py)
 
 pytestmark = pytest.mark.blender
 
@@ -48,7 +48,7 @@ def run_users_script(extension, tmp_path: Path, code: str, enable: bool = True) 
     resources, repo = tmp_path / "user", tmp_path / "repo"
     resources.mkdir()
     repo.mkdir()
-    cmd = user_blender.command(repo, zip_path=extension.zip_path, code=code, enable=enable)
+    cmd = run_installed.command(repo, zip_path=extension.zip_path, code=code, enable=enable)
     try:
         proc = subprocess.run(cmd, env=users_env(resources), cwd=tempfile.mkdtemp(),
                               capture_output=True, text=True, timeout=TIMEOUT)

@@ -1,20 +1,22 @@
-"""A user's Blender in a child process: the extension only as installed from the zip.
+"""Run the extension as installed from its zip, in a bpy process that cannot see the checkout.
 
-Run as a script by the tests (``python -P user_blender.py …``, so neither the checkout nor the
-current folder is on sys.path), it imports bpy, finds or adds the local extension repository
-``--repo``, installs ``--zip`` into it if given (File ▸ Install from Disk), enables the extension
-(``bl_ext.<repo>.bump_blender``), checks that ``import bump_blender`` is *not* possible, and then:
+Run as a script (``python -P tools/run_installed.py …``, so neither the checkout nor the current
+folder is on sys.path; by the Blender tests and by tools/main_job.py), it imports bpy, finds or
+adds the local extension repository ``--repo``, installs ``--zip`` into it if given (File ▸
+Install from Disk), enables the extension (``bl_ext.<repo>.bump_blender``), checks that ``import
+bump_blender`` is *not* possible, and then:
 
-* ``--run MODULE ARGS…``: calls ``<package>.MODULE.main(ARGS)`` and exits with its status (how
-  the tests run ``cli.render`` and ``cli.bump`` from the installed extension), or
+* ``--run MODULE -- ARGS…``: calls ``<package>.MODULE.main(ARGS)`` and exits with its status
+  (how ``cli.render`` and ``cli.bump`` run from the installed extension), or
 * ``--exec CODE``: runs CODE with ``bpy`` and ``pkg`` (the installed package) bound, then ends
   as a user's script ends, without unregistering anything (so a test sees whether it exits).
 
 bpy as a Python module does not read the saved preferences, so the repository is added again in
 each child; the wheels the extension needs (lark, pyserial) are found under
-``BLENDER_USER_RESOURCES``, which the tests pass on.
+``BLENDER_USER_RESOURCES``, which the caller passes on (the folder the zip was installed from).
 
-Imported by the tests, :func:`command` builds such a child's command line.
+Imported by the tests, :func:`command` builds such a child's command line. Standard library
+and bpy only.
 """
 
 from __future__ import annotations
