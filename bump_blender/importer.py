@@ -66,6 +66,10 @@ class ImportOptions:
     scale: float = 1.0
     allow_exec: bool = False  # run mexecute commands (shell)
     bake_geometry: bool = False  # bake meval/mexecute geometry (no handler, no extension needed)
+    # the scene's own settings change only through these (semantics §23)
+    set_frame_range: bool = True  # frame range, current frame and fps from the motions
+    set_camera: bool = True  # the file's cam (or a camera fitted to the scene) becomes active
+    set_world: bool = True  # ambient light sets the World colour
 
     @classmethod
     def from_any(cls, options: ImportOptions | Mapping[str, Any] | None) -> ImportOptions:
@@ -559,9 +563,13 @@ class _Builder:
                     lo.hide_viewport = lo.hide_render = True
                 _tag(lo, light, str(fp.path), f"l {light.name or ''}".strip())
 
-    def _camera(self, fp: FilePlan, root: bpy.types.Object, link) -> bpy.types.Object:
+    def _camera(self, fp: FilePlan, root: bpy.types.Object, link) -> bpy.types.Object | None:
+        """The file's ``cam``, or a camera fitted to the scene; none of the latter when the
+        import is not to set the scene's camera (it would only be clutter)."""
         opts = self.options
         state = fp.frame.camera
+        if state is None and not opts.set_camera:
+            return None
         up = (0.0, 1.0, 0.0) if opts.up_axis == "Y" else (0.0, 0.0, 1.0)
         fit = opts.axis_matrix().to_3x3().inverted() @ Vector(
             lights_camera.FIT_DIRECTION_BLENDER)
@@ -648,10 +656,12 @@ def import_files(
     try:
         builder = _Builder(context, opts, tx)
         roots = [builder.build_file(fp, progress) for fp in plans]
-        builder.world(plans)
-        if builder.camera is not None:
+        if opts.set_world:
+            builder.world(plans)
+        if opts.set_camera and builder.camera is not None:
             tx.set(builder.scene, "camera", builder.camera)
-        builder.timing(plans)
+        if opts.set_frame_range:
+            builder.timing(plans)
     except BaseException:
         tx.rollback()
         raise

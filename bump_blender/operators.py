@@ -34,7 +34,7 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
 
     bl_idname = "import_scene.unigrafix"
     bl_label = "Import UNIGRAFIX"
-    bl_options = {"REGISTER", "UNDO"}  # noqa: RUF012 (Blender wants a set)
+    bl_options = {"REGISTER", "UNDO", "PRESET"}  # noqa: RUF012 (Blender wants a set)
 
     filename_ext = ".ug"
     filter_glob: StringProperty(default="*.ug;*.ufo", options={"HIDDEN"})
@@ -72,6 +72,18 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
         name="Bake meval/mexecute Geometry", default=False,
         description="Bake changing geometry over the frame range (shape keys, or one mesh per "
                     "frame), so the .blend plays and renders without this extension")
+    set_frame_range: BoolProperty(
+        name="Set Frame Range", default=True,
+        description="Set the scene's frame range, current frame and frame rate to the "
+                    "motions; off keeps the scene's own")
+    set_camera: BoolProperty(
+        name="Set Active Camera", default=True,
+        description="Make the file's camera (or, if it has none, a new camera framing the "
+                    "scene) the scene's camera; off keeps the scene's own")
+    set_world: BoolProperty(
+        name="Set World Color", default=True,
+        description="Set the World colour from the file's ambient light; off keeps the "
+                    "scene's own")
 
     def invoke(self, context, event):
         return self.invoke_popup(context)
@@ -82,7 +94,8 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
         layout.use_property_decorate = False
         for panel_id, title, props in (
             ("UG_import_time", "Time", ("time_initial", "time_increment", "frame_count",
-                                        "frame_start", "fps")),
+                                        "frame_start", "fps", "set_frame_range")),
+            ("UG_import_scene", "Scene", ("set_camera", "set_world")),
             ("UG_import_transform", "Transform", ("up_axis", "scale")),
             ("UG_import_geometry", "Changing Geometry", ("allow_exec", "bake_geometry")),
         ):
@@ -106,7 +119,8 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
 
         options = {name: getattr(self, name) for name in (
             "time_initial", "time_increment", "frame_count", "frame_start", "fps",
-            "up_axis", "scale", "allow_exec", "bake_geometry")}
+            "up_axis", "scale", "allow_exec", "bake_geometry", "set_frame_range",
+            "set_camera", "set_world")}
         for name in SINGLE_PRECISION_TIMES:  # FloatProperty is 32-bit (semantics §22)
             options[name] = intended_double(options[name])
         try:
@@ -148,18 +162,50 @@ class OBJECT_OT_bump_bake(bpy.types.Operator):
     bl_label = "Bake UNIGRAFIX Geometry"
     bl_options = {"REGISTER", "UNDO"}  # noqa: RUF012 (Blender wants a set)
 
+    use_scene_range: BoolProperty(
+        name="Scene Frame Range", default=True,
+        description="Bake the scene's frame range; off bakes Start to End below")
+    frame_start: IntProperty(name="Start", default=1, description="First frame to bake")
+    frame_end: IntProperty(name="End", default=250, description="Last frame to bake")
+
     @classmethod
     def poll(cls, context):
-        return _bump_root(context.active_object) is not None
+        if _bump_root(context.active_object) is None:
+            cls.poll_message_set("The active object is not part of an imported UNIGRAFIX "
+                                 "scene with meval/mexecute geometry")
+            return False
+        return True
+
+    def invoke(self, context, event):
+        if self.use_scene_range or self.frame_end < self.frame_start:
+            self.frame_start, self.frame_end = context.scene.frame_start, context.scene.frame_end
+        return context.window_manager.invoke_props_dialog(self)
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.prop(self, "use_scene_range")
+        col = layout.column(align=True)
+        col.enabled = not self.use_scene_range
+        col.prop(self, "frame_start")
+        col.prop(self, "frame_end")
+
+    def frame_range(self, scene) -> tuple[int, int]:
+        if self.use_scene_range:
+            return scene.frame_start, scene.frame_end
+        return self.frame_start, self.frame_end
 
     def execute(self, context):
         from . import mexecute
         from .core.errors import UfoError
 
         root = _bump_root(context.active_object)
-        scene = context.scene
+        first, last = self.frame_range(context.scene)
+        if last < first:
+            self.report({"ERROR"}, f"End ({last}) is before Start ({first})")
+            return {"CANCELLED"}
         try:
-            done = mexecute.bake(root, scene.frame_start, scene.frame_end)
+            done = mexecute.bake(root, first, last)
         except UfoError as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}

@@ -194,3 +194,16 @@ print("RESULT " + json.dumps({"spec": importlib.util.find_spec("bump_blender") i
     assert got["spec"] is True
     assert not any(str(ROOT) == os.path.realpath(p) for p in got["path"] if p)
     assert sys.executable  # the same venv's python, started by its full path
+
+
+def test_a_bad_field_is_a_located_error_not_a_traceback(extension, tmp_path):
+    """One copy of the package, so one UfoError: the operator reports file:line:col (with two
+    copies side by side a bad ``$…$`` escaped the operator's except as a foreign class)."""
+    bad = tmp_path / "bad_field.ufo"
+    bad.write_text("def q;\n  (meval v a $1 +$ 0 0;)\nend;\ni (q);\n")
+    with pytest.raises(RuntimeError) as caught:
+        bpy.ops.import_scene.unigrafix(filepath=str(bad))
+    message = str(caught.value)
+    assert f"{bad}:2:" in message, message
+    assert "failed (" not in message and "Traceback" not in message, message
+    assert not bpy.data.objects
