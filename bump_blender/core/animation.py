@@ -26,6 +26,11 @@ from .scene import Scope, check_names, declare, resolve
 from .template import render, render_mapped
 
 CAMERA_TARGETS = ("-ep", "-vc", "-ud", "-va", "-fs", "-fl", "-cl")
+# The lexer's word for a '$' in UFO text; in evaluated meval text it is a literal '$' (a '$$',
+# or one that no field closes: semantics §19), which UFO text cannot hold.
+_FIELD_OUTSIDE = "'$…$' fields are only evaluated"
+_LITERAL_DOLLAR = ("a literal '$' ('$$', or a '$' that no field closes), which UFO text "
+                   "cannot hold")
 
 
 @dataclass
@@ -191,6 +196,9 @@ class Animation:
                                      base_dir=self.cwd, search_path=self.search_path,
                                      limits=self.limits)
             except UfoError as e:
+                if tpl.kind == "meval" and e.message.startswith(_FIELD_OUTSIDE):
+                    e.message = _LITERAL_DOLLAR
+                    e.args = (e.message,)
                 if tpl.kind == "mexecute":
                     e.message += (f"; the command's output is not UFO text"
                                   f"{'; its stderr: ' + stderr[-2000:] if stderr else ''}")

@@ -19,34 +19,46 @@ def compile_template(
 ) -> tuple[list[Part], list[int]]:
     """Split ``text`` (which starts at ``text_offset`` in ``source``) at its ``$`` signs.
 
+    Read left to right (semantics §19): ``$$`` outside a field is one literal ``$``; any other
+    ``$`` opens a field that the next ``$`` closes; a ``$`` that no field closes stays as it is
+    (the report's ``raster.$TS``), in meval and mexecute text alike.
+
     Returns the parts and, for each, how many characters of ``text`` it stands for (a field
-    counts its two ``$``), so positions in the rendered text can be traced back.
-    In meval text an unpaired ``$`` is an error. In mexecute text it is left to the shell
-    (the report's own example writes ``raster.$TS``).
+    counts its two ``$``, a literal ``$`` its ``$$``), so positions in the rendered text can be
+    traced back.
     """
     parts: list[Part] = []
     spans: list[int] = []
     pos = 0
+
+    def literal(piece: str, span: int) -> None:
+        if piece:
+            parts.append(piece)
+            spans.append(span)
+
     while True:
         i = text.find("$", pos)
         j = text.find("$", i + 1) if i >= 0 else -1
-        if i < 0 or j < 0:
-            if i >= 0 and kind == "meval":
-                raise source.error("'$' field is never closed", text_offset + i)
-            parts.append(text[pos:])
-            spans.append(len(text) - pos)
+        if i < 0 or j < 0:  # no '$' left, or one that no field closes
+            literal(text[pos:], len(text) - pos)
             break
-        parts.append(text[pos:i])
-        spans.append(i - pos)
-        body = text[i + 1 : j].replace("\\\n", " \n")  # a line continued inside a field
-        if not body.strip():
-            raise source.error("empty '$…$' field", text_offset + i)
-        filename, line, column = source.where(text_offset + i + 1)
-        parts.append(compile_expr(body, filename=filename, line=line, column=column))
-        spans.append(j + 1 - i)
+        literal(text[pos:i], i - pos)
+        if j == i + 1:  # '$$': a literal '$', a part of its own so offsets map back
+            literal("$", 2)
+        else:
+            parts.append(_field(text, i, j, source, text_offset))
+            spans.append(j + 1 - i)
         pos = j + 1
-    keep = [k for k, p in enumerate(parts) if not (isinstance(p, str) and p == "")]
-    return [parts[k] for k in keep], [spans[k] for k in keep]
+    return parts, spans
+
+
+def _field(text: str, i: int, j: int, source: Source, text_offset: int) -> Expr:
+    """The expression of the field ``text[i:j+1]`` (``$`` at i and j)."""
+    body = text[i + 1 : j].replace("\\\n", " \n")  # a line continued inside a field
+    if not body.strip():
+        raise source.error("empty '$…$' field", text_offset + i)
+    filename, line, column = source.where(text_offset + i + 1)
+    return compile_expr(body, filename=filename, line=line, column=column)
 
 
 def render(parts: list[Part], T: float) -> str:

@@ -22,8 +22,9 @@ from bump_blender.core.animation import Animation, ExecNotAllowed
 from bump_blender.core.colors import DEFAULT_RGBA, rgba
 from bump_blender.core.errors import UfoError
 from bump_blender.core.limits import Limits
-from bump_blender.core.model import Definition, Instance, MApply, MotionDef, Move
+from bump_blender.core.model import Definition, Instance, MApply, MotionDef, Move, Template
 from bump_blender.core.parser import parse_file, parse_text
+from bump_blender.core.template import render, render_mapped
 
 CUBE = [(x, y, z) for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]  # the library cube
 TRI = "def tri;\n  v a 0 0 0;\n  v b 1 0 0;\n  v c 0 1 0;\n  f (a b c);\nend;\n"
@@ -810,3 +811,69 @@ def test_d18_failed_render_leaves_no_frame_and_exits_1(tmp_path, capsys, monkeyp
     assert code == 1
     assert "frame 0" in err and "render-broke" in err
     assert sorted(os.listdir(tmp_path)) == ["renderfile", "s.ug"]
+
+
+# --- 19: a literal '$' in meval and mexecute text -----------------------------------------------
+def raised(call, *args) -> UfoError:
+    with pytest.raises(UfoError) as e:
+        call(*args)
+    return e.value
+
+
+def template_of(text: str) -> Template:
+    (tpl,) = list(parse_text(text, "scene.ug").block.definitions()[0].block.walk(Template))
+    return tpl
+
+
+def test_d19_double_dollar_reaches_the_shell_as_one_dollar(tmp_path, monkeypatch):
+    """``$$HOME`` is ``$HOME`` for the shell, beside a ``$T$`` field: the command prints a
+    vertex whose name comes from $HOME and whose x is the field's value."""
+    monkeypatch.setenv("HOME", "corner")
+    text = GEN.format(cmd="echo v $$HOME $T*2$ 0 0\\; v B 1 0 0\\; v C 0 1 0\\; "
+                          "f \\($$HOME B C\\)\\;")
+    tpl = template_of(text)
+    assert render(tpl.parts, 1.5) == (" echo v $HOME 3 0 0\\; v B 1 0 0\\; v C 0 1 0\\; "
+                                      "f \\($HOME B C\\)\\;")
+    fr = anim_of(text, tmp_path, allow_exec=True).frame(1.5)
+    assert_close(vertex(piece(fr, "gi"), "corner"), (3, 0, 0))
+
+
+def test_d19_lone_dollar_stays_and_first_dollar_closes_a_field():
+    # "raster.$TS": no field closes the '$' (report §5.1's renderfile); "$T $$HOME": the field
+    # "T " is closed by the first '$' after it, and "$HOME" is then a lone '$' and text
+    tpl = template_of("def g; (mexecute echo $T+1$ raster.$TS) end;")
+    assert render(tpl.parts, 2) == " echo 3 raster.$TS"
+    assert render(template_of("def g; (mexecute echo $T $$HOME) end;").parts, 2) == " echo 2$HOME"
+    assert render(template_of("def g; (mexecute echo $$$$ $$T$) end;").parts, 2) == " echo $$ $T$"
+
+
+def test_d19_meval_text_keeps_literal_dollars():
+    """In meval text a literal '$' reaches the UFO parser, which cannot hold one: the error
+    points at the '$$' (or the lone '$') in the file, after fields whose text changed length."""
+    tpl = template_of("def d; (meval v a $T*100$ 0 0; c x$$ 1;) end;")
+    assert render(tpl.parts, 1) == " v a 100 0 0; c x$ 1;"
+    text = "def d;\n  (meval v a $T*100$ $$ 0;)\nend;\ni (d);"
+    for T in (0.0, 1.0, 12.5):  # unmapped, the rendered '$' would be at column 16, 18, 19
+        e = raised(anim_of(text).frame, T)
+        assert (e.line, e.column) == (2, 22), T
+        assert "literal '$'" in e.message and f"T={T:g}" in e.message
+    e = raised(anim_of("def d;\n  (meval v a $T 0 0;)\nend;\ni (d);").frame, 0.0)
+    assert (e.line, e.column) == (2, 14) and "literal '$'" in e.message
+
+
+def test_d19_positions_after_a_double_dollar():
+    """A field after '$$' is still located where it is written, at compile and at run time;
+    the offset map takes every character of the rendered text back to the template's."""
+    text = "def d;\n  (meval v a $$ $T +$ 0 0;)\nend;"
+    e = raised(parse_text, text, "scene.ug")
+    assert (e.line, e.column) == (2, 21)  # the end of "T +" (as without the '$$')
+    e = raised(anim_of("def d;\n  (meval $$ v a $1/(T-2)$ 0 0;)\nend;\ni (d);").frame, 2.0)
+    assert (e.line, e.column) == (2, 19) and "division by zero" in e.message  # the '/
+    tpl = template_of("def g; (mexecute a$$b $T*10$ c$$ $$d$ e) end;")
+    out, back = render_mapped(tpl.parts, tpl.spans, 2.5)
+    assert out == " a$b 25 c$ $d$ e"
+    for k, ch in enumerate(out):
+        if ch != "2" and ch != "5":  # the field's value goes back to its '$'
+            assert tpl.text[back(k)] == ch, (k, ch)
+    assert [back(k) for k in range(len(out))] == [0, 1, 2, 4, 5, 6, 6, 12, 13, 14, 16, 17,
+                                                  19, 20, 21, 22]

@@ -346,8 +346,12 @@ def test_expression_error_names_the_frame():
 
 
 def test_expression_compile_errors():
-    check("def d;\n  (meval v a $T 0 0;)\nend;", "x.ufo:2:14: '$' field is never closed")
-    check("def d;\n  (meval v a $$ 0 0;)\nend;", "x.ufo:2:14: empty '$…$' field")
+    check("def d;\n  (meval v a $ $ 0 0;)\nend;", "x.ufo:2:14: empty '$…$' field")
+    # a '$' that no field closes, and '$$', are literal '$'s (semantics §19), which the
+    # evaluated UFO text cannot hold
+    literal = "a literal '$' ('$$', or a '$' that no field closes), which UFO text cannot hold"
+    check("def d;\n  (meval v a $T 0 0;)\nend;", f"x.ufo:2:14: {literal} (at T=0)")
+    check("def d;\n  (meval v a $$ 0 0;)\nend;", f"x.ufo:2:14: {literal} (at T=0)")
     check("def d;\n  (meval v a $T +$ 0 0;)\nend;",
           "x.ufo:2:18: the expression ends where an operand was expected")
 
