@@ -277,22 +277,23 @@ def planarity(points: np.ndarray) -> float:
 
 
 # --- the filters ---------------------------------------------------------------------------
-def truncate(p: Polyhedron, fraction: float) -> Polyhedron:
-    """Cut off every vertex by the plane through the points ``fraction`` of the way along each
-    of its edges (0 ≤ fraction ≤ 0.5; ValueError otherwise).
+def truncate(p: Polyhedron, amount: float) -> Polyhedron:
+    """Cut off every vertex by the plane through the points ``amount / 2`` of the way along each
+    of its edges: the report's scale (semantics §20), 0 ≤ amount ≤ 1 (ValueError otherwise).
 
-    0 gives the solid back unchanged. At 0.5 the points from the two ends of an edge coincide and
-    are merged (a cube gives the cuboctahedron). Each face keeps its colour; the cap that
-    replaces a vertex takes the colour of the faces round it if they all have the same one, and
-    none otherwise. Where a vertex's points are not on one plane (a vertex whose edges differ in
-    length or angle, e.g. a cube corner after ``ugstar``), its cap is a fan of triangles round the
-    points' mean instead of a single (non-planar) face.
+    0 gives the solid back unchanged. At 1 every edge is cut at its midpoint, and the points from
+    its two ends are merged into one vertex (a cube gives the cuboctahedron). Each face keeps its
+    colour; the cap that replaces a vertex takes the colour of the faces round it if they all
+    have the same one, and none otherwise. Where a vertex's points are not on one plane (a vertex
+    whose edges differ in length or angle, e.g. a cube corner after ``ugstar``), its cap is a fan
+    of triangles round the points' mean instead of a single (non-planar) face.
     """
-    if not 0.0 <= fraction <= 0.5:  # also catches NaN
-        raise ValueError(f"truncation fraction must be between 0 and 0.5, not {fraction}")
-    if fraction == 0.0:
+    if not 0.0 <= amount <= 1.0:  # also catches NaN
+        raise ValueError(f"truncation must be between 0 and 1, not {amount}")
+    if amount == 0.0:
         return p
-    merged = fraction == 0.5
+    merged = amount == 1.0
+    fraction = 0.5 if merged else amount / 2.0  # how far along each edge the cut goes
     points: list[np.ndarray] = []
     index: dict[tuple[int, int], int] = {}
     verts = p.vertices

@@ -33,7 +33,7 @@ CASES: dict[str, tuple[tuple[float, ...], float]] = {
     "planets.ufo": ((0, 0.5, 1), 0.5),
     "turning_cube.ufo": ((0, 0.48, 1), 0.48),
     "quadrilateral.ufo": ((0, 0.5, 1), 0.5),  # at T=1 A and D are at one point
-    "truncate.ufo": ((0, 12, 25, 88, 100), 25),
+    "truncate.ufo": ((0, 12, 25, 50, 88, 100), 50),  # cuboctahedra at 50 (yellow), 100 (blue)
     "roll.ufo": ((0, 50, 100), 50),
     "spinning_cubes.ufo": ((0, 11, 45, 135), 0),
     "leap_and_spin.ufo": ((0, 4.5, 5, 17.5, 30), 10),

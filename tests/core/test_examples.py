@@ -306,18 +306,22 @@ def test_truncate_cube_to_cuboctahedron_and_back(runs):
         return Counter(len(f) for c, f in at(frames, T) if c == colour)
 
     cube, trunc, cubocta = {4: 6}, {3: 8, 8: 6}, {3: 8, 4: 6}
-    # shape (yellow): -t T/50 up to 50, then 2 - T/50, clamped to 0.5 by our ugtrunc
-    for T, want in ((0, cube), (12.5, trunc), (25, cubocta), (50, cubocta), (75, cubocta),
-                    (87.5, trunc), (100, cube)):
+    # shape (yellow): -t T/50 up to 50, then 2 - T/50, on the report's scale (semantics §20):
+    # the cuboctahedron at T = 50 only, as the report says
+    for T, want in ((0, cube), (12.5, trunc), (25, trunc), (37.5, trunc), (50, cubocta),
+                    (62.5, trunc), (75, trunc), (87.5, trunc), (100, cube)):
         assert sides(T, "yellow") == want, T
-    # shape2 (blue): -t T/100
-    for T, want in ((0, cube), (12.5, trunc), (37.5, trunc), (50, cubocta), (100, cubocta)):
+    # shape2 (blue): -t T/100, the cuboctahedron at T = 100
+    for T, want in ((0, cube), (12.5, trunc), (50, trunc), (87.5, trunc), (100, cubocta)):
         assert sides(T, "blue") == want, T
     # the cuboctahedron's 12 vertices are the cube's edge midpoints: distance √2 from the centre
     # (yellow stands at -tx 2.5, after -ry 30 about its own centre)
     mid = points([f for c, f in at(frames, 50) if c == "yellow"])
     assert len(mid) == 12
     assert np.allclose(np.linalg.norm(mid - (2.5, 0, 0), axis=1), math.sqrt(2))
+    end = points([f for c, f in at(frames, 100) if c == "blue"])  # blue stands at -tx -2.5
+    assert len(end) == 12
+    assert np.allclose(np.linalg.norm(end - (-2.5, 0, 0), axis=1), math.sqrt(2))
 
 
 # --- Appendix C section 2: the rolling S-curve ----------------------------------------------------

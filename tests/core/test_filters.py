@@ -3,8 +3,9 @@
 Every expected count is worked out by hand from the solids of the shape library (V, E, F):
 cube (8, 12, 6), tetra (4, 6, 4), octa (6, 12, 8), icos (12, 30, 20), dodeca (20, 30, 12).
 
-* Truncating at 0 < t < 0.5 gives 2 new vertices per edge and one new face per vertex:
-  V' = 2E, F' = F + V. At t = 0.5 the two points of an edge are its midpoint: V' = E.
+* Truncating at 0 < t < 1 (the report's scale, semantics §20: each cut t/2 of the way along its
+  edge) gives 2 new vertices per edge and one new face per vertex: V' = 2E, F' = F + V. At t = 1
+  the two points of an edge are its midpoint: V' = E.
 * ugstar adds one apex per face, and each face of n sides becomes n triangles: V' = V + F,
   F' = sum of the face sizes = 2E.
 """
@@ -43,31 +44,31 @@ SHAPES = ("cube", "tetra", "octa", "icos", "dodeca")
 VEF = {"cube": (8, 12, 6), "tetra": (4, 6, 4), "octa": (6, 12, 8), "icos": (12, 30, 20),
        "dodeca": (20, 30, 12)}
 
-# (shape, fraction) -> (vertices, faces), by hand (module docstring)
+# (shape, amount) -> (vertices, faces), by hand (module docstring)
 TRUNCATED = {
-    ("cube", 0.25): (24, 14),  # 8 triangles + 6 octagons
-    ("cube", 0.5): (12, 14),  # cuboctahedron
-    ("tetra", 0.25): (12, 8),  # truncated tetrahedron
-    ("tetra", 0.5): (6, 8),  # octahedron
-    ("octa", 0.25): (24, 14),  # truncated octahedron
-    ("octa", 0.5): (12, 14),  # cuboctahedron
-    ("icos", 0.25): (60, 32),  # truncated icosahedron
-    ("icos", 0.5): (30, 32),  # icosidodecahedron
-    ("dodeca", 0.25): (60, 32),  # truncated dodecahedron
-    ("dodeca", 0.5): (30, 32),  # icosidodecahedron
+    ("cube", 0.5): (24, 14),  # 8 triangles + 6 octagons
+    ("cube", 1): (12, 14),  # cuboctahedron
+    ("tetra", 0.5): (12, 8),  # truncated tetrahedron
+    ("tetra", 1): (6, 8),  # octahedron
+    ("octa", 0.5): (24, 14),  # truncated octahedron
+    ("octa", 1): (12, 14),  # cuboctahedron
+    ("icos", 0.5): (60, 32),  # truncated icosahedron
+    ("icos", 1): (30, 32),  # icosidodecahedron
+    ("dodeca", 0.5): (60, 32),  # truncated dodecahedron
+    ("dodeca", 1): (30, 32),  # icosidodecahedron
 }
 # face sizes (sides -> how many), by hand
 TRUNCATED_FACES = {
-    ("cube", 0.25): {3: 8, 8: 6},
-    ("cube", 0.5): {3: 8, 4: 6},
-    ("tetra", 0.25): {3: 4, 6: 4},
-    ("tetra", 0.5): {3: 8},
-    ("octa", 0.25): {4: 6, 6: 8},
-    ("octa", 0.5): {3: 8, 4: 6},
-    ("icos", 0.25): {5: 12, 6: 20},
-    ("icos", 0.5): {3: 20, 5: 12},
-    ("dodeca", 0.25): {3: 20, 10: 12},
-    ("dodeca", 0.5): {3: 20, 5: 12},
+    ("cube", 0.5): {3: 8, 8: 6},
+    ("cube", 1): {3: 8, 4: 6},
+    ("tetra", 0.5): {3: 4, 6: 4},
+    ("tetra", 1): {3: 8},
+    ("octa", 0.5): {4: 6, 6: 8},
+    ("octa", 1): {3: 8, 4: 6},
+    ("icos", 0.5): {5: 12, 6: 20},
+    ("icos", 1): {3: 20, 5: 12},
+    ("dodeca", 0.5): {3: 20, 10: 12},
+    ("dodeca", 1): {3: 20, 5: 12},
 }
 STARRED = {"cube": (14, 24), "tetra": (8, 12), "octa": (14, 24), "icos": (32, 60),
            "dodeca": (32, 60)}
@@ -128,23 +129,23 @@ def test_shape_library_reads_as_sound_solids(name):
 
 
 # --- ugtrunc --------------------------------------------------------------------------------
-@pytest.mark.parametrize(("name", "fraction"), sorted(TRUNCATED))
-def test_truncate_counts_and_soundness(name, fraction):
-    q = truncate(shape(name), fraction)
-    assert (len(q.vertices), len(q.faces)) == TRUNCATED[(name, fraction)]
+@pytest.mark.parametrize(("name", "amount"), sorted(TRUNCATED))
+def test_truncate_counts_and_soundness(name, amount):
+    q = truncate(shape(name), amount)
+    assert (len(q.vertices), len(q.faces)) == TRUNCATED[(name, amount)]
     # the formulas of the module docstring agree with the table
     v, e, f = VEF[name]
-    assert len(q.vertices) == (e if fraction == 0.5 else 2 * e) and len(q.faces) == f + v
-    assert dict(Counter(len(f) for f in q.faces)) == TRUNCATED_FACES[(name, fraction)]
+    assert len(q.vertices) == (e if amount == 1 else 2 * e) and len(q.faces) == f + v
+    assert dict(Counter(len(f) for f in q.faces)) == TRUNCATED_FACES[(name, amount)]
     assert_sound(q)
 
 
 @pytest.mark.parametrize("name", SHAPES)
-def test_truncate_half_is_the_rectified_solid(name):
-    """At 0.5 every vertex is an edge midpoint: all on one sphere, all edges equal (the
+def test_truncate_one_is_the_rectified_solid(name):
+    """At 1 every vertex is an edge midpoint: all on one sphere, all edges equal (the
     octahedron, cuboctahedron and icosidodecahedron are uniform)."""
     p = shape(name)
-    q = truncate(p, 0.5)
+    q = truncate(p, 1)
     mids = {tuple(np.round((p.vertices[a] + p.vertices[b]) / 2, 9)) for a, b in p.edges}
     assert {tuple(np.round(x, 9)) for x in q.vertices} == mids
     radius = np.linalg.norm(q.vertices, axis=1)
@@ -153,11 +154,12 @@ def test_truncate_half_is_the_rectified_solid(name):
     assert np.ptp(lengths) < 1e-8
 
 
-def test_truncate_cube_quarter_by_hand():
-    """Cube ±1, edges of length 2: the cut points are 0.5 from each corner. The octagon on x = 1
+def test_truncate_cube_half_by_hand():
+    """Cube ±1, edges of length 2: at 0.5 the cut points are a quarter of the way along each
+    edge, 0.5 from each corner. The octagon on x = 1
     has corners (1, ±1, ±0.5) and (1, ±0.5, ±1); the triangle at (1, 1, 1) has corners
     (0.5, 1, 1), (1, 0.5, 1), (1, 1, 0.5)."""
-    q = truncate(shape("cube"), 0.25)
+    q = truncate(shape("cube"), 0.5)
     pts = {tuple(x) for x in q.vertices.tolist()}
     expected = {tuple(c) for c in
                 [(sx * a, sy * b, sz * c) for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)
@@ -178,10 +180,10 @@ def test_truncate_zero_is_the_solid_unchanged(name):
     assert_same(truncate(p, 0.0), p)
 
 
-@pytest.mark.parametrize("fraction", [-0.1, 0.51, math.nan])
-def test_truncate_rejects_fractions_out_of_range(fraction):
+@pytest.mark.parametrize("amount", [-0.1, 1.01, 1.5, math.nan])
+def test_truncate_rejects_amounts_out_of_range(amount):
     with pytest.raises(ValueError):
-        truncate(shape("cube"), fraction)
+        truncate(shape("cube"), amount)
 
 
 def test_truncate_keeps_colours():
@@ -191,7 +193,7 @@ def test_truncate_keeps_colours():
             .replace(");", ") red;").replace("blue red", "blue"))
     p = read_ufo(text)
     assert p.colors.count("blue") == 1 and p.colors.count("red") == 5
-    q = truncate(p, 0.25)
+    q = truncate(p, 0.5)
     assert q.colors[:6] == p.colors
     caps = q.colors[6:]
     # the +x face (p4 p5 p6 p7) is blue: the 4 corners with x = 1 touch it, the other 4 do not
@@ -205,10 +207,10 @@ def test_truncate_keeps_colours():
 
 def test_truncate_non_planar_corner_becomes_a_fan():
     """After ugstar a cube corner has 3 cube edges (length 2) and 3 edges to apexes (√3): the
-    points a quarter along them are not on one plane, so the cap is a fan of 6 triangles round
-    their mean; the apexes' caps (4 equal edges) stay single squares."""
+    points a quarter along them (-t 0.5) are not on one plane, so the cap is a fan of 6 triangles
+    round their mean; the apexes' caps (4 equal edges) stay single squares."""
     starred = stellate(shape("cube"), 1.0)
-    q = truncate(starred, 0.25)
+    q = truncate(starred, 0.5)
     # 24 edges × 2 points + 8 fan centres; 24 triangles + 6 apex squares + 8 × 6 fan triangles
     assert (len(q.vertices), len(q.faces)) == (2 * 36 + 8, 24 + 6 + 8 * 6)
     assert Counter(len(f) for f in q.faces) == {6: 24, 4: 6, 3: 48}
@@ -260,7 +262,7 @@ def test_stellate_negative_height_dents():
 # --- reading and writing --------------------------------------------------------------------
 @pytest.mark.parametrize("name", SHAPES)
 def test_output_parses_and_round_trips(name):
-    for q in (truncate(shape(name), 0.25), truncate(shape(name), 0.5), stellate(shape(name), 2)):
+    for q in (truncate(shape(name), 0.5), truncate(shape(name), 1), stellate(shape(name), 2)):
         text = write_ufo(q, "a header")
         assert text.startswith("{ a header }\n")
         back = reparse(text)
@@ -293,7 +295,7 @@ def test_read_keeps_colour_names_defined_elsewhere():
     """A shape file may use colour names its scene defines: they pass through as written."""
     p = read_ufo(shape_text("tetra").replace(");", ") yellow;"))
     assert p.colors == ("yellow",) * 4 and p.color_defs == ()
-    assert truncate(p, 0.3).colors == ("yellow",) * 8
+    assert truncate(p, 0.6).colors == ("yellow",) * 8
 
 
 @pytest.mark.parametrize(("text", "message"), [
@@ -333,24 +335,23 @@ def run_main(main, argv, stdin_text, monkeypatch, capsys) -> tuple[int, str, str
 
 
 def test_ugtrunc_main(monkeypatch, capsys):
-    code, out, err = run_main(ugtrunc.main, ["-t", "0.25"], shape_text("cube"), monkeypatch,
+    code, out, err = run_main(ugtrunc.main, ["-t", "0.5"], shape_text("cube"), monkeypatch,
                               capsys)
     assert (code, err) == (0, "")
-    assert out.startswith("{ ugtrunc -t 0.25: 24 vertices, 14 faces }\n")
+    assert out.startswith("{ ugtrunc -t 0.5: 24 vertices, 14 faces }\n")
     q = reparse(out)
     assert (len(q.vertices), len(q.faces)) == (24, 14)
 
 
-def test_ugtrunc_clamps_above_half(monkeypatch, capsys):
-    """The report's §3.4.2 scene passes -t up to 1 (its ugtrunc measured to the midpoint):
-    ours takes anything above 0.5 as 0.5, the cuboctahedron."""
-    outs = []
-    for t in ("0.5", "0.75", "1"):
-        code, out, _ = run_main(ugtrunc.main, ["-t", t], shape_text("cube"), monkeypatch, capsys)
-        assert code == 0
-        outs.append(out)
-    assert outs[0] == outs[1] == outs[2]
-    assert outs[0].startswith("{ ugtrunc -t 0.5: 12 vertices, 14 faces }")
+def test_ugtrunc_one_is_the_cuboctahedron(monkeypatch, capsys):
+    """The report's scale (semantics §20): its §3.4.2 scene passes -t from 0 to 1 to go from a
+    cube into a cube octahedron; -t 1 cuts every edge at its midpoint, the two cuts merged."""
+    code, out, err = run_main(ugtrunc.main, ["-t", "1"], shape_text("cube"), monkeypatch, capsys)
+    assert (code, err) == (0, "")
+    assert out.startswith("{ ugtrunc -t 1: 12 vertices, 14 faces }")
+    q = reparse(out)
+    assert Counter(len(f) for f in q.faces) == {3: 8, 4: 6}
+    assert np.allclose(np.linalg.norm(q.vertices, axis=1), math.sqrt(2))  # the edge midpoints
 
 
 def test_ugtrunc_zero_prints_the_solid(monkeypatch, capsys):
@@ -385,7 +386,9 @@ def test_negative_numbers_in_exponent_form(monkeypatch, capsys):
     (ugtrunc.main, "ugtrunc", [], "", "required: -t"),
     (ugtrunc.main, "ugtrunc", ["-t", "half"], "", "not a number: 'half'"),
     (ugtrunc.main, "ugtrunc", ["-t", "inf"], "", "not a finite number"),
-    (ugtrunc.main, "ugtrunc", ["-t", "-0.2"], "", "-t must be 0 or more"),
+    (ugtrunc.main, "ugtrunc", ["-t", "-0.1"], "", "-t must be from 0 to 1, not -0.1"),
+    (ugtrunc.main, "ugtrunc", ["-t", "1.5"], "", "-t must be from 0 to 1, not 1.5"),
+    (ugtrunc.main, "ugtrunc", ["-t", "1.0000001"], "", "-t must be from 0 to 1"),
     (ugtrunc.main, "ugtrunc", ["-t", "0.2"], "v a 1 2;", "<stdin>:1:"),
     (ugtrunc.main, "ugtrunc", ["-t", "0.2"], "this is not ufo", "<stdin>:1:"),
     (ugtrunc.main, "ugtrunc", ["-t", "0.2", "/nonexistent/x.ug"], "", "cannot read"),
@@ -432,7 +435,7 @@ def cmd(name: str) -> str:
 
 def test_pipeline_trunc_then_star(tmp_path):
     (tmp_path / "cube.ug").write_text(shape_text("cube"))
-    r = sh(f"cat cube.ug | {cmd('ugtrunc')} -t 0.5 | {cmd('ugstar')} -h 1", tmp_path)
+    r = sh(f"cat cube.ug | {cmd('ugtrunc')} -t 1 | {cmd('ugstar')} -h 1", tmp_path)
     assert r.returncode == 0, r.stderr
     q = reparse(r.stdout)
     # cuboctahedron (12, 14 faces of 8 triangles + 6 squares, 48 sides) starred: 26 v, 48 f
@@ -441,11 +444,11 @@ def test_pipeline_trunc_then_star(tmp_path):
 
 
 def test_pipeline_chains_and_file_argument(tmp_path):
-    r = sh(f"{cmd('ugstar')} -h 0.5 {SHAPES_DIR / 'dodeca.ug'} | {cmd('ugtrunc')} -t 0.5 "
+    r = sh(f"{cmd('ugstar')} -h 0.5 {SHAPES_DIR / 'dodeca.ug'} | {cmd('ugtrunc')} -t 1 "
            f"| {cmd('ugtrunc')} -t 0", tmp_path)
     assert r.returncode == 0, r.stderr
     q = reparse(r.stdout)
-    # dodeca starred: 32 v, 60 triangles, 90 edges; at 0.5 the 90 midpoints plus a fan centre
+    # dodeca starred: 32 v, 60 triangles, 90 edges; at 1 the 90 midpoints plus a fan centre
     # at each of the 20 old corners (3 edges of one length, 3 of another: not on one plane);
     # faces: 60 + 12 apex caps (pentagons) + 20 × 6 fan triangles
     assert (len(q.vertices), len(q.faces)) == (90 + 20, 60 + 12 + 20 * 6)
@@ -542,14 +545,20 @@ def face_count(frame) -> int:
     return sum(1 for _ in frame.faces())
 
 
+def points(frame) -> set[tuple[float, ...]]:
+    """The distinct corners of a frame's faces."""
+    return {tuple(np.round(p, 9)) for _, contours, _ in frame.faces() for p in contours[0]}
+
+
 def test_mexecute_ugtrunc_scene(tmp_path, monkeypatch):
-    """§3.4.2: a cube truncated to the cuboctahedron and back (T/50 goes to 1, clamped)."""
+    """§3.4.2: a cube truncated to the cuboctahedron at T = 50 (-t 1) and back."""
     text = (f"def shape;\n  (mexecute\n    cat cube | \\\n      {cmd('ugtrunc')} "
             "-t $(T < 50) ? (T/50) : (2-(T/50))$\n  )\nend;\ni (shape);\n")
     anim = animate(tmp_path, text, monkeypatch)
     assert face_count(anim.frame(0)) == 6  # -t 0: the cube
     assert face_count(anim.frame(12.5)) == 14  # -t 0.25
-    assert face_count(anim.frame(50)) == 14  # -t 1 → 0.5
+    assert len(points(anim.frame(25))) == 24  # -t 0.5: two points on every edge
+    assert len(points(anim.frame(50))) == 12  # -t 1: the cuboctahedron
     assert face_count(anim.frame(100)) == 6  # -t 0 again
 
 
