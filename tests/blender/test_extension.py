@@ -5,6 +5,7 @@ from __future__ import annotations
 import re
 import subprocess
 import sys
+import tomllib
 import zipfile
 from pathlib import Path
 
@@ -25,10 +26,30 @@ def blender_ext() -> Path:
     return script
 
 
+def valid_tags() -> Path:
+    """Blender's own list of tags (the one extensions.blender.org enforces)."""
+    path = Path(bpy.utils.system_resource("SCRIPTS")) / "modules/_bpy_internal/extensions/tags.py"
+    assert path.exists(), path
+    return path
+
+
 def validate(path: Path) -> subprocess.CompletedProcess:
+    """``blender_ext.py validate``, with the tags checked as Blender itself checks them."""
     return subprocess.run(
-        [sys.executable, str(blender_ext()), "validate", str(path)], capture_output=True, text=True
+        [sys.executable, str(blender_ext()), "validate", str(path), "--valid-tags",
+         str(valid_tags())], capture_output=True, text=True
     )
+
+
+def with_manifest(src: Path, dst: Path, pattern: bytes, repl: bytes) -> Path:
+    """A copy of the zip ``src`` whose manifest has ``pattern`` replaced by ``repl``."""
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item)
+            if item.filename == "blender_manifest.toml":
+                data = re.sub(pattern, repl, data)
+            zout.writestr(item, data)
+    return dst
 
 
 def test_zip_validates_strictly(extension):
@@ -37,17 +58,31 @@ def test_zip_validates_strictly(extension):
     assert "Success" in out.stdout
 
 
-def test_validator_is_strict(extension, tmp_path):
-    """A tagline ending in '.' must be rejected, so the passing test above means something."""
-    bad = tmp_path / "bad.zip"
-    with zipfile.ZipFile(extension.zip_path) as src, zipfile.ZipFile(bad, "w") as dst:
-        for item in src.infolist():
-            data = src.read(item)
-            if item.filename == "blender_manifest.toml":
-                data = re.sub(rb"(?m)^tagline = .*$", b'tagline = "Ends with a full stop."', data)
-            dst.writestr(item, data)
+@pytest.mark.parametrize(("pattern", "repl"), [
+    (rb"(?m)^tagline = .*$", b'tagline = "Ends with a full stop."'),
+    (rb'"Render"', b'"Rendering"'),  # not one of Blender's tags
+    (rb"(?m)^network = .*$", b'network = "Ends with a full stop."'),
+    (rb'(?m)^copyright = .*$', b'copyright = ["bump_blender developers"]'),  # no year
+])
+def test_validator_is_strict(extension, tmp_path, pattern, repl):
+    """Each of these must be rejected, so the passing test above means something."""
+    bad = with_manifest(extension.zip_path, tmp_path / "bad.zip", pattern, repl)
+    with zipfile.ZipFile(bad) as zf:
+        assert repl in zf.read("blender_manifest.toml")
     out = validate(bad)
     assert out.returncode != 0, out.stdout
+
+
+def test_manifest_metadata(extension):
+    """What Blender's extension listing shows: tags, website, copyright, and the network
+    permission the recorder needs (it drives a VAS at socket:// and rfc2217:// URLs)."""
+    with zipfile.ZipFile(extension.zip_path) as zf:
+        manifest = tomllib.loads(zf.read("blender_manifest.toml").decode())
+    assert manifest["tags"] == ["Import-Export", "Animation", "Render"]
+    assert manifest["website"].startswith("https://")
+    assert manifest["copyright"] and all(c.split()[0].isdigit() for c in manifest["copyright"])
+    network = manifest["permissions"]["network"]
+    assert "socket://" in network and "rfc2217://" in network
 
 
 def test_zip_layout(extension):
