@@ -7,8 +7,9 @@ because 4.5 does not have that helper yet.
 
 Keys are written in bulk: ``keyframe_points.add(n)`` plus ``foreach_set`` for every attribute,
 enum attributes as their integer values from ``bl_rna``, then a single ``fcurve.update()``.
-Use handle type FREE with handle x at exactly h/3 from the key to reproduce a cubic segment
-(see shared notes §3); ``update()`` never moves FREE handles.
+Handle x at exactly h/3 from the key reproduces a cubic segment; ``update()`` never moves FREE
+handles, and turns ALIGNED ones onto one line, which moves nothing (beyond float32 rounding)
+when they are collinear already (:mod:`.core.fcurves` writes ALIGNED only there).
 
 Typical use::
 

@@ -67,7 +67,9 @@ def _slot(slot: rig.Slot, obj: bpy.types.Object, fmap: FrameMap) -> int:
     line = slot.node.source.where(slot.node.offset)[1] if slot.node is not None else 0
     group = f"{slot.label} (line {line})" if line else slot.label
     for ck in slot_keys(slot, fmap):
-        keys = action_api.Keys(ck.co, ck.handle_left, ck.handle_right, ck.interpolation)
+        keys = action_api.Keys(ck.co, ck.handle_left, ck.handle_right, ck.interpolation,
+                               handle_left_type=ck.handle_type,
+                               handle_right_type=ck.handle_type)
         action_api.new_fcurve(obj, ck.data_path, ck.index, keys, group_name=group)
         n += 1
     return n
@@ -112,7 +114,10 @@ def _visibility(anim, plan_obj: rig.ObjectPlan, obj: bpy.types.Object, fmap: Fra
         return 0  # visible throughout
     shared.assign(obj)
     co = np.array([(fmap.frame(t), h) for t, h in points], dtype=float)
-    keys = action_api.Keys(co, interpolation="CONSTANT")
+    # a step curve: flat handles (nothing reads them), so ALIGNED, never a kink
+    reach = np.array([1.0 / 3.0, 0.0])
+    keys = action_api.Keys(co, co - reach, co + reach, interpolation="CONSTANT",
+                           handle_left_type="ALIGNED", handle_right_type="ALIGNED")
     for path in ("hide_viewport", "hide_render"):
         action_api.new_fcurve(obj, path, 0, keys, group_name="appear/disappear")
     obj.hide_viewport = obj.hide_render = bool(points[0][1])

@@ -142,17 +142,25 @@ def test_keys_are_the_source_keys(extension, tmp_path):
         for fc in _fcurves(obj):
             curves[(fc.data_path, fc.array_index)] = fc
     tx = curves[("location", 0)]
-    # an identity key a frame before, then the source keys at frames 1, 11, 31
-    assert [tuple(k.co) for k in tx.keyframe_points] == [(0, 0), (1, 0), (11, 5), (31, -5)]
-    assert [k.interpolation for k in tx.keyframe_points] == ["CONSTANT", "LINEAR", "LINEAR",
-                                                              "CONSTANT"]
+    # the source keys at frames 1, 11, 31; no identity key before them, since the track starts
+    # at the identity (0) and constant extrapolation holds it
+    assert [tuple(k.co) for k in tx.keyframe_points] == [(1, 0), (11, 5), (31, -5)]
+    assert [k.interpolation for k in tx.keyframe_points] == ["LINEAR", "LINEAR", "CONSTANT"]
+    # the bend at frame 11 is a real kink; the ends' outer handles continue the inner ones
+    assert [k.handle_left_type for k in tx.keyframe_points] == ["ALIGNED", "FREE", "ALIGNED"]
+    assert [k.handle_right_type for k in tx.keyframe_points] == ["ALIGNED", "FREE", "ALIGNED"]
     ty = curves[("location", 1)]
-    assert [k.interpolation for k in ty.keyframe_points][1:] == ["CONSTANT", "CONSTANT"]
+    # step from 1: the identity (0) a frame before, then the keys
+    assert [tuple(k.co) for k in ty.keyframe_points] == [(0, 0), (1, 1), (16, 2)]
+    assert [k.interpolation for k in ty.keyframe_points] == ["CONSTANT"] * 3
+    assert {k.handle_left_type for k in ty.keyframe_points} == {"ALIGNED"}
     rz = curves[("rotation_euler", 2)]
-    assert [k.co[0] for k in rz.keyframe_points] == [0, 1, 11, 21, 31]
-    assert rz.keyframe_points[2].co[1] == pytest.approx(np.pi / 2, abs=1e-6)
-    assert {k.interpolation for k in list(rz.keyframe_points)[1:-1]} == {"BEZIER"}
-    assert {k.handle_left_type for k in rz.keyframe_points} == {"FREE"}
+    assert [k.co[0] for k in rz.keyframe_points] == [1, 11, 21, 31]
+    assert rz.keyframe_points[1].co[1] == pytest.approx(np.pi / 2, abs=1e-6)
+    assert {k.interpolation for k in list(rz.keyframe_points)[:-1]} == {"BEZIER"}
+    # keys at uniform spacing: the slopes on both sides agree at every key
+    assert {k.handle_left_type for k in rz.keyframe_points} == {"ALIGNED"}
+    assert {k.handle_right_type for k in rz.keyframe_points} == {"ALIGNED"}
     assert tx.group is not None and "move x" in tx.group.name
 
 

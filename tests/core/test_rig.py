@@ -181,3 +181,83 @@ def test_repetitions_name_their_objects():
     labels = sorted(s.label for p in root.walk() if p.segment for s in p.segment.slots)
     assert labels == ["mapply b: spin #1 linear -ry", "mapply b: spin #2 linear -ry"]
     assert len(set(names)) == len(names)
+
+
+# --- editable curves: handle types and no key that changes nothing -------------------------------
+EDIT = """
+def p; v a 0 0 0; v b 1 0 0; v c 0 1 0; f (a b c); end;
+i u (p); i w (p); i l (p); i s (p); i late (p); i jump (p);
+(move u 0 30 (cspline -tx (0 1) (10 5) (20 -3) (30 4)))
+(move w 0 30 (bspline -ty (0 0) (10 5) (15 -3) (30 4)))
+(move l 0 30 (linear -tz (0 0) (10 5) (20 10) (30 0)))
+(move s 0 30 (step -rz (0 0) (10 45) (30 90)))
+(move late 60 10 (linear -tx (60 0) (70 5)))
+(move jump 60 10 (linear -tx (60 2) (70 5)))
+"""
+
+
+def edit_keys(name: str) -> fcurves.ChannelKeys:
+    anim = Animation(parse_text(EDIT, "edit.ufo"))
+    (slot,) = rig.motion_slots(anim.uses[next(i for i in anim.uses if i.name == name)], name)
+    (ck,) = fcurves.slot_keys(slot, fcurves.FrameMap(0.0, 1.0, 1))
+    return ck
+
+
+def test_handles_aligned_where_the_slopes_agree_free_at_kinks() -> None:
+    """A spline's keys at uniform spacing and a straight run of linear keys are smooth
+    (ALIGNED); a spline knot between unequal intervals (bspline at 10 and 15) and a bend of a
+    linear polyline (at 20) are real kinks (FREE); step keys and every end key are ALIGNED."""
+    assert edit_keys("u").handle_type == ["ALIGNED"] * 5  # the identity key, then 0 10 20 30
+    assert edit_keys("w").handle_type == ["ALIGNED", "ALIGNED", "FREE", "FREE", "ALIGNED"]
+    assert edit_keys("l").handle_type == ["ALIGNED", "ALIGNED", "FREE", "ALIGNED"]
+    assert edit_keys("s").handle_type == ["ALIGNED"] * 3
+    for name in "uwls":
+        ck = edit_keys(name)
+        assert fcurves.handle_types(ck.co, ck.handle_left, ck.handle_right) == ck.handle_type
+
+
+def test_no_key_that_changes_nothing() -> None:
+    """A motion that starts at the identity needs no identity key before it (constant
+    extrapolation holds the first key's value): (60, 0), (61, 0) was one key too many."""
+    late = edit_keys("late")
+    assert late.co.tolist() == [[61.0, 0.0], [71.0, 5.0]]
+    assert late.interpolation == ["LINEAR", "CONSTANT"]
+    jump = edit_keys("jump")  # starts at 2: the identity a frame before, then the jump
+    assert jump.co.tolist() == [[60.0, 0.0], [61.0, 2.0], [71.0, 5.0]]
+    assert jump.interpolation == ["CONSTANT", "LINEAR", "CONSTANT"]
+    # the first real key's left handle (nothing reads it) stays clear of the identity key
+    assert jump.handle_left[1, 0] >= 60.0 + 2.0 / 3.0 - 1e-12
+
+
+def _realigned(ck: fcurves.ChannelKeys) -> BezierKeys:
+    """The keys after Blender re-aligns every ALIGNED key (each handle turned onto the line of
+    the other, keeping its length), as switching a key to ALIGNED in the Graph Editor does."""
+    left, right = ck.handle_left.copy(), ck.handle_right.copy()
+    for k, kind in enumerate(ck.handle_type):
+        if kind != "ALIGNED":
+            continue
+        a, b = ck.co[k] - ck.handle_left[k], ck.handle_right[k] - ck.co[k]
+        right[k] = ck.co[k] + a * (np.linalg.norm(b) / np.linalg.norm(a))
+        left[k] = ck.co[k] - b * (np.linalg.norm(a) / np.linalg.norm(b))
+    return BezierKeys(ck.co, left, right, tuple(ck.interpolation))
+
+
+def test_switching_to_aligned_changes_nothing(anim: Animation) -> None:
+    """Every key written ALIGNED (end keys included) already has collinear handles, so
+    re-aligning them leaves the curve as it is at every sampled time."""
+    fmap = fcurves.FrameMap(0.0, 0.1, 1)
+    edit = Animation(parse_text(EDIT, "edit.ufo"))
+    checked = 0
+    for obj in (o for a in (anim, edit) for o in rig.plan(a, "rig").walk()):
+        if obj.segment is None or obj.matrix_part:
+            continue
+        for slot in (s for s in obj.segment.slots if s.animated):
+            for ck in fcurves.slot_keys(slot, fmap):
+                keys = BezierKeys(ck.co, ck.handle_left, ck.handle_right, tuple(ck.interpolation))
+                again = _realigned(ck)
+                assert ck.handle_type[0] == ck.handle_type[-1] == "ALIGNED"
+                for f in np.linspace(ck.co[0, 0] - 2, ck.co[-1, 0] + 2, 301):
+                    assert bezier_eval(again, float(f)) == pytest.approx(
+                        bezier_eval(keys, float(f)), abs=1e-9), (slot.label, f)
+                checked += 1
+    assert checked >= 15
