@@ -17,7 +17,7 @@ import numpy as np
 
 from . import action_api
 from .core import rig
-from .core.fcurves import FrameMap, slot_keys
+from .core.fcurves import FrameMap, handle_types, slot_keys
 
 SAMPLED_PATHS = ("location", "rotation_quaternion", "scale")
 
@@ -90,10 +90,20 @@ def _sampled(plan_obj: rig.ObjectPlan, obj: bpy.types.Object, fmap: FrameMap,
                     values[k] = -values[k]
         for index in range(values.shape[1]):
             co = np.column_stack([frames, values[:, index]])
-            keys = action_api.Keys(co, interpolation="LINEAR")
+            keys = _polyline(co)
             action_api.new_fcurve(obj, path, index, keys, group_name=group)
             n += 1
     return n
+
+
+def _polyline(co: np.ndarray) -> action_api.Keys:
+    """LINEAR keys through per-frame samples ``co``, the handles on the chords (the end keys'
+    outer ones continuing the end chords): ALIGNED where the polyline runs straight on, FREE at
+    its bends."""
+    left, right = action_api.chord_handles(co)
+    kinds = handle_types(co, left, right)
+    return action_api.Keys(co, left, right, interpolation="LINEAR", handle_left_type=kinds,
+                           handle_right_type=kinds)
 
 
 def _visibility(anim, plan_obj: rig.ObjectPlan, obj: bpy.types.Object, fmap: FrameMap,
@@ -156,8 +166,7 @@ def animate_camera(anim, cam: bpy.types.Object, fmap: FrameMap,
     group = "camera (sampled per frame)"
     for path, values in (("location", np.array(locs)), ("rotation_quaternion", np.array(quats))):
         for index in range(values.shape[1]):
-            keys = action_api.Keys(np.column_stack([frames, values[:, index]]),
-                                   interpolation="LINEAR")
+            keys = _polyline(np.column_stack([frames, values[:, index]]))
             action_api.new_fcurve(cam, path, index, keys, group_name=group)
             n += 1
     if "-va" in anim.camera_uses and all(a is not None for a in angles):
@@ -167,7 +176,7 @@ def animate_camera(anim, cam: bpy.types.Object, fmap: FrameMap,
         # angle is derived from lens (angle = 2·atan(sensor / (2·lens)) for the fitted side)
         clipped = np.clip(np.array(angles, dtype=float), np.radians(0.5), np.radians(175.0))
         lens = data.sensor_width / (2.0 * np.tan(clipped / 2.0))
-        keys = action_api.Keys(np.column_stack([frames, lens]), interpolation="LINEAR")
+        keys = _polyline(np.column_stack([frames, lens]))
         action_api.new_fcurve(data, "lens", 0, keys, group_name="-va (sampled per frame)")
         n += 1
     cam["bump_motion"] = ", ".join(sorted(anim.camera_uses))

@@ -127,3 +127,25 @@ def test_moving_an_aligned_key_keeps_the_curve_smooth(extension, tmp_path):
     assert left == pytest.approx(right, rel=1e-5)
     assert_smooth(fc, 23.0)
     assert [fc.evaluate(f) for f in far] == pytest.approx(before, abs=1e-6)
+
+
+def test_sampled_curves_are_free_only_at_bends(extension, tmp_path):
+    """Per-frame samples (an animated -M3, a camera circling, report Appendix C §8) are LINEAR
+    keys with their handles on the chords: ALIGNED where the polyline runs straight on (the
+    matrix's scale, the ends), FREE only where it bends (the eye's circle)."""
+    import_text(extension, tmp_path, TRI + "cam -ep 0 0 10 -vc 0 0 0 -va 60;\n"
+                "(move x 0 10 (linear -M3 (0 1 0 0 0 1 0 0 0 1) (10 3 0 0 0 1 0 0 0 1)))\n"
+                "(move -ep 0 10 (step -tx (0 20)) (linear -ry (0 0) (10 360)))\n"
+                "(move -va 0 10 (linear -sa (0 90) (10 30)))\n", 11)
+    kinds: Counter = Counter()
+    for fc in all_fcurves():
+        assert "sampled" in (fc.group.name if fc.group else ""), fc.data_path
+        for k in fc.keyframe_points:
+            assert k.handle_left_type == k.handle_right_type
+            left, right = slopes(k)
+            kink = abs(left - right) > 1e-5 * max(abs(left), abs(right), 1e-3)
+            assert kink == (k.handle_left_type == "FREE"), (fc.data_path, fc.array_index, k.co[:])
+            kinds[(fc.data_path, k.handle_left_type)] += 1
+    print(f"\nsampled handles: {dict(sorted(kinds.items()))}")
+    assert kinds[("scale", "ALIGNED")] >= 3 * 11 and not kinds[("scale", "FREE")]  # straight
+    assert kinds[("location", "FREE")] > 0 and kinds[("rotation_quaternion", "FREE")] > 0
