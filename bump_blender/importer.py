@@ -31,7 +31,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -44,7 +44,7 @@ from .core import model as m
 from .core import parser, rig, writer
 from .core.animation import Animation
 from .core.flatten import Frame
-from .core.framemap import FrameMap
+from .core.framemap import FrameMap, auto_increment
 from .core.scene import Geometry, Scope
 from .core.transforms import compose
 
@@ -58,7 +58,7 @@ class ImportOptions:
     """The import options (the operator's properties, or keyword arguments of import_ug)."""
 
     time_initial: float = 0.0  # T at frame_start
-    time_increment: float = 1.0  # T step per frame
+    time_increment: float = 1.0  # T step per frame; 0: automatic (core.framemap.auto_increment)
     frame_count: int = 0  # 0: from the motions' extent
     frame_start: int = 1
     fps: float = 30.0
@@ -86,8 +86,8 @@ class ImportOptions:
     def check(self) -> None:
         if self.up_axis not in UP_AXES:
             raise ValueError(f"up_axis must be one of {UP_AXES}, not {self.up_axis!r}")
-        if not (self.time_increment > 0 and math.isfinite(self.time_increment)):
-            raise ValueError("time_increment must be a positive number")
+        if not (self.time_increment >= 0 and math.isfinite(self.time_increment)):
+            raise ValueError("time_increment must be 0 (automatic) or a positive number")
         if self.fps <= 0:
             raise ValueError("fps must be positive")
         if self.frame_start < 0:
@@ -216,7 +216,7 @@ def prepare(path: str | os.PathLike, options: ImportOptions) -> FilePlan:
         info.mesh = mp
     fp.skipped_faces = sum(mp.arrays.skipped for mp in fp.meshes)
     fp.bounds = _bounds(frame, {k[0]: mp.arrays.coords for k, mp in static_meshes.items()})
-    fp.frame_count = _frame_count(anim, options)
+    fp.frame_count = _frame_count(anim, options) if options.time_increment > 0 else 0
     return fp
 
 
@@ -321,6 +321,19 @@ def _bounds(frame: Frame, known: Mapping[int, np.ndarray] | None = None,
     if not los:
         return None
     return np.min(los, axis=0), np.max(his, axis=0)
+
+
+def _resolve_increment(opts: ImportOptions, plans: Sequence[FilePlan]) -> ImportOptions:
+    """An automatic increment (0) made concrete from the motions of all the files imported
+    together, and their frame counts with it; an explicit one is kept exactly."""
+    if opts.time_increment > 0:
+        return opts
+    extents = [e for fp in plans if (e := fp.anim.time_extent()) is not None]
+    span = max((hi - opts.time_initial for _lo, hi in extents), default=0.0)
+    resolved = replace(opts, time_increment=auto_increment(span))
+    for fp in plans:
+        fp.frame_count = _frame_count(fp.anim, resolved)
+    return resolved
 
 
 def _frame_count(anim: Animation, options: ImportOptions) -> int:
@@ -650,6 +663,7 @@ def import_files(
     opts = ImportOptions.from_any(options)
     opts.check()
     plans = [prepare(p, opts) for p in filepaths]  # pure: errors leave bpy untouched
+    opts = _resolve_increment(opts, plans)
     tx = _Transaction()
     total = sum(len(fp.objects) for fp in plans)
     progress = _Progress(context, total)

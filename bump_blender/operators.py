@@ -46,8 +46,10 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
         name="Initial Time", default=0.0,
         description="Motion time T shown at the start frame")
     time_increment: FloatProperty(
-        name="Time Increment", default=1.0, min=1e-6,
-        description="Motion time added per frame (frame start + k shows T = initial + k·increment)")
+        name="Time Increment", default=0.0, min=0.0, precision=4,
+        description="Motion time added per frame (frame start + k shows T = initial + "
+                    "k·increment). 0 is Auto: 1 if that gives the motions at least 24 frames, "
+                    "else the largest of 0.5, 0.4, 0.25, 0.2, 0.1, 0.05, 0.04 … that does")
     frame_count: IntProperty(
         name="Frames", default=0, min=0,
         description="Number of frames; 0 takes it from the extent of the motions")

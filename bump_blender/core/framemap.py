@@ -63,3 +63,22 @@ def intended_double(value: float) -> float:
     if _single(float(fraction)) == _single(value):
         return float(fraction)
     return float(decimal)
+
+
+AUTO_MIN_FRAMES = 24  # an automatic time increment gives the motions at least this many frames
+_AUTO_MANTISSAS = (1.0, 0.5, 0.4, 0.25, 0.2)
+
+
+def auto_increment(span: float, min_frames: int = AUTO_MIN_FRAMES) -> float:
+    """The time increment chosen when the user leaves it to the importer: 1 when T steps of 1
+    already give ``span`` (the motions' extent past the initial time) at least ``min_frames``
+    frames, else the largest of 0.5, 0.4, 0.25, 0.2, 0.1, 0.05, 0.04, 0.025, 0.02, 0.01 … that
+    does, so every frame still shows a round time (T = 0 … 1 → 0.04, 26 frames)."""
+    if not math.isfinite(span) or span <= 0:
+        return 1.0
+    for exponent in range(0, 16):
+        for mantissa in _AUTO_MANTISSAS:
+            step = mantissa / 10**exponent
+            if math.floor(span / step + 1e-9) + 1 >= min_frames:
+                return step
+    return 1e-15

@@ -75,12 +75,13 @@ def test_validator_is_strict(extension, tmp_path, pattern, repl):
 
 
 def test_manifest_metadata(extension):
-    """What Blender's extension listing shows: tags, website, copyright, and the network
-    permission the recorder needs (it drives a VAS at socket:// and rfc2217:// URLs)."""
+    """What Blender's extension listing shows: tags, copyright, and the network permission the
+    recorder needs (it drives a VAS at socket:// and rfc2217:// URLs). No website until the
+    project has a public home: a made-up address would send users nowhere."""
     with zipfile.ZipFile(extension.zip_path) as zf:
         manifest = tomllib.loads(zf.read("blender_manifest.toml").decode())
     assert manifest["tags"] == ["Import-Export", "Animation", "Render"]
-    assert manifest["website"].startswith("https://")
+    assert "website" not in manifest or manifest["website"].startswith("https://")
     assert manifest["copyright"] and all(c.split()[0].isdigit() for c in manifest["copyright"])
     network = manifest["permissions"]["network"]
     assert "socket://" in network and "rfc2217://" in network

@@ -371,7 +371,7 @@ def test_operator_menu_entry_and_file_handler(extension):
     assert {"REGISTER", "UNDO"} <= set(cls.bl_options)
     rna = bpy.ops.import_scene.unigrafix.get_rna_type()
     props = {p.identifier: p for p in rna.properties}
-    defaults = {"time_initial": 0.0, "time_increment": 1.0, "frame_count": 0, "frame_start": 1,
+    defaults = {"time_initial": 0.0, "time_increment": 0.0, "frame_count": 0, "frame_start": 1,
                 "fps": 30.0, "up_axis": "Y", "scale": 1.0, "allow_exec": False,
                 "bake_geometry": False}
     assert {name: props[name].default for name in defaults} == pytest.approx(defaults)
@@ -879,7 +879,7 @@ def test_bad_options_change_nothing(extension, importer):
     populate()
     before = data_snapshot()
     for bad in ({"up_axis": "X"}, {"scale": 0.0}, {"fps": -1.0}, {"nonsense": 1},
-                {"frame_start": -3}, {"time_increment": 0.0}, {"frame_count": -1}):
+                {"frame_start": -3}, {"time_increment": -0.5}, {"frame_count": -1}):
         with pytest.raises((ValueError, TypeError)):
             importer.import_ug(FIXTURES / "hierarchy.ufo", **bad)
     with pytest.raises(RuntimeError, match="scale"):

@@ -112,3 +112,26 @@ def test_bake_refuses_an_empty_range(extension):
     bpy.context.view_layer.objects.active = live
     with pytest.raises(RuntimeError, match="before Start"):
         bpy.ops.object.bump_bake_geometry(use_scene_range=False, frame_start=9, frame_end=4)
+
+
+EXAMPLES = sorted((ROOT / "examples").glob("*.ufo"))
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=[p.stem for p in EXAMPLES])
+def test_default_time_mapping_gives_every_example_a_watchable_animation(extension, path):
+    """The operator's default Time Increment (Auto) gives every example's whole motion at least
+    24 frames (mexecute scenes import with their commands skipped: the motions are the same)."""
+    result = bpy.ops.import_scene.unigrafix(filepath=str(path))
+    assert result == {"FINISHED"}
+    scene = bpy.context.scene
+    assert scene.frame_end - scene.frame_start + 1 >= 24, (scene.frame_start, scene.frame_end)
+    root = next(o for o in bpy.data.objects if o.get("ug_time_increment") is not None)
+    step = root["ug_time_increment"]
+    assert step in (1.0, 0.5, 0.4, 0.25, 0.2, 0.1, 0.05, 0.04, 0.025, 0.02, 0.01), step
+
+
+@pytest.mark.parametrize(("increment", "frames"), [(1.0, 2), (0.5, 3)])
+def test_an_explicit_increment_keeps_the_exact_mapping(extension, increment, frames):
+    bpy.ops.import_scene.unigrafix(filepath=str(PLANETS), time_increment=increment)
+    scene = bpy.context.scene
+    assert scene.frame_end - scene.frame_start + 1 == frames

@@ -904,3 +904,17 @@ def test_d19_positions_after_a_double_dollar():
             assert tpl.text[back(k)] == ch, (k, ch)
     assert [back(k) for k in range(len(out))] == [0, 1, 2, 4, 5, 6, 6, 12, 13, 14, 16, 17,
                                                   19, 20, 21, 22]
+
+
+# --- the automatic time increment (issue 13: a watchable default) ---------------------------------
+@pytest.mark.parametrize(("span", "step"), [
+    (100, 1.0), (23, 1.0), (22.9, 0.5), (9, 0.25), (3, 0.1), (1, 0.04), (0.5, 0.02), (0, 1.0)])
+def test_auto_increment_gives_round_steps_and_at_least_24_frames(span, step):
+    from bump_blender.core.framemap import AUTO_MIN_FRAMES, auto_increment
+
+    got = auto_increment(span)
+    assert got == step
+    if span > 0:
+        assert math.floor(span / got + 1e-9) + 1 >= AUTO_MIN_FRAMES
+        bigger = [s for s in (1.0, 0.5, 0.4, 0.25, 0.2, 0.1, 0.05, 0.04, 0.025, 0.02) if s > got]
+        assert all(math.floor(span / s + 1e-9) + 1 < AUTO_MIN_FRAMES for s in bigger)
