@@ -39,7 +39,7 @@ import bpy
 import numpy as np
 from mathutils import Matrix, Vector
 
-from . import lights_camera, materials, meshes, mexecute, motion_to_fcurves
+from . import lights_camera, materials, meshes, mexecute, motion_to_fcurves, trust
 from .core import model as m
 from .core import parser, rig, writer
 from .core.animation import Animation
@@ -222,6 +222,17 @@ def _scene_text(scene: m.Scene) -> str:
     if len(scene.sources) <= 1:
         return scene.source.text
     return writer.write_block(scene.block)
+
+
+def _has_mexecute(anim: Animation) -> bool:
+    """Whether any scope of the scene holds mexecute text."""
+    stack = [anim.root]
+    while stack:
+        sc = stack.pop()
+        if any(t.kind == "mexecute" for t in sc.templates):
+            return True
+        stack.extend(anim.def_scope(d) for d in sc.defs.values())
+    return False
 
 
 def _mirror_parity(plan: rig.ObjectPlan, state) -> bool:
@@ -526,10 +537,15 @@ class _Builder:
         """Keep the scene text and options in the .blend and tag the meval/mexecute objects,
         for the frame-change handler (:mod:`.mexecute`)."""
         opts = self.options
-        mexecute.store_scene(objects[fp.root], fp.text, fp.name, {
+        root = objects[fp.root]
+        mexecute.store_scene(root, fp.text, fp.name, {
             "filename": str(fp.path), "folder": str(fp.path.parent),
             "time_initial": opts.time_initial, "time_increment": opts.time_increment,
             "frame_start": opts.frame_start, "allow_exec": opts.allow_exec})
+        if opts.allow_exec:  # runs in this session; in a later one, if Blender trusts the file
+            trust.approve(root)
+            if _has_mexecute(fp.anim):
+                trust.ensure_text()
         for plan, obj in objects.items():
             if not plan.dynamic or obj.type != "MESH":
                 continue

@@ -6,8 +6,11 @@ its options on the root object, and tags every object that shows a meval/mexecut
 the core for the def's contents at T (from the templates compiled once, per
 :class:`~.core.animation.Animation`, which is cached per scene text: no re-parse per frame)
 and writes them into the object's mesh in place: coordinates only when the topology holds,
-a rebuild when it changes. A failing frame (a generator that fails, a bad expression) is
-reported and leaves the previous mesh. ``mexecute`` runs only if the import allowed it.
+a rebuild when it changes. A failing frame (a generator that fails, a bad expression, a
+damaged scene text) leaves the previous mesh and says why once, in the object's ``bump_error``
+and on the console, never as a traceback per frame. ``mexecute`` runs only if the import
+allowed it and, in a .blend opened later, only if Blender trusts the file (:mod:`.trust`,
+semantics §21); meval always runs.
 The handler works when scrubbing, in headless ``render(animation=True)`` and, with Render ▸
 Lock Interface set by a ``render_init`` handler, in the UI; and after the .blend is saved and
 reopened with the extension enabled, since text and options travel inside the file.
@@ -24,16 +27,19 @@ from __future__ import annotations
 import atexit
 import hashlib
 import json
+import sys
+import traceback
 
 import bmesh
 import bpy
 import numpy as np
 from bpy.app.handlers import persistent
 
-from . import action_api, meshes
+from . import action_api, meshes, trust
 from .core import model as m
 from .core.animation import Animation
 from .core.errors import UfoError
+from .core.execute import ExecNotAllowed
 from .core.framemap import FrameMap
 from .core.parser import parse_text
 
@@ -92,28 +98,59 @@ def _find_def(anim: Animation, path: str) -> m.Definition | bool | None:
 
 # --- the live update ----------------------------------------------------------------------------
 def animation_for(root: bpy.types.Object) -> tuple[Animation, dict] | None:
-    """The compiled scene of an imported root (cached by the text's content)."""
+    """The compiled scene of an imported root (cached by the text's content and by whether
+    its mexecute may run now)."""
     txt = bpy.data.texts.get(root.get(TEXT_PROP, ""))
     if txt is None:
         return None
-    options = json.loads(root.get(OPTIONS_PROP, "{}"))
+    options = _options(root)
+    mode = _exec_mode(root, options)
     text = txt.as_string()
-    key = hashlib.sha1((text + json.dumps(options, sort_keys=True)).encode()).hexdigest()
+    key = hashlib.sha1((text + json.dumps(options, sort_keys=True) + mode).encode()).hexdigest()
     anim = _cache.get(key)
     if anim is None:
         scene = parse_text(text, options.get("filename", txt.name),
                            base_dir=options.get("folder") or None)
-        anim = Animation(scene, allow_exec=bool(options.get("allow_exec")),
-                         skip_exec=not options.get("allow_exec"),
+        # "refuse": a mexecute reached raises ExecNotAllowed, so its def keeps its mesh
+        anim = Animation(scene, allow_exec=mode == "run", skip_exec=mode == "skip",
                          cwd=options.get("folder") or None)
         _cache[key] = anim
     return anim, options
 
 
+def _options(root: bpy.types.Object) -> dict:
+    raw = root.get(OPTIONS_PROP, "{}")
+    try:
+        options = json.loads(raw)
+    except (TypeError, ValueError) as e:
+        raise UfoError(f"the import options kept on {root.name!r} are damaged ({e})") from None
+    if not isinstance(options, dict):
+        raise UfoError(f"the import options kept on {root.name!r} are damaged (not a table)")
+    return options
+
+
+def _exec_mode(root: bpy.types.Object, options: dict) -> str:
+    """'skip' (the import did not allow mexecute), 'run', or 'refuse' (Blender does not trust
+    the file: semantics §21)."""
+    if not options.get("allow_exec"):
+        return "skip"
+    return "run" if trust.exec_allowed(root) else "refuse"
+
+
+def explain(e: UfoError) -> UfoError:
+    """The error to show: a mexecute refused for want of trust says so, where it is."""
+    if isinstance(e, ExecNotAllowed):
+        return UfoError(trust.REFUSED, e.filename, e.line, e.column)
+    return e
+
+
 def frame_map(options: dict) -> FrameMap:
-    return FrameMap(float(options.get("time_initial", 0.0)),
-                    float(options.get("time_increment", 1.0)),
-                    int(options.get("frame_start", 1)))
+    try:
+        return FrameMap(float(options.get("time_initial", 0.0)),
+                        float(options.get("time_increment", 1.0)),
+                        int(options.get("frame_start", 1)))
+    except (TypeError, ValueError) as e:
+        raise UfoError(f"the import options kept in the .blend are damaged ({e})") from None
 
 
 def contents_at(anim: Animation, definition: m.Definition | None, T: float,
@@ -213,28 +250,53 @@ def _live_objects(anim: Animation, root: bpy.types.Object):
 
 def update_root(root: bpy.types.Object, frame: float) -> int:
     """Rebuild every live meval/mexecute object below ``root`` for a (fractional) frame;
-    returns how many were updated."""
-    found = animation_for(root)
-    if found is None:
+    returns how many were updated. Nothing raises: a failure is kept in ``bump_error``."""
+    try:
+        found = animation_for(root)
+        if found is None:
+            return 0
+        anim, options = found
+        T = frame_map(options).time(frame)
+        live = list(_live_objects(anim, root))
+    except Exception as e:  # the whole scene fails: say so on the root and its live objects
+        for obj in (root, *(o for o in root.children_recursive if o.get(DEF_PROP))):
+            _failed(obj, e)
         return 0
-    anim, options = found
-    T = frame_map(options).time(frame)
+    if not any(obj == root for obj, _d in live):
+        _succeeded(root)
     n = 0
-    for obj, d in _live_objects(anim, root):
+    for obj, d in live:
         try:
             arrays, slots = contents_at(anim, d, T, bool(obj.get(FLIP_PROP, False)))
-        except UfoError as e:  # keep the previous mesh, say why once per message
-            msg = str(e)
-            if _errors.get(obj.name) != msg:
-                _errors[obj.name] = msg
-                print(f"bump: {obj.name}: {msg}")
-            obj[ERROR_PROP] = msg  # shown in the object's custom properties
+            write_mesh(obj.data, arrays, _materials(slots, obj.get(INHERIT_PROP, "")))
+        except Exception as e:  # keep the previous mesh
+            _failed(obj, e)
             continue
-        if _errors.pop(obj.name, None) is not None and ERROR_PROP in obj:
-            del obj[ERROR_PROP]
-        write_mesh(obj.data, arrays, _materials(slots, obj.get(INHERIT_PROP, "")))
+        _succeeded(obj)
         n += 1
     return n
+
+
+def _failed(obj: bpy.types.Object, e: Exception) -> None:
+    """Keep why ``obj`` could not be updated, in its ``bump_error`` (shown in its custom
+    properties) and on the console: once per message, not once per frame; an error that is
+    not the input's (a bug) prints its traceback, once too."""
+    msg = str(explain(e)) if isinstance(e, UfoError) else (
+        f"internal error, please report it: {type(e).__name__}: {e}")
+    if _errors.get(obj.name) == msg:
+        return
+    _errors[obj.name] = msg
+    print(f"bump: {obj.name}: {msg}", file=sys.stderr)
+    if not isinstance(e, UfoError):
+        traceback.print_exception(e)
+    if obj.get(ERROR_PROP) != msg:
+        obj[ERROR_PROP] = msg
+
+
+def _succeeded(obj: bpy.types.Object) -> None:
+    _errors.pop(obj.name, None)
+    if ERROR_PROP in obj:
+        del obj[ERROR_PROP]
 
 
 def update_scene(scene: bpy.types.Scene) -> int:
@@ -260,6 +322,7 @@ def _on_render_init(scene, *_args) -> None:
 def _on_load(*_args) -> None:
     _cache.clear()
     _errors.clear()
+    trust.on_load()  # approvals of this session's imports end with the file
 
 
 _atexit_done = False
@@ -309,7 +372,10 @@ def bake(root: bpy.types.Object, frame_start: int, frame_end: int,
         flip = bool(obj.get(FLIP_PROP, False))
         inherited = obj.get(INHERIT_PROP, "")
         frames = list(range(frame_start, frame_end + 1))
-        samples = [contents_at(anim, d, fmap.time(f), flip) for f in frames]
+        try:
+            samples = [contents_at(anim, d, fmap.time(f), flip) for f in frames]
+        except UfoError as e:
+            raise explain(e) from None
         first = samples[0][0]
         constant = all(
             len(a.coords) == len(first.coords)

@@ -1,0 +1,138 @@
+"""A .blend is a document, not a program (semantics §21): the mexecute shell commands kept in
+an imported scene run in the session that imported it with Allow mexecute, and later only when
+Blender trusts the file; otherwise the def keeps its geometry and ``bump_error`` says why.
+meval (no shell) always runs.
+
+The scene's mexecute touches ``ran_<T>`` in its folder, so a command that ran leaves a file.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+bpy = pytest.importorskip("bpy")
+
+SCENE = """def shape;
+  (mexecute touch ran_$T$; cat tri.ug)
+end;
+i (shape);
+def quad;
+  (meval v A $1-T$ 1 0; v B 1 -1 0; v C -1 -1 0; f (A B C);)
+end;
+i (quad -tx 3);
+"""
+TRI = "v a 0 0 0; v b 1 0 0; v c 0 1 0; f (a b c);\n"
+
+
+def ran(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.glob("ran_*"))
+
+
+def live(name: str) -> bpy.types.Object:
+    """The live object showing def ``name``."""
+    return next(o for o in bpy.data.objects if o.get("bump_def") == name)
+
+
+def quad_x() -> float:
+    """x of the meval vertex A (1 - T)."""
+    co = np.empty(len(live("quad").data.vertices) * 3)
+    live("quad").data.vertices.foreach_get("co", co)
+    return float(co.reshape(-1, 3)[:, 0].min())
+
+
+@pytest.fixture
+def blend(extension, tmp_path) -> Path:
+    """The scene imported with Allow mexecute (its commands run in this session), saved."""
+    (tmp_path / "tri.ug").write_text(TRI)
+    path = tmp_path / "exec.ufo"
+    path.write_text(SCENE)
+    extension.module("importer").import_ug(path, time_initial=0.0, time_increment=1.0,
+                                           frame_count=5, allow_exec=True)
+    assert len(ran(tmp_path)) == 1  # T = 0, at import
+    bpy.context.scene.frame_set(3)
+    assert len(ran(tmp_path)) == 2  # the importing session runs it at every frame change
+    assert "bump_error" not in live("shape")
+    out = tmp_path / "exec.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(out))
+    for p in tmp_path.glob("ran_*"):
+        p.unlink()
+    yield out
+    prefs = bpy.context.preferences
+    prefs.filepaths.use_scripts_auto_execute = False
+    for p in list(prefs.autoexec_paths):
+        prefs.autoexec_paths.remove(p)
+
+
+def change_frames() -> None:
+    for f in (2, 4, 1, 5):
+        bpy.context.scene.frame_set(f)
+
+
+def test_untrusted_open_runs_no_command(blend, capfd):
+    capfd.readouterr()
+    bpy.ops.wm.open_mainfile(filepath=str(blend), use_scripts=False)
+    assert bpy.app.autoexec_fail  # Blender skipped the registered text: its own warning
+    assert bpy.app.autoexec_fail_message == "Text 'bump_trust.py'"
+    shape = live("shape")
+    before = len(shape.data.vertices)
+    change_frames()
+    assert ran(blend.parent) == []  # no command ran
+    assert "does not trust this .blend" in shape["bump_error"]
+    assert shape["bump_error"].startswith(f"{blend.parent / 'exec.ufo'}:2:")
+    assert len(shape.data.vertices) == before == 3  # the geometry as saved
+    assert quad_x() == pytest.approx(1 - 4)  # meval still follows the frame (T = 4 at 5)
+    err = capfd.readouterr().err
+    assert err.count("does not trust") == 1, err  # said once, not once per frame
+    assert "Traceback" not in err
+
+
+def test_trusted_open_runs(blend):
+    bpy.ops.wm.open_mainfile(filepath=str(blend), use_scripts=True)
+    change_frames()
+    assert len(ran(blend.parent)) == 4
+    assert "bump_error" not in live("shape")
+
+
+def test_reload_trusted_runs(blend):
+    """Blender's Allow Execution / Reload Trusted is revert_mainfile(use_scripts=True)."""
+    bpy.ops.wm.open_mainfile(filepath=str(blend), use_scripts=False)
+    change_frames()
+    assert ran(blend.parent) == [] and "bump_error" in live("shape")
+    bpy.ops.wm.revert_mainfile(use_scripts=True)
+    change_frames()
+    assert len(ran(blend.parent)) == 4
+    assert "bump_error" not in live("shape")
+
+
+def test_auto_run_preference_and_excluded_paths(blend):
+    prefs = bpy.context.preferences
+    bpy.ops.wm.open_mainfile(filepath=str(blend))  # Auto Run off (the default): untrusted
+    change_frames()
+    assert ran(blend.parent) == []
+    prefs.filepaths.use_scripts_auto_execute = True  # Blender trusts the open file at once
+    change_frames()
+    assert len(ran(blend.parent)) == 4
+    for p in blend.parent.glob("ran_*"):
+        p.unlink()
+    excluded = prefs.autoexec_paths.new()
+    excluded.path = str(blend.parent) + os.sep
+    bpy.ops.wm.open_mainfile(filepath=str(blend))  # Auto Run on, but the folder is excluded
+    change_frames()
+    assert ran(blend.parent) == []
+    prefs.autoexec_paths.remove(excluded)
+    bpy.ops.wm.open_mainfile(filepath=str(blend), use_scripts=True)
+    change_frames()
+    assert len(ran(blend.parent)) == 4
+
+
+def test_bake_of_an_untrusted_file_says_why(blend):
+    bpy.ops.wm.open_mainfile(filepath=str(blend), use_scripts=False)
+    shape = live("shape")
+    with bpy.context.temp_override(active_object=shape, object=shape), \
+            pytest.raises(RuntimeError, match=r"does not trust this \.blend"):
+        bpy.ops.object.bump_bake_geometry()
+    assert ran(blend.parent) == []
