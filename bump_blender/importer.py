@@ -43,6 +43,7 @@ from . import lights_camera, materials, meshes, mexecute, motion_to_fcurves, tru
 from .core import model as m
 from .core import parser, rig, writer
 from .core.animation import Animation
+from .core.errors import UfoError
 from .core.flatten import Frame
 from .core.framemap import FrameMap
 from .core.scene import Geometry, Scope
@@ -86,8 +87,10 @@ class ImportOptions:
             raise ValueError("time_increment must be a positive number")
         if self.fps <= 0:
             raise ValueError("fps must be positive")
-        if self.frame_start < 0:
-            raise ValueError("frame_start must be 0 or more (Blender's frame range starts at 0)")
+        low, high = blender_frame_range()
+        if not low <= self.frame_start <= high:
+            raise ValueError(f"frame_start {self.frame_start} is outside Blender's frame range "
+                             f"({low} to {high})")
         if self.frame_count < 0:
             raise ValueError("frame_count must be 0 (from the motions) or positive")
         if not self.scale or not math.isfinite(self.scale):
@@ -97,6 +100,31 @@ class ImportOptions:
         """The root's matrix: UG coordinates → Blender's (Z-up) world, scaled."""
         rot = Matrix.Rotation(math.pi / 2.0, 4, "X") if self.up_axis == "Y" else Matrix()
         return rot @ Matrix.Scale(self.scale, 4)
+
+
+def blender_frame_range() -> tuple[int, int]:
+    """The frames a scene can start and end at (0 … 1,048,574 in Blender 4.5 and 5.2)."""
+    prop = bpy.types.Scene.bl_rna.properties["frame_start"]
+    return int(prop.hard_min), int(prop.hard_max)
+
+
+def _check_frames(opts: ImportOptions, plans: Sequence[FilePlan]) -> None:
+    """The frames the motions need fit in Blender's range (Blender would clamp silently)."""
+    _low, high = blender_frame_range()
+    for fp in plans:
+        last = opts.frame_start + max(fp.frame_count, 1) - 1
+        if last > high:
+            raise UfoError(f"its {fp.frame_count} frames from frame {opts.frame_start} end at "
+                           f"{last}, past Blender's last frame {high} (lower Start Frame or "
+                           f"Frames, or raise Time Increment)", str(fp.path), 1, 1)
+
+
+def _prepare_located(path: str | os.PathLike, options: ImportOptions) -> FilePlan:
+    """:func:`prepare`, with an error about the file as a whole located at its start."""
+    try:
+        return prepare(path, options)
+    except UfoError as e:
+        raise e.located(str(path), 1, 1) from None
 
 
 # --- phase 1: pure -------------------------------------------------------------------------------
@@ -657,7 +685,8 @@ def import_files(
     """
     opts = ImportOptions.from_any(options)
     opts.check()
-    plans = [prepare(p, opts) for p in filepaths]  # pure: errors leave bpy untouched
+    plans = [_prepare_located(p, opts) for p in filepaths]  # pure: errors leave bpy untouched
+    _check_frames(opts, plans)
     tx = _Transaction()
     total = sum(len(fp.objects) for fp in plans)
     progress = _Progress(context, total)

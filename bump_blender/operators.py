@@ -105,13 +105,14 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
         options = {name: getattr(self, name) for name in (
             "time_initial", "time_increment", "frame_count", "frame_start", "fps",
             "up_axis", "scale", "allow_exec", "bake_geometry")}
+        paths = self.filepaths()
         try:
-            roots = importer.import_files(context, self.filepaths(), options)
+            roots = importer.import_files(context, paths, options)
         except UfoError as e:
-            self.report({"ERROR"}, str(e))
+            self.report({"ERROR"}, str(e.located(paths[0], 1, 1)))
             return {"CANCELLED"}
-        except (ValueError, OSError) as e:
-            self.report({"ERROR"}, f"UNIGRAFIX import: {e}")
+        except (ValueError, OSError) as e:  # an option out of range: file:line:col all the same
+            self.report({"ERROR"}, f"{paths[0]}:1:1: {e}")
             return {"CANCELLED"}
         except Exception as e:  # a bug: nothing was imported; say so and keep the traceback
             traceback.print_exc()
