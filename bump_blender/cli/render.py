@@ -6,9 +6,13 @@
 It imports the scene with the extension's importer (motions as F-curves, meval/mexecute
 geometry rebuilt per frame), then renders frame k at T = initial + k·increment into
 ``OUTPUT/frame_NNNN.png`` (Blender frame numbers, frame_start + k), showing progress with an
-estimate of the time left. Frames already written are skipped unless ``--overwrite``, and each
-file is written under a temporary name and renamed, so a crash or Ctrl-C loses at most the
-frame in flight. ``--video`` encodes the frames as an MP4 with Blender's FFmpeg; ``--record``
+estimate of the time left. Each file is written under a temporary name, checked whole, fsync'd
+and renamed, so a crash or Ctrl-C loses at most the frame in flight, and a frame Blender could
+not write whole (a full disk) stops the run with status 1, naming it, and leaves nothing of it.
+A re-run keeps a frame only if the run manifest in OUTPUT (:mod:`.frames`) has the same scene
+and settings and lists it, and its file is whole; the rest is rendered again (all of it with
+``--overwrite``). An OUTPUT that is a file or cannot be written into is an error (status 2).
+``--video`` encodes the frames as an MP4 with Blender's FFmpeg; ``--record``
 hands each finished frame to a recorder on a serial line (``bump_blender.record``).
 Defaults can come from ``~/.config/bump/bumprc.toml`` (section ``[render]``); the command line
 wins.
@@ -17,7 +21,6 @@ wins.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 from pathlib import Path
@@ -109,8 +112,13 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError:
         print(f"bump-render: --resolution must be WxH, not {args.resolution!r}", file=sys.stderr)
         return 2
+    from . import frames as frame_files
+
     output = Path(args.output)
-    output.mkdir(parents=True, exist_ok=True)
+    problem = frame_files.unwritable(output)
+    if problem:
+        print(f"bump-render: -o {args.output}: {problem}", file=sys.stderr)
+        return 2
     _ensure_extension_handlers()
     bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
     scene = bpy.context.scene
@@ -143,16 +151,15 @@ def main(argv: list[str] | None = None) -> int:
             print(f"bump-render: {e}", file=sys.stderr)
             return 1
     frames = [args.frame_start + k for k in range(args.number)]
-    for frame in frames:  # a run killed while saving leaves its frame in flight half-written
-        _part_path(frame_path(output, frame, args.format)).unlink(missing_ok=True)
     done_before = recorder.confirmed() if recorder else set()
     start = time.monotonic()
     rendered = 0
     try:
+        manifest = _start_manifest(output, args, width, height, frames)
         for n, frame in enumerate(frames, 1):
             path = frame_path(output, frame, args.format)
-            if args.overwrite or not path.exists():
-                _render_frame(bpy, scene, frame, path)
+            if not manifest.keeps(frame, path, args.format):
+                _render_frame(bpy, scene, frame, path, args.format, manifest)
                 rendered += 1
             if recorder is not None and frame not in done_before:
                 recorder.record(frame, path)
@@ -164,6 +171,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("bump-render: interrupted; rerun to resume", file=sys.stderr)
         return 130
+    except frame_files.FrameWriteError as e:
+        print(f"bump-render: {e}", file=sys.stderr)
+        return 1
     except Exception as e:
         if type(e).__name__ == "RecordError":
             print(f"bump-render: {e}", file=sys.stderr)
@@ -207,13 +217,70 @@ def _part_path(path: Path) -> Path:
     return path.with_name(f".{path.stem}.part{path.suffix}")
 
 
-def _render_frame(bpy, scene, frame: int, path: Path) -> None:
-    """Render one frame to ``path`` through a temporary name, so no half-written file is left."""
+def run_settings(args: argparse.Namespace, width: int, height: int) -> dict:
+    """What the frames depend on, for the run manifest: the scene's text with its includes,
+    the times and the render settings."""
+    from ..core import parser
+    from . import frames as frame_files
+
+    scene = parser.parse_file(args.infile)
+    return {"scene": frame_files.scene_digest(s.text for s in scene.sources),
+            "initial": args.initial, "increment": args.increment, "number": args.number,
+            "frame_start": args.frame_start, "engine": args.engine,
+            "resolution": [width, height], "samples": args.samples, "format": args.format,
+            "allow_exec": bool(args.allow_exec)}
+
+
+def _start_manifest(output: Path, args: argparse.Namespace, width: int, height: int,
+                    frames: list[int]):
+    """The run's manifest, written before any frame: the frames it keeps from an earlier run
+    with the same settings (none with --overwrite). Leftover temporary files go."""
+    from . import frames as frame_files
+
+    manifest = frame_files.Manifest.resume(output, run_settings(args, width, height))
+    if args.overwrite:
+        manifest.forget(frames)
+    for frame in frames:  # a run killed while saving leaves its frame in flight half-written
+        frame_files.discard(_part_path(frame_path(output, frame, args.format)))
+    try:
+        manifest.save()
+    except OSError as e:
+        why = frame_files.why(output, e)
+        raise frame_files.FrameWriteError(
+            f"cannot write the run manifest into {output}: {why}") from None
+    return manifest
+
+
+def _render_frame(bpy, scene, frame: int, path: Path, fmt: str, manifest) -> None:
+    """Render one frame to ``path`` through a temporary name, checked whole and fsync'd; the
+    manifest lists it before it takes its name, and an earlier file of that name goes first,
+    so a kill at any point leaves either no listed frame or a whole one."""
+    from . import frames as frame_files
+
     scene.frame_set(frame)
     tmp = _part_path(path)
     scene.render.filepath = str(tmp)
-    bpy.ops.render.render(write_still=True)
-    os.replace(tmp, path)
+    try:
+        bpy.ops.render.render(write_still=True)
+    except RuntimeError as e:
+        frame_files.discard(tmp)
+        raise frame_files.FrameWriteError(f"frame {frame}: Blender failed: {e}") from None
+    if not frame_files.is_whole(tmp, fmt):
+        frame_files.discard(tmp)
+        why = frame_files.why(path.parent)
+        raise frame_files.FrameWriteError(
+            f"frame {frame}: Blender did not write {path.name} whole ({why}); nothing of it "
+            f"is kept")
+    try:
+        frame_files.fsync_file(tmp)
+        frame_files.discard(path)
+        manifest.add(frame)
+        frame_files.rename(tmp, path)
+    except OSError as e:
+        frame_files.discard(tmp)
+        why = frame_files.why(path.parent, e)
+        raise frame_files.FrameWriteError(
+            f"frame {frame}: writing {path.name} failed: {why}") from None
 
 
 def encode_video(bpy, paths: list[Path], video: Path, fps: float, width: int,

@@ -1,0 +1,239 @@
+"""The frames bump-render writes: whole files only, and a run manifest to resume by.
+
+Nothing here imports ``bpy``.
+
+* :func:`is_whole` — a PNG ends with its IEND chunk, an OpenEXR's last chunk ends where the
+  file does (its offset table, read from the header): a file cut short by a full disk or a
+  crash is not whole, nor is an empty one.
+* :func:`commit` — fsync a file written under its temporary name, rename it to its own name,
+  fsync the folder: once it has its name it survives a power cut.
+* :class:`Manifest` — ``bump-render.json`` in the output folder: the scene's digest (its text
+  with its includes), the times, engine, resolution, samples, format and mexecute, and the
+  frames written under those settings. A re-run keeps a frame only if the settings match,
+  the manifest lists it and the file is whole; everything else is rendered again.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import struct
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+__all__ = ["MANIFEST_NAME", "FrameWriteError", "Manifest", "commit", "discard", "is_whole",
+           "scene_digest", "unwritable", "why"]
+
+MANIFEST_NAME = "bump-render.json"
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+PNG_IEND = b"\x00\x00\x00\x00IEND\xaeB`\x82"  # length 0, type, CRC
+EXR_MAGIC = b"\x76\x2f\x31\x01"
+EXR_MAX_HEADER = 1 << 20  # bytes of header attributes read at most
+EXR_MAX_CHUNKS = 1 << 24  # scanline blocks in one image at most (a damaged header says more)
+# scanlines per chunk for each OpenEXR compression (NONE RLE ZIPS ZIP PIZ PXR24 B44 B44A DWAA
+# DWAB)
+EXR_LINES = (1, 1, 1, 16, 32, 16, 32, 32, 32, 256)
+
+
+class FrameWriteError(Exception):
+    """A frame could not be written whole; the message names it."""
+
+
+# --- whole files -------------------------------------------------------------------------------
+def is_whole(path: str | os.PathLike, fmt: str) -> bool:
+    """Whether the frame file at ``path`` is complete (``fmt`` is "png" or "exr")."""
+    try:
+        with open(path, "rb") as f:
+            size = os.fstat(f.fileno()).st_size
+            if fmt == "png":
+                return _png_whole(f, size)
+            return _exr_whole(f, size)
+    except (OSError, ValueError, KeyError, IndexError, struct.error):
+        return False  # a damaged header: not whole
+
+
+def _png_whole(f, size: int) -> bool:
+    if size < len(PNG_SIGNATURE) + len(PNG_IEND) or f.read(8) != PNG_SIGNATURE:
+        return False
+    f.seek(size - len(PNG_IEND))
+    return f.read(len(PNG_IEND)) == PNG_IEND
+
+
+def _exr_whole(f, size: int) -> bool:
+    """A single-part scanline OpenEXR (what Blender writes): its last chunk, found through the
+    offset table, ends at the end of the file."""
+    head = f.read(EXR_MAX_HEADER)
+    if head[:4] != EXR_MAGIC or struct.unpack_from("<I", head, 4)[0] & 0x1A00:
+        return False  # not EXR, or tiled / deep / multi-part: not what we write
+    attrs, pos = _exr_attributes(head)
+    xmin, ymin, xmax, ymax = struct.unpack("<4i", attrs["dataWindow"])
+    lines = EXR_LINES[attrs["compression"][0]]
+    chunks = math.ceil((ymax - ymin + 1) / lines)
+    if not 0 < chunks <= EXR_MAX_CHUNKS or xmax < xmin:
+        return False
+    f.seek(pos)
+    table = f.read(8 * chunks)
+    if len(table) != 8 * chunks:
+        return False
+    last = max(struct.unpack(f"<{chunks}Q", table))
+    f.seek(last)
+    chunk = f.read(8)
+    if len(chunk) != 8:
+        return False
+    _y, length = struct.unpack("<ii", chunk)
+    return length >= 0 and last + 8 + length == size
+
+
+def _exr_attributes(head: bytes) -> tuple[dict[str, bytes], int]:
+    """The header's attributes {name: value} and where the offset table starts."""
+    attrs: dict[str, bytes] = {}
+    pos = 8
+    while True:
+        end = head.index(b"\0", pos)
+        name = head[pos:end].decode("latin-1")
+        pos = end + 1
+        if not name:
+            return attrs, pos
+        pos = head.index(b"\0", pos) + 1  # the type name
+        (length,) = struct.unpack_from("<i", head, pos)
+        pos += 4
+        if length < 0 or pos + length > len(head):
+            raise ValueError("damaged OpenEXR header")
+        attrs[name] = head[pos:pos + length]
+        pos += length
+
+
+# --- durable writes ------------------------------------------------------------------------------
+def commit(tmp: Path, path: Path) -> None:
+    """Make the written file ``tmp`` durable and give it its name ``path`` (OSError if not)."""
+    fsync_file(tmp)
+    rename(tmp, path)
+
+
+def fsync_file(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def rename(tmp: Path, path: Path) -> None:
+    """Give ``tmp`` its name ``path``, durably."""
+    os.replace(tmp, path)
+    fsync_dir(path.parent)
+
+
+def fsync_dir(folder: Path) -> None:
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass  # some file systems cannot fsync a folder
+    finally:
+        os.close(fd)
+
+
+def discard(tmp: Path) -> None:
+    try:
+        tmp.unlink(missing_ok=True)
+    except IsADirectoryError:
+        pass  # not ours to remove; rendering the frame will fail and say so
+    except OSError as e:
+        raise FrameWriteError(f"cannot remove {tmp}: {e.strerror}") from None
+
+
+def why(folder: Path, e: OSError | None = None) -> str:
+    """Why a write into ``folder`` failed: the error, else a full disk if it is full."""
+    if e is not None and e.strerror:
+        return e.strerror
+    try:
+        st = os.statvfs(folder)
+        if st.f_bavail * st.f_frsize < 64 * 1024:
+            return "no space left on the device"
+    except OSError:
+        pass
+    return "the file is missing or cut short"
+
+
+def unwritable(folder: Path) -> str | None:
+    """Why frames cannot be written into ``folder`` (made if missing), or None if they can."""
+    if folder.exists() and not folder.is_dir():
+        return f"{folder} exists and is not a folder"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = folder / f".bump-render-probe-{os.getpid()}"
+        fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        os.close(fd)
+        probe.unlink()
+    except OSError as e:
+        return f"cannot write into {folder}: {e.strerror or e}"
+    return None
+
+
+# --- the run manifest ----------------------------------------------------------------------------
+def scene_digest(texts: Iterable[str]) -> str:
+    """SHA-256 of a scene's texts (the file, then each include), each with its length."""
+    h = hashlib.sha256()
+    for text in texts:
+        data = text.encode("utf-8", "surrogateescape")
+        h.update(b"%d\n" % len(data))
+        h.update(data)
+    return h.hexdigest()
+
+
+@dataclass
+class Manifest:
+    """What a run renders with (``settings``) and the frames written under it (``frames``)."""
+
+    folder: Path
+    settings: dict
+    frames: set[int] = field(default_factory=set)
+
+    @classmethod
+    def resume(cls, folder: Path, settings: dict) -> Manifest:
+        """The manifest for a run with ``settings``: the folder's frames listed when its
+        manifest has the same settings, none otherwise."""
+        try:
+            old = json.loads((folder / MANIFEST_NAME).read_text(encoding="utf-8"))
+            same = isinstance(old, dict) and old.get("settings") == settings
+            frames = {int(f) for f in old.get("frames", ())} if same else set()
+        except (OSError, ValueError, TypeError):
+            frames = set()
+        return cls(folder, settings, frames)
+
+    def keeps(self, frame: int, path: Path, fmt: str) -> bool:
+        """Whether a frame already written under these settings can stay."""
+        return frame in self.frames and is_whole(path, fmt)
+
+    def forget(self, frames: Iterable[int]) -> None:
+        self.frames.difference_update(frames)
+
+    def add(self, frame: int) -> None:
+        self.frames.add(frame)
+        self.save()
+
+    def save(self) -> None:
+        """Write the manifest atomically and durably (OSError if it cannot)."""
+        path = self.folder / MANIFEST_NAME
+        tmp = path.with_name(f".{MANIFEST_NAME}.part")
+        data = json.dumps({"settings": self.settings, "frames": sorted(self.frames)},
+                          indent=1, sort_keys=True).encode("utf-8")
+        try:
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+            try:
+                view = memoryview(data)
+                while view:
+                    view = view[os.write(fd, view):]
+            finally:
+                os.close(fd)
+            commit(tmp, path)
+        except OSError:
+            discard(tmp)
+            raise
