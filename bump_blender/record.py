@@ -13,7 +13,10 @@ module does the same for any device pyserial can reach, and adds what the 1987 l
   sleeping blindly, with a per-frame ``timeout`` and ``retries``;
 * **a journal** beside the output (``<output dir>/bump-record.journal``), one fsync'd line per
   frame the recorder confirmed, so an interrupted run resumes at the first unconfirmed frame:
-  no frame lost, none recorded twice;
+  no frame lost, and at most one recorded twice — the frame whose command was sent but whose
+  confirmation never came (a kill during the acknowledgement), which ``resume`` decides:
+  ``"resend"`` (the default: it may then be on the tape twice) or ``"skip"`` (it is taken as
+  recorded: missing from the tape if the recorder did not record it);
 * **clear failures**: every fault raises :class:`RecordError` naming the frame and what
   happened (the port cannot be opened, the port vanished, no answer after the retries, a wrong
   answer, quoting the bytes received);
@@ -38,13 +41,17 @@ function and imports ``bpy`` itself.
     # sent<TAB>12<TAB>frame_0012.png<TAB>2025-01-31T10:00:00.000+01:00
     12<TAB>frame_0012.png<TAB>2025-01-31T10:00:06.004+01:00
 
+    # skipped<TAB>13<TAB>frame_0013.png<TAB>2025-01-31T10:02:00.000+01:00
+
 A plain line is a frame the recorder confirmed (frame number, file name, ISO 8601 time).  A
 ``# sent`` line is written *before* the record command goes out, so a frame whose command was
 sent but whose confirmation never made it into the journal (the renderer was killed while the
-recorder was busy, or the run stopped on a timeout) is known to be *in doubt*: it is recorded
-again on resume (it is the first unconfirmed frame) and :func:`frames_in_doubt` lets the
-renderer warn that the tape may hold it twice.  Lines are only counted when they are complete
-(newline-terminated and well formed), so a line torn by a crash is ignored.
+recorder was busy, or the run stopped on a timeout) is known to be *in doubt*
+(:func:`frames_in_doubt`).  On resume the Recorder says what it does with it: with
+``resume="resend"`` it sends the command again (the tape may hold the frame twice), with
+``resume="skip"`` it does not and writes a ``# skipped`` line, after which the frame counts as
+done.  Lines are only counted when they are complete (newline-terminated and well formed), so
+a line torn by a crash is ignored.
 """
 
 from __future__ import annotations
@@ -65,11 +72,13 @@ from typing import Any
 __all__ = [
     "CONFIG_ENV",
     "DEFAULT_BAUD",
+    "DEFAULT_RESUME",
     "DEFAULT_RETRIES",
     "DEFAULT_SEND",
     "DEFAULT_TIMEOUT",
     "DEFAULT_WAIT",
     "JOURNAL_NAME",
+    "RESUME_CHOICES",
     "ConfigError",
     "Journal",
     "RecordError",
@@ -96,6 +105,9 @@ DEFAULT_TIMEOUT = 30.0  # per attempt, when an acknowledgement is expected
 # No re-send by default: a recorder that did record but whose answer was lost would record the
 # frame twice.  Retries are for links known to drop commands.
 DEFAULT_RETRIES = 0
+# What a resumed run does with the frame whose command was sent but never confirmed
+RESUME_CHOICES = ("resend", "skip")
+DEFAULT_RESUME = "resend"  # a frame twice on the tape rather than one missing
 JOURNAL_NAME = "bump-record.journal"
 FRAME_PLACEHOLDER = b"{frame}"
 
@@ -194,6 +206,7 @@ def format_bytes(data: bytes) -> str:
 _TIME = r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d(?:\.\d{1,6})?(?:Z|[+-]\d\d:\d\d)"
 _CONFIRMED_LINE = re.compile(rf"(-?\d+)\t([^\t\n]*)\t({_TIME})\n")
 _SENT_LINE = re.compile(rf"# sent\t(-?\d+)\t([^\t\n]*)\t({_TIME})\n")
+_SKIPPED_LINE = re.compile(rf"# skipped\t(-?\d+)\t([^\t\n]*)\t({_TIME})\n")
 _HEADER = "# bump record journal: frame, file, time confirmed\n"
 
 
@@ -212,11 +225,13 @@ def journal_for(output: str | os.PathLike[str]) -> Path:
 
 @dataclass
 class Journal:
-    """An append-only journal file; ``confirmed`` and ``in_doubt`` mirror its contents."""
+    """An append-only journal file; ``confirmed``, ``in_doubt`` and ``skipped`` (frames in
+    doubt that a resume chose not to send again) mirror its contents."""
 
     path: Path
     confirmed: set[int] = field(default_factory=set)
     in_doubt: set[int] = field(default_factory=set)
+    skipped: set[int] = field(default_factory=set)
     # a torn last line has been closed off / the directory entry is on disk (see _append)
     _sealed: bool = field(default=False, init=False, repr=False)
     _dir_synced: bool = field(default=False, init=False, repr=False)
@@ -241,7 +256,16 @@ class Journal:
             match = _SENT_LINE.fullmatch(line)
             if match and int(match.group(1)) not in journal.confirmed:
                 journal.in_doubt.add(int(match.group(1)))
+                continue
+            match = _SKIPPED_LINE.fullmatch(line)
+            if match:
+                journal.skipped.add(int(match.group(1)))
+                journal.in_doubt.discard(int(match.group(1)))
         return journal
+
+    def done(self, frame: int) -> bool:
+        """Whether ``frame`` needs no record command: confirmed, or skipped on a resume."""
+        return frame in self.confirmed or frame in self.skipped
 
     def mark_sent(self, frame: int, name: str) -> None:
         """Note that the record command for ``frame`` is about to be sent."""
@@ -255,6 +279,12 @@ class Journal:
         """Note that the recorder confirmed ``frame`` (durable when this returns)."""
         self._append(f"{frame}\t{_clean(name)}\t{_now()}\n")
         self.confirmed.add(frame)
+        self.in_doubt.discard(frame)
+
+    def mark_skipped(self, frame: int, name: str) -> None:
+        """Note that a resume did not send ``frame`` again (durable when this returns)."""
+        self._append(f"# skipped\t{frame}\t{_clean(name)}\t{_now()}\n")
+        self.skipped.add(frame)
         self.in_doubt.discard(frame)
 
     def _append(self, line: str, durable: bool = True) -> None:
@@ -299,6 +329,10 @@ def first_unconfirmed(frames: Iterable[int], confirmed: Collection[int]) -> int 
         if frame not in confirmed:
             return frame
     return None
+
+
+def _print_report(message: str) -> None:
+    print(f"bump: recording: {message}", file=sys.stderr, flush=True)
 
 
 def _clean(name: str) -> str:
@@ -355,13 +389,18 @@ class Recorder:
 
     ``journal`` is the journal file; by default each frame's journal is
     :func:`journal_for` its file, i.e. ``bump-record.journal`` in the output directory.
+
+    ``resume`` is what to do with a frame the journal has in doubt (sent, never confirmed):
+    ``"resend"`` or ``"skip"`` (see the module's docstring); ``report`` receives the sentence
+    saying which (default: printed on stderr).
     """
 
     def __init__(self, url: str, baud: int = DEFAULT_BAUD, send: bytes = DEFAULT_SEND,
                  ack: bytes | None = None, wait: float = DEFAULT_WAIT,
                  timeout: float = DEFAULT_TIMEOUT, retries: int = DEFAULT_RETRIES,
                  journal: str | os.PathLike[str] | None = None,
-                 do_not_open: bool = False) -> None:
+                 do_not_open: bool = False, resume: str = DEFAULT_RESUME,
+                 report: Callable[[str], None] | None = None) -> None:
         if not send:
             raise ValueError("send must be at least one byte")
         if ack is not None and not ack:
@@ -372,6 +411,10 @@ class Recorder:
             raise ValueError(f"timeout must be > 0, not {timeout}")
         if retries < 0:
             raise ValueError(f"retries must be >= 0, not {retries}")
+        if resume not in RESUME_CHOICES:
+            raise ValueError(f"resume must be one of {', '.join(RESUME_CHOICES)}, not {resume!r}")
+        self.resume = resume
+        self.report = report or _print_report
         self.url = url
         self.baud = baud
         self.send = bytes(send)
@@ -443,10 +486,12 @@ class Recorder:
         if it was given one, else the journal of the frame file (or output directory)
         ``path``, which is then required."""
         if self.journal is not None:
-            return set(self.journal_of(self.journal).confirmed)
-        if path is None:
+            journal = self.journal_of(self.journal)
+        elif path is None:
             raise ValueError("confirmed() needs a path when the Recorder has no journal")
-        return set(self.journal_of(path).confirmed)
+        else:
+            journal = self.journal_of(path)
+        return journal.confirmed | journal.skipped
 
     def command_for(self, frame: int) -> bytes:
         """The bytes sent to record ``frame``."""
@@ -456,19 +501,19 @@ class Recorder:
         """Record ``frame`` (whose file is ``path``) and journal it once it is confirmed.
 
         Returns False, sending nothing, if the journal already lists the frame as confirmed
-        (a resumed run), True once the recorder confirmed it.  Raises RecordError on any
-        fault; the frame is then not journalled, so a re-run records it again.
+        or skipped (a resumed run), or if it is in doubt and ``resume`` is "skip"; True once
+        the recorder confirmed it.  Raises RecordError on any fault; the frame is then not
+        journalled, so a re-run records it again.
         """
         journal = self.journal_of(path)
-        if frame in journal.confirmed:
+        if journal.done(frame):
             return False
         if self._port is None:
             raise self._fail(RecordError(f"frame {frame}: the recorder port {self.url!r} is "
                                          f"not open", reason="closed", frame=frame))
-        if frame in journal.in_doubt:
-            log.warning("frame %d: its record command was sent before but never confirmed; "
-                        "sending it again (the tape may hold it twice)", frame)
         name = os.path.basename(os.fspath(path))
+        if frame in journal.in_doubt and not self._resend(journal, frame, name):
+            return False
         command = self.command_for(frame)
         journal.mark_sent(frame, name)
         attempts = 1 + self.retries
@@ -495,6 +540,18 @@ class Recorder:
                 f"attempt{'s' if attempts > 1 else ''}: {problem}",
                 reason="timeout", frame=frame, received=received))
         journal.mark_confirmed(frame, name)
+        return True
+
+    def _resend(self, journal: Journal, frame: int, name: str) -> bool:
+        """Say what a resume does with a frame in doubt; whether to send it again."""
+        doubt = (f"frame {frame}: its record command was sent but never confirmed (the run "
+                 f"stopped during the acknowledgement)")
+        if self.resume == "skip":
+            journal.mark_skipped(frame, name)
+            self.report(f"{doubt}; not sent again (resume: skip): it is on the tape once, or "
+                        f"missing if the recorder did not record it")
+            return False
+        self.report(f"{doubt}; sending it again (resume: resend): the tape may hold it twice")
         return True
 
     def _send(self, frame: int, command: bytes) -> bool:
@@ -588,9 +645,10 @@ RECORD_KEYS: dict[str, tuple[type, ...]] = {
     "wait": (int, float),  # seconds to wait when there is no ack, 6  (--record-wait)
     "timeout": (int, float),  # seconds per attempt, 30               (--record-timeout)
     "retries": (int,),  # re-sends after a timeout, 0                 (--record-retries)
+    "resume": (str,),  # a frame sent, never confirmed: "resend" or "skip" (--record-resume)
 }
 _CHOICES = {("render", "engine"): ("eevee", "cycles", "workbench"),
-            ("render", "format"): ("png", "exr")}
+            ("render", "format"): ("png", "exr"), ("record", "resume"): RESUME_CHOICES}
 
 
 def config_path() -> Path:
@@ -729,6 +787,11 @@ def add_record_arguments(parser: argparse.ArgumentParser,
                        default=d.get("retries", DEFAULT_RETRIES),
                        help="send the command again up to N times after a timeout "
                             "(default %(default)s)")
+    group.add_argument("--record-resume", choices=RESUME_CHOICES,
+                       default=d.get("resume", DEFAULT_RESUME),
+                       help="on resume, the frame whose command was sent but never confirmed "
+                            "(a kill during the acknowledgement): send it again (it may be "
+                            "recorded twice) or skip it (default %(default)s)")
     return group
 
 
@@ -740,7 +803,7 @@ def recorder_from_args(args: argparse.Namespace,
     return Recorder(args.record_url, baud=args.record_baud, send=args.record_send,
                     ack=args.record_ack or None, wait=args.record_wait,
                     timeout=args.record_timeout, retries=args.record_retries,
-                    journal=journal)
+                    journal=journal, resume=getattr(args, "record_resume", DEFAULT_RESUME))
 
 
 def _bytes_arg(text: str) -> bytes:

@@ -29,7 +29,14 @@ from typing import Any
 
 import bpy
 from bpy.app.handlers import persistent
-from bpy.props import BoolProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
+from bpy.props import (
+    BoolProperty,
+    EnumProperty,
+    FloatProperty,
+    IntProperty,
+    PointerProperty,
+    StringProperty,
+)
 
 from . import record
 
@@ -74,6 +81,14 @@ class BUMP_PG_record(bpy.types.PropertyGroup):
     retries: IntProperty(name="Retries", default=record.DEFAULT_RETRIES, min=0, soft_max=10,
                          description="Send the command again up to this many times after a "
                                      "timeout (a recorder that did record would record twice)")
+    resume: EnumProperty(
+        name="Resume", default=record.DEFAULT_RESUME,
+        items=(("resend", "Send Again", "A frame whose command was sent but never confirmed "
+                "(the render stopped during the acknowledgement) is sent again: it may be on "
+                "the tape twice"),
+               ("skip", "Skip", "Such a frame is taken as recorded: missing from the tape if "
+                "the recorder did not record it")),
+        description="What a resumed render does with the frame sent but never confirmed")
 
 
 def recorder_for_scene(scene: bpy.types.Scene, do_not_open: bool = False) -> record.Recorder:
@@ -91,7 +106,8 @@ def recorder_for_scene(scene: bpy.types.Scene, do_not_open: bool = False) -> rec
     except ValueError as exc:
         raise ValueError(f"bad bytes: {exc}") from exc
     return record.Recorder(s.url.strip(), baud=s.baud, send=send, ack=ack, wait=s.wait,
-                           timeout=s.timeout, retries=s.retries, do_not_open=do_not_open)
+                           timeout=s.timeout, retries=s.retries, do_not_open=do_not_open,
+                           resume=s.resume, report=lambda message: _say(scene, message, error=True))
 
 
 def status(scene: bpy.types.Scene) -> str:
@@ -227,6 +243,7 @@ class RENDER_PT_bump_record(bpy.types.Panel):
         sub.active = bool(s.ack)
         sub.prop(s, "timeout")
         sub.prop(s, "retries")
+        layout.prop(s, "resume")
         message = status(context.scene)
         if message:
             layout.label(text=message, icon="INFO")

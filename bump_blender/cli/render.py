@@ -62,6 +62,10 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("--record-wait", type=float, default=None, help="else wait this long (s)")
     rec.add_argument("--record-timeout", type=float, default=None)
     rec.add_argument("--record-retries", type=int, default=None)
+    rec.add_argument("--record-resume", choices=("resend", "skip"), default=None,
+                     help="on resume, the frame sent but never confirmed (a kill during the "
+                          "acknowledgement): send it again, so it may be recorded twice "
+                          "(resend, the default), or take it as recorded (skip)")
     return p
 
 
@@ -80,7 +84,7 @@ def _defaults(args: argparse.Namespace) -> argparse.Namespace:
     for key, value in builtin.items():
         if getattr(args, key) is None:
             setattr(args, key, render.get(key, value))
-    for key in ("baud", "send", "ack", "wait", "timeout", "retries"):
+    for key in ("baud", "send", "ack", "wait", "timeout", "retries", "resume"):
         attr = f"record_{key}"
         if getattr(args, attr) is None and key in record:
             setattr(args, attr, record[key])
@@ -146,6 +150,7 @@ def main(argv: list[str] | None = None) -> int:
                 wait=given(args.record_wait, rec.DEFAULT_WAIT),
                 timeout=given(args.record_timeout, rec.DEFAULT_TIMEOUT),
                 retries=given(args.record_retries, rec.DEFAULT_RETRIES),
+                resume=given(args.record_resume, rec.DEFAULT_RESUME),
                 journal=output / rec.JOURNAL_NAME)
         except (rec.RecordError, ValueError) as e:
             print(f"bump-render: {e}", file=sys.stderr)

@@ -11,14 +11,28 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
 bpy = pytest.importorskip("bpy")
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "fixtures"))
 
-from test_render import SQUARE, TINY, bump_render, frame_files, part_files, stamps  # noqa: E402
+from simulators import Simulators  # noqa: E402
+from test_render import (  # noqa: E402
+    RENDER,
+    SQUARE,
+    TIMEOUT,
+    TINY,
+    bump_render,
+    clean_env,
+    frame_files,
+    part_files,
+    stamps,
+)
 
 WORKBENCH = ("--engine", "workbench", *TINY)
 
@@ -145,3 +159,43 @@ def test_exr_frames_are_checked_whole(tmp_path, frames_module):
     assert saved(again) == [1]
     assert frames_module.is_whole(exr, "exr")
     assert os.path.getsize(exr) == len(data)
+
+
+@pytest.mark.parametrize("resume", ["resend", "skip"])
+def test_record_resume_after_a_kill_during_the_acknowledgement(tmp_path, resume):
+    """Frame 2 is recorded but its answer never comes; bump-render is killed while it waits.
+    The re-run says what it does with frame 2: sends it again (default: the one frame that can
+    be on the tape twice) or, with [record] resume = "skip" in bumprc.toml, does not."""
+    sims = Simulators(tmp_path)
+    try:
+        recorder = sims.start("--plan", "ack,silent")
+        out = tmp_path / "out"
+        record = ("--record", recorder.tty, "--record-send", "REC {frame}\\n", "--record-ack",
+                  "OK\\n")
+        args = [sys.executable, str(RENDER), str(SQUARE), "0", "1", "3", "-o", str(out),
+                *WORKBENCH, *record, "--record-timeout", "300"]
+        with open(tmp_path / "killed.log", "w") as err:
+            proc = subprocess.Popen(args, cwd=tmp_path, env=clean_env(tmp_path),
+                                    stdout=subprocess.DEVNULL, stderr=err)
+        try:
+            recorder.wait_for_entries(2, timeout=TIMEOUT)  # frame 2 sent and recorded
+            proc.send_signal(signal.SIGKILL)
+            proc.wait(30)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait(30)
+        if resume == "skip":
+            cfg = tmp_path / "config" / "bump" / "bumprc.toml"
+            cfg.parent.mkdir(parents=True)
+            cfg.write_text('[record]\nresume = "skip"\n')
+        rerun = bump_render(tmp_path, SQUARE, 0, 1, 3, "-o", out, *WORKBENCH, *record,
+                            "--record-timeout", "60")
+        assert "frame 2: its record command was sent but never confirmed" in rerun.stderr
+        twice = ["REC 1\n", "REC 2\n", "REC 2\n", "REC 3\n"]
+        once = ["REC 1\n", "REC 2\n", "REC 3\n"]
+        assert recorder.recorded() == (twice if resume == "resend" else once)
+        assert ("sending it again" if resume == "resend" else "not sent again") in rerun.stderr
+        assert saved(rerun) == [3]  # frames 1 and 2 were whole and listed
+    finally:
+        sims.stop()

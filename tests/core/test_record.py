@@ -188,6 +188,59 @@ def test_kill_while_recorder_busy_then_resume(sim, tmp_path):
     assert frames_in_doubt(journal) == set()
 
 
+@pytest.mark.parametrize("resume", ["resend", "skip"])
+def test_kill_during_acknowledgement_then_resume(sim, tmp_path, resume):
+    # The recorder records frame 3 but its answer is late; the renderer is killed while it
+    # waits.  The journal has frame 3 in doubt: "resend" records it again (the tape holds it
+    # twice, the one frame that can be), "skip" takes it as recorded (once on this tape).
+    s = sim("--plan", "ack,ack,ack,silent")
+    out = tmp_path / "out"
+    first = Driver(s.tty, out, 0, 9, "--timeout", "30")
+    s.wait_for_entries(4)
+    first.read_until("recording 3")
+    first.kill()
+    journal = journal_for(out)
+    assert confirmed_frames(journal) == {0, 1, 2} and frames_in_doubt(journal) == {3}
+    assert s.recorded() == rec_commands(range(4))  # frame 3 is on the tape already
+
+    second = Driver(s.tty, out, 0, 9, "--resume", resume)
+    lines = second.read_until("done")
+    assert second.proc.wait(5) == 0
+    if resume == "resend":
+        assert "recorded 3" in lines
+        assert s.recorded() == rec_commands(range(4)) + rec_commands(range(3, 10))
+    else:
+        assert "skipped 3" in lines
+        assert s.recorded() == rec_commands(range(10))  # every frame exactly once
+    assert frames_in_doubt(journal) == set()
+    assert Journal.read(journal).skipped == ({3} if resume == "skip" else set())
+
+    third = Driver(s.tty, out, 0, 9, "--resume", "resend")  # all done: nothing is sent
+    third.read_until("done")
+    assert third.proc.wait(5) == 0
+    assert len(s.commands()) == (11 if resume == "resend" else 10)
+
+
+@pytest.mark.parametrize("resume", ["resend", "skip"])
+def test_resume_says_what_it_does_with_the_frame_in_doubt(sim, tmp_path, resume):
+    s = sim()
+    journal = Journal(tmp_path / "bump-record.journal")
+    journal.mark_sent(5, "frame_0005.png")
+    said: list[str] = []
+    with Recorder(s.tty, send=b"REC {frame}\n", ack=b"OK\n", resume=resume, report=said.append,
+                  **FAST) as recorder:
+        assert recorder.record(5, frame_file(tmp_path, 5)) is (resume == "resend")
+        assert recorder.record(5, frame_file(tmp_path, 5)) is False  # done either way
+    (message,) = said
+    assert message.startswith("frame 5: its record command was sent but never confirmed")
+    assert ("sending it again" if resume == "resend" else "not sent again") in message
+    assert 5 in recorder.confirmed(tmp_path)  # confirmed, or skipped: not sent on a resume
+    time.sleep(0.1)
+    assert s.commands() == (["REC 5\n"] if resume == "resend" else [])
+    with pytest.raises(ValueError, match="resume must be one of resend, skip"):
+        Recorder(s.tty, resume="twice", do_not_open=True)
+
+
 # --------------------------------------------------------------------------------------------
 # Faults, each with its message
 
