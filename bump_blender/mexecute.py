@@ -283,14 +283,14 @@ def _failed(obj: bpy.types.Object, e: Exception) -> None:
     not the input's (a bug) prints its traceback, once too."""
     msg = str(explain(e)) if isinstance(e, UfoError) else (
         f"internal error, please report it: {type(e).__name__}: {e}")
+    if obj.get(ERROR_PROP) != msg:
+        obj[ERROR_PROP] = msg
     if _errors.get(obj.name) == msg:
         return
     _errors[obj.name] = msg
     print(f"bump: {obj.name}: {msg}", file=sys.stderr)
     if not isinstance(e, UfoError):
         traceback.print_exception(e)
-    if obj.get(ERROR_PROP) != msg:
-        obj[ERROR_PROP] = msg
 
 
 def _succeeded(obj: bpy.types.Object) -> None:

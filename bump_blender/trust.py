@@ -43,8 +43,8 @@ import bpy
 bpy.app.driver_namespace["{MARKER}"] = True
 '''
 REFUSED = ("mexecute not run: Blender does not trust this .blend file (Auto Run Python "
-           "Scripts is off, its folder is excluded, or it was opened without trust); "
-           "Blender's Allow Execution or File ▸ Revert with Trust runs it")
+           "Scripts is off, its folder is excluded, or it was opened without Trusted Source); "
+           "Blender's Allow Execution / Reload Trusted runs it")
 
 _approved: set[str] = set()  # tokens of the roots imported in this session since the last load
 _pref = {"at_load": None, "changed": False}  # Auto Run Python Scripts when the file loaded

@@ -33,6 +33,7 @@ PNG_IEND = b"\x00\x00\x00\x00IEND\xaeB`\x82"  # length 0, type, CRC
 EXR_MAGIC = b"\x76\x2f\x31\x01"
 EXR_MAX_HEADER = 1 << 20  # bytes of header attributes read at most
 EXR_MAX_CHUNKS = 1 << 24  # scanline blocks in one image at most (a damaged header says more)
+MANIFEST_MAX_BYTES = 64 << 20  # a bigger manifest is damaged: its frames are rendered again
 # scanlines per chunk for each OpenEXR compression (NONE RLE ZIPS ZIP PIZ PXR24 B44 B44A DWAA
 # DWAB)
 EXR_LINES = (1, 1, 1, 16, 32, 16, 32, 32, 32, 256)
@@ -201,7 +202,8 @@ class Manifest:
         """The manifest for a run with ``settings``: the folder's frames listed when its
         manifest has the same settings, none otherwise."""
         try:
-            old = json.loads((folder / MANIFEST_NAME).read_text(encoding="utf-8"))
+            with open(folder / MANIFEST_NAME, "rb") as f:
+                old = json.loads(f.read(MANIFEST_MAX_BYTES + 1)[:MANIFEST_MAX_BYTES])
             same = isinstance(old, dict) and old.get("settings") == settings
             frames = {int(f) for f in old.get("frames", ())} if same else set()
         except (OSError, ValueError, TypeError):
