@@ -39,10 +39,11 @@ import bpy
 import numpy as np
 from mathutils import Matrix, Vector
 
-from . import lights_camera, materials, meshes, mexecute, motion_to_fcurves
+from . import lights_camera, materials, meshes, mexecute, motion_to_fcurves, trust
 from .core import model as m
 from .core import parser, rig, writer
 from .core.animation import Animation
+from .core.errors import UfoError
 from .core.flatten import Frame
 from .core.framemap import FrameMap, auto_increment
 from .core.scene import Geometry, Scope
@@ -90,8 +91,10 @@ class ImportOptions:
             raise ValueError("time_increment must be 0 (automatic) or a positive number")
         if self.fps <= 0:
             raise ValueError("fps must be positive")
-        if self.frame_start < 0:
-            raise ValueError("frame_start must be 0 or more (Blender's frame range starts at 0)")
+        low, high = blender_frame_range()
+        if not low <= self.frame_start <= high:
+            raise ValueError(f"frame_start {self.frame_start} is outside Blender's frame range "
+                             f"({low} to {high})")
         if self.frame_count < 0:
             raise ValueError("frame_count must be 0 (from the motions) or positive")
         if not self.scale or not math.isfinite(self.scale):
@@ -101,6 +104,31 @@ class ImportOptions:
         """The root's matrix: UG coordinates → Blender's (Z-up) world, scaled."""
         rot = Matrix.Rotation(math.pi / 2.0, 4, "X") if self.up_axis == "Y" else Matrix()
         return rot @ Matrix.Scale(self.scale, 4)
+
+
+def blender_frame_range() -> tuple[int, int]:
+    """The frames a scene can start and end at (0 … 1,048,574 in Blender 4.5 and 5.2)."""
+    prop = bpy.types.Scene.bl_rna.properties["frame_start"]
+    return int(prop.hard_min), int(prop.hard_max)
+
+
+def _check_frames(opts: ImportOptions, plans: Sequence[FilePlan]) -> None:
+    """The frames the motions need fit in Blender's range (Blender would clamp silently)."""
+    _low, high = blender_frame_range()
+    for fp in plans:
+        last = opts.frame_start + max(fp.frame_count, 1) - 1
+        if last > high:
+            raise UfoError(f"its {fp.frame_count} frames from frame {opts.frame_start} end at "
+                           f"{last}, past Blender's last frame {high} (lower Start Frame or "
+                           f"Frames, or raise Time Increment)", str(fp.path), 1, 1)
+
+
+def _prepare_located(path: str | os.PathLike, options: ImportOptions) -> FilePlan:
+    """:func:`prepare`, with an error about the file as a whole located at its start."""
+    try:
+        return prepare(path, options)
+    except UfoError as e:
+        raise e.located(str(path), 1, 1) from None
 
 
 # --- phase 1: pure -------------------------------------------------------------------------------
@@ -226,6 +254,17 @@ def _scene_text(scene: m.Scene) -> str:
     if len(scene.sources) <= 1:
         return scene.source.text
     return writer.write_block(scene.block)
+
+
+def _has_mexecute(anim: Animation) -> bool:
+    """Whether any scope of the scene holds mexecute text."""
+    stack = [anim.root]
+    while stack:
+        sc = stack.pop()
+        if any(t.kind == "mexecute" for t in sc.templates):
+            return True
+        stack.extend(anim.def_scope(d) for d in sc.defs.values())
+    return False
 
 
 def _mirror_parity(plan: rig.ObjectPlan, state) -> bool:
@@ -543,10 +582,15 @@ class _Builder:
         """Keep the scene text and options in the .blend and tag the meval/mexecute objects,
         for the frame-change handler (:mod:`.mexecute`)."""
         opts = self.options
-        mexecute.store_scene(objects[fp.root], fp.text, fp.name, {
+        root = objects[fp.root]
+        mexecute.store_scene(root, fp.text, fp.name, {
             "filename": str(fp.path), "folder": str(fp.path.parent),
             "time_initial": opts.time_initial, "time_increment": opts.time_increment,
             "frame_start": opts.frame_start, "allow_exec": opts.allow_exec})
+        if opts.allow_exec:  # runs in this session; in a later one, if Blender trusts the file
+            trust.approve(root)
+            if _has_mexecute(fp.anim):
+                trust.ensure_text()
         for plan, obj in objects.items():
             if not plan.dynamic or obj.type != "MESH":
                 continue
@@ -662,8 +706,9 @@ def import_files(
     """
     opts = ImportOptions.from_any(options)
     opts.check()
-    plans = [prepare(p, opts) for p in filepaths]  # pure: errors leave bpy untouched
+    plans = [_prepare_located(p, opts) for p in filepaths]  # pure: errors leave bpy untouched
     opts = _resolve_increment(opts, plans)
+    _check_frames(opts, plans)
     tx = _Transaction()
     total = sum(len(fp.objects) for fp in plans)
     progress = _Progress(context, total)

@@ -125,13 +125,14 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
             "set_camera", "set_world")}
         for name in SINGLE_PRECISION_TIMES:  # FloatProperty is 32-bit (semantics §22)
             options[name] = intended_double(options[name])
+        paths = self.filepaths()
         try:
-            roots = importer.import_files(context, self.filepaths(), options)
+            roots = importer.import_files(context, paths, options)
         except UfoError as e:
-            self.report({"ERROR"}, str(e))
+            self.report({"ERROR"}, str(e.located(paths[0], 1, 1)))
             return {"CANCELLED"}
-        except (ValueError, OSError) as e:
-            self.report({"ERROR"}, f"UNIGRAFIX import: {e}")
+        except (ValueError, OSError) as e:  # an option out of range: file:line:col all the same
+            self.report({"ERROR"}, f"{paths[0]}:1:1: {e}")
             return {"CANCELLED"}
         except Exception as e:  # a bug: nothing was imported; say so and keep the traceback
             traceback.print_exc()
