@@ -21,6 +21,7 @@ wins.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from pathlib import Path
