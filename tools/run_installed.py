@@ -51,6 +51,17 @@ def command(repo_dir: Path, *, zip_path: Path | None = None, run: str | None = N
     return cmd
 
 
+def child_env(config_home: Path, **extra: str) -> dict[str, str]:
+    """The environment of a child: this one (its ``BLENDER_USER_RESOURCES``, where the
+    extension and its wheels are installed), with no bumprc.toml unless ``config_home`` holds
+    one, and ``extra``."""
+    env = dict(os.environ)
+    env.pop("BUMP_CONFIG", None)
+    env["XDG_CONFIG_HOME"] = str(config_home)
+    env.update(extra)
+    return env
+
+
 def _repo(bpy, repo_dir: str):
     """The local repository whose folder is ``repo_dir``, added if it is not there yet."""
     want = os.path.realpath(repo_dir)

@@ -123,6 +123,23 @@ def installed_run(extension: InstalledExtension):
     return run
 
 
+@pytest.fixture
+def bump_render(installed_run):
+    """Run bump-render (``cli.render`` of the installed extension) in a child process, in
+    ``tmp_path`` with no bumprc.toml unless ``tmp_path/config/bump`` has one."""
+    import run_installed
+
+    def run(tmp_path: Path, *args: str | os.PathLike, check: bool = True,
+            timeout: float = 300) -> subprocess.CompletedProcess[str]:
+        proc = installed_run("cli.render", *args, env=run_installed.child_env(
+            tmp_path / "config"), cwd=tmp_path, timeout=timeout)
+        if check:
+            assert proc.returncode == 0, f"bump-render failed ({proc.returncode}):\n{proc.stderr}"
+        return proc
+
+    return run
+
+
 @pytest.fixture(scope="session")
 def action_api(extension: InstalledExtension) -> ModuleType:
     """bump_blender.action_api as installed from the zip (exercises the relative imports)."""

@@ -45,27 +45,8 @@ pytestmark = pytest.mark.skipif(not hasattr(os, "openpty"), reason="needs POSIX"
 
 
 def clean_env(tmp_path: Path, **extra: str) -> dict[str, str]:
-    """The environment of a child bpy: the session's user resources (where the extension and
-    its wheels are installed), no bumprc unless given."""
-    env = dict(os.environ)
-    env.pop("BUMP_CONFIG", None)
-    env["XDG_CONFIG_HOME"] = str(tmp_path / "config")
-    env.update(extra)
-    return env
-
-
-@pytest.fixture
-def bump_render(installed_run):
-    """Run bump-render (``cli.render`` of the installed extension) in a child process."""
-    def run(tmp_path: Path, *args: str | Path, check: bool = True
-            ) -> subprocess.CompletedProcess[str]:
-        proc = installed_run("cli.render", *args, env=clean_env(tmp_path), cwd=tmp_path,
-                             timeout=TIMEOUT)
-        if check:
-            assert proc.returncode == 0, f"bump-render failed ({proc.returncode}):\n{proc.stderr}"
-        return proc
-
-    return run
+    """The environment of a child bpy (see tools/run_installed.py's child_env)."""
+    return run_installed.child_env(tmp_path / "config", **extra)
 
 
 def frame_files(out: Path, ext: str = "png") -> list[str]:

@@ -21,13 +21,12 @@ import pytest
 bpy = pytest.importorskip("bpy")
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "fixtures"))
 
+import run_installed  # noqa: E402  (tools/, put on sys.path by conftest.py)
 from simulators import Simulators  # noqa: E402
 from test_render import (  # noqa: E402
-    RENDER,
     SQUARE,
     TIMEOUT,
     TINY,
-    bump_render,
     clean_env,
     frame_files,
     part_files,
@@ -75,7 +74,7 @@ def one_line_error(proc) -> str:
     return lines[0]
 
 
-def test_output_that_is_a_file(tmp_path):
+def test_output_that_is_a_file(tmp_path, bump_render):
     out = tmp_path / "out.png"
     out.write_bytes(b"not a folder")
     line = one_line_error(bump_render(tmp_path, SQUARE, 0, 1, 2, "-o", out, *WORKBENCH,
@@ -84,7 +83,7 @@ def test_output_that_is_a_file(tmp_path):
     assert out.read_bytes() == b"not a folder"
 
 
-def test_output_in_a_read_only_folder(tmp_path, tmpfs):
+def test_output_in_a_read_only_folder(tmp_path, tmpfs, bump_render):
     ro = tmpfs("ro", "ro,size=64k")
     for out in (ro, ro / "frames"):
         line = one_line_error(bump_render(tmp_path, SQUARE, 0, 1, 2, "-o", out, *WORKBENCH,
@@ -92,7 +91,8 @@ def test_output_in_a_read_only_folder(tmp_path, tmpfs):
         assert "Read-only file system" in line, line
 
 
-def test_full_disk_stops_and_keeps_no_partial_frame(tmp_path, tmpfs, frames_module):
+def test_full_disk_stops_and_keeps_no_partial_frame(tmp_path, tmpfs, frames_module,
+                                                    bump_render):
     disk = tmpfs("disk", "size=256k")
     out = disk / "out"
     filler = disk / "filler"
@@ -116,7 +116,7 @@ def test_full_disk_stops_and_keeps_no_partial_frame(tmp_path, tmpfs, frames_modu
     assert all(frames_module.is_whole(out / n, "png") for n in frame_files(out))
 
 
-def test_rerun_with_other_settings_renders_again(tmp_path):
+def test_rerun_with_other_settings_renders_again(tmp_path, bump_render):
     out = tmp_path / "out"
     bump_render(tmp_path, SQUARE, 0, 1, 3, "-o", out, *WORKBENCH)
     manifest = json.loads((out / "bump-render.json").read_text())
@@ -131,7 +131,8 @@ def test_rerun_with_other_settings_renders_again(tmp_path):
     assert saved(other) == [1, 2, 3]  # another resolution
 
 
-def test_truncated_empty_or_unlisted_frames_render_again(tmp_path, frames_module):
+def test_truncated_empty_or_unlisted_frames_render_again(tmp_path, frames_module,
+                                                        bump_render):
     out = tmp_path / "out"
     bump_render(tmp_path, SQUARE, 0, 1, 4, "-o", out, *WORKBENCH)
     f2 = out / "frame_0002.png"
@@ -145,7 +146,7 @@ def test_truncated_empty_or_unlisted_frames_render_again(tmp_path, frames_module
     assert saved(again) == [1, 2, 3, 4]
 
 
-def test_exr_frames_are_checked_whole(tmp_path, frames_module):
+def test_exr_frames_are_checked_whole(tmp_path, frames_module, bump_render):
     out = tmp_path / "out"
     bump_render(tmp_path, SQUARE, 0, 1, 2, "-o", out, *WORKBENCH, "--format", "exr")
     exr = out / "frame_0001.exr"
@@ -162,7 +163,8 @@ def test_exr_frames_are_checked_whole(tmp_path, frames_module):
 
 
 @pytest.mark.parametrize("resume", ["resend", "skip"])
-def test_record_resume_after_a_kill_during_the_acknowledgement(tmp_path, resume):
+def test_record_resume_after_a_kill_during_the_acknowledgement(tmp_path, resume, bump_render,
+                                                             extension):
     """Frame 2 is recorded but its answer never comes; bump-render is killed while it waits.
     The re-run says what it does with frame 2: sends it again (default: the one frame that can
     be on the tape twice) or, with [record] resume = "skip" in bumprc.toml, does not."""
@@ -172,8 +174,9 @@ def test_record_resume_after_a_kill_during_the_acknowledgement(tmp_path, resume)
         out = tmp_path / "out"
         record = ("--record", recorder.tty, "--record-send", "REC {frame}\\n", "--record-ack",
                   "OK\\n")
-        args = [sys.executable, str(RENDER), str(SQUARE), "0", "1", "3", "-o", str(out),
-                *WORKBENCH, *record, "--record-timeout", "300"]
+        args = run_installed.command(extension.repo_dir, run="cli.render", args=(
+            str(SQUARE), "0", "1", "3", "-o", str(out), *WORKBENCH, *record,
+            "--record-timeout", "300"))
         with open(tmp_path / "killed.log", "w") as err:
             proc = subprocess.Popen(args, cwd=tmp_path, env=clean_env(tmp_path),
                                     stdout=subprocess.DEVNULL, stderr=err)
