@@ -9,8 +9,9 @@ package is ``bl_ext.<repo>.bump_blender``: only relative imports are used.
 
 def register() -> None:
     """Called by Blender when the extension is enabled."""
-    from . import mexecute, operators, record_panel
+    from . import mexecute, operators, record_panel, trust
 
+    trust.reset()  # a trust marker left by loads made while it was off must not count
     operators.register()
     mexecute.register_handlers()
     record_panel.register()

@@ -9,6 +9,8 @@ The scene's mexecute touches ``ran_<T>`` in its folder, so a command that ran le
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -136,3 +138,37 @@ def test_bake_of_an_untrusted_file_says_why(blend):
             pytest.raises(RuntimeError, match=r"does not trust this \.blend"):
         bpy.ops.object.bump_bake_geometry()
     assert ran(blend.parent) == []
+
+
+CHILD = """import os, sys
+os.environ["BLENDER_USER_RESOURCES"] = sys.argv[2]
+import bpy
+bpy.ops.wm.open_mainfile(filepath=sys.argv[1], use_scripts=True)
+assert getattr(sys, "bump_blender_trusted_load", False) is True, "the trust text did not run"
+print("opened trusted")
+"""
+
+
+def test_a_script_opening_the_file_trusted_exits(blend, tmp_path):
+    """The trust text keeps no reference to bpy (bpy 4.5 as a module never exits once
+    something pins it, e.g. bpy.app.driver_namespace)."""
+    resources = tmp_path / "child_user"
+    resources.mkdir()
+    proc = subprocess.run([sys.executable, "-c", CHILD, str(blend), str(resources)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and "opened trusted" in proc.stdout, proc.stderr
+
+
+def test_a_trusted_load_made_while_the_extension_was_off_vouches_for_nothing(blend, extension):
+    """The trust text ran at a load the extension did not see (it was disabled): its marker
+    must not make the next, untrusted, load look trusted."""
+    bpy.ops.preferences.addon_disable(module=extension.module_name)
+    try:
+        bpy.ops.wm.open_mainfile(filepath=str(blend), use_scripts=True)
+        assert getattr(sys, "bump_blender_trusted_load", False) is True
+    finally:
+        bpy.ops.preferences.addon_enable(module=extension.module_name)
+    bpy.ops.wm.open_mainfile(filepath=str(blend), use_scripts=False)
+    change_frames()
+    assert ran(blend.parent) == []
+    assert "does not trust" in live("shape")["bump_error"]
