@@ -39,6 +39,9 @@ def register() -> None:
     global _registered
     if _registered:
         return
+    from . import trust
+
+    trust.reset()  # a trust marker left by loads made while it was off must not count
     done: list[Callable[[], None]] = []
     try:
         for reg, unreg in _steps():

@@ -69,7 +69,8 @@ def _import_op(path, **options):
 
 @pytest.mark.parametrize(("options", "message"), [
     ({"frame_start": 2_000_000}, "frame_start 2000000 is outside Blender's frame range"),
-    ({"frame_start": 1_048_570}, "end at 1048590, past Blender's last frame 1048574"),
+    ({"frame_start": 1_048_570, "time_increment": 1.0},
+     "end at 1048590, past Blender's last frame 1048574"),
 ])
 def test_operator_refuses_frames_blender_would_clamp(extension, tmp_path, options, message):
     high = bpy.types.Scene.bl_rna.properties["frame_start"].hard_max
