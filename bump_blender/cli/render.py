@@ -21,8 +21,12 @@ wins.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
+import os
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -35,34 +39,54 @@ def _eevee_id(bpy) -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="bump-render", description=__doc__.split("\n\n")[0])
-    p.add_argument("infile")
-    p.add_argument("initial", type=float)
-    p.add_argument("increment", type=float)
-    p.add_argument("number", type=int)
-    p.add_argument("-o", "--output", required=True, help="folder for the frames")
-    p.add_argument("--engine", choices=sorted(ENGINES), default=None)
-    p.add_argument("--resolution", default=None, help="WxH, e.g. 640x480")
-    p.add_argument("--samples", type=int, default=None)
-    p.add_argument("--format", choices=("png", "exr"), default=None)
-    p.add_argument("--video", default=None, help="also encode the frames as this MP4 file")
+    p = argparse.ArgumentParser(
+        prog="bump-render", description=__doc__.split("\n\n")[0],
+        epilog="Defaults come from the [render] and [record] sections of bumprc.toml "
+               "(~/.config/bump/bumprc.toml or $BUMP_CONFIG); the command line wins. Exit "
+               "status: 0 done, 1 a frame or the recorder failed, 2 bad input, 130 Ctrl-C.")
+    p.add_argument("infile", help="the UFO scene (.ufo or .ug) to render")
+    p.add_argument("initial", type=float, help="T at the first frame")
+    p.add_argument("increment", type=float,
+                   help="T added per frame: frame k shows T = initial + k·increment")
+    p.add_argument("number", type=int, help="how many frames")
+    p.add_argument("-o", "--output", required=True, metavar="OUTPUT",
+                   help="a folder (frames frame_0001.png …), or a Blender-style path whose # "
+                        "run is the frame number: out/shot_### → out/shot_001.png …")
+    p.add_argument("--engine", choices=sorted(ENGINES), default=None,
+                   help="render engine (default workbench)")
+    p.add_argument("--resolution", default=None, metavar="WxH",
+                   help="image size in pixels, e.g. 640x480 (the default)")
+    p.add_argument("--samples", type=int, default=None,
+                   help="samples per pixel for cycles and eevee (default 16)")
+    p.add_argument("--format", choices=("png", "exr"), default=None,
+                   help="frame file format (default png)")
+    p.add_argument("--video", default=None, metavar="FILE.mp4",
+                   help="also encode the frames as this H.264 MP4, with Blender's FFmpeg")
     # default None, not False: bumprc.toml's [render] overwrite / allow_exec fill them in
     p.add_argument("--overwrite", action="store_true", default=None,
                    help="render frames that exist again")
     p.add_argument("--allow-exec", action="store_true", default=None,
                    help="let mexecute run shell commands")
-    p.add_argument("--frame-start", type=int, default=1)
-    p.add_argument("--fps", type=float, default=None)
-    p.add_argument("--quiet", action="store_true")
+    p.add_argument("--frame-start", type=int, default=1,
+                   help="the Blender frame number of the first frame (default 1)")
+    p.add_argument("--fps", type=float, default=None,
+                   help="frames per second of the scene and the video (default 30)")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress lines, and none of Blender's own output")
     rec = p.add_argument_group("recording (a frame recorder on a serial line)")
     rec.add_argument("--record", metavar="URL", default=None,
                      help="pyserial URL: /dev/ttyUSB0, loop://, socket://host:port, rfc2217://…")
-    rec.add_argument("--record-baud", type=int, default=None)
-    rec.add_argument("--record-send", default=None, help="bytes to send (escapes like \\n)")
+    rec.add_argument("--record-baud", type=int, default=None,
+                     help="serial speed (default 9600)")
+    rec.add_argument("--record-send", default=None,
+                     help="bytes to send per frame (escapes like \\n; {frame} is the frame)")
     rec.add_argument("--record-ack", default=None, help="wait until the recorder sends these")
-    rec.add_argument("--record-wait", type=float, default=None, help="else wait this long (s)")
-    rec.add_argument("--record-timeout", type=float, default=None)
-    rec.add_argument("--record-retries", type=int, default=None)
+    rec.add_argument("--record-wait", type=float, default=None,
+                     help="without --record-ack, wait this long per frame (s, default 6)")
+    rec.add_argument("--record-timeout", type=float, default=None,
+                     help="give up on an answer after this long (s, default 30)")
+    rec.add_argument("--record-retries", type=int, default=None,
+                     help="send a frame's command again this often before failing (default 0)")
     rec.add_argument("--record-resume", choices=("resend", "skip"), default=None,
                      help="on resume, the frame sent but never confirmed (a kill during the "
                           "acknowledgement): send it again, so it may be recorded twice "
@@ -72,12 +96,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _defaults(args: argparse.Namespace) -> argparse.Namespace:
     """Fill what the command line left out from bumprc.toml, then from built-in defaults."""
-    try:
-        from ..record import load_config
-        cfg = load_config()
-    except Exception as e:  # a broken config file is reported, not fatal
-        print(f"bump-render: ignoring config: {e}", file=sys.stderr)
-        cfg = {}
+    from ..record import load_config
+
+    cfg = load_config()  # a bad file, key or value: ConfigError naming them (exit 2)
     render = cfg.get("render", {}) if isinstance(cfg, dict) else {}
     record = cfg.get("record", {}) if isinstance(cfg, dict) else {}
     builtin = {"engine": "workbench", "resolution": "640x480", "samples": 16, "format": "png",
@@ -94,14 +115,50 @@ def _defaults(args: argparse.Namespace) -> argparse.Namespace:
     return args
 
 
-def frame_path(output: Path, frame: int, fmt: str) -> Path:
-    return output / f"frame_{frame:04d}.{fmt}"
+DEFAULT_PATTERN = "frame_####"
+
+
+def split_output(output: str) -> tuple[Path, str]:
+    """-o as (folder, name pattern): a folder takes ``frame_####``; a path with a run of ``#``
+    in its last part is Blender's frame pattern (``out/shot_###`` → folder out, shot_###)."""
+    path = Path(output)
+    if "#" in path.name:
+        return path.parent, path.name
+    return path, DEFAULT_PATTERN
+
+
+def frame_path(output: Path, frame: int, fmt: str, pattern: str = DEFAULT_PATTERN) -> Path:
+    """The file of a frame: the last run of ``#`` in the pattern is the frame number, padded
+    to its length (Blender's rule); the format's extension follows unless the pattern has it."""
+    head, hashes, tail = _hash_run(pattern)
+    name = f"{head}{frame:0{len(hashes)}d}{tail}"
+    if not name.lower().endswith(f".{fmt}"):
+        name += f".{fmt}"
+    return output / name
+
+
+def _hash_run(pattern: str) -> tuple[str, str, str]:
+    end = pattern.rindex("#") + 1
+    start = end
+    while start > 0 and pattern[start - 1] == "#":
+        start -= 1
+    return pattern[:start], pattern[start:end], pattern[end:]
 
 
 def main(argv: list[str] | None = None) -> int:
     if argv is None:
         argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
-    args = _defaults(build_parser().parse_args(argv))
+    from ..record import ConfigError
+
+    try:
+        args = _defaults(build_parser().parse_args(argv))
+    except ConfigError as e:
+        print(f"bump-render: {e}", file=sys.stderr)
+        return 2
+    problem = _bad_arguments(args)
+    if problem:
+        print(f"bump-render: {problem}", file=sys.stderr)
+        return 2
     try:
         import bpy
     except ImportError:
@@ -109,37 +166,56 @@ def main(argv: list[str] | None = None) -> int:
               "bump_blender/cli/render.py -- …` or with the bpy module installed",
               file=sys.stderr)
         return 2
-    from .. import importer
-    from ..core.errors import UfoError
+    with _quiet(args.quiet):
+        return _run(bpy, args)
 
+
+def _bad_arguments(args: argparse.Namespace) -> str | None:
+    """What is wrong with the arguments, before anything is read or made (None: nothing)."""
     try:
         width, height = (int(x) for x in str(args.resolution).lower().split("x"))
     except ValueError:
-        print(f"bump-render: --resolution must be WxH, not {args.resolution!r}", file=sys.stderr)
-        return 2
+        return f"--resolution must be WxH, not {args.resolution!r}"
+    if width < 1 or height < 1:
+        return f"--resolution must be at least 1x1, not {args.resolution!r}"
     if not (math.isfinite(args.initial) and math.isfinite(args.increment)
             and args.increment > 0):
-        print("bump-render: initial must be a number and increment a positive number, not "
-              f"{args.initial!r} and {args.increment!r}", file=sys.stderr)
-        return 2
+        return ("initial must be a number and increment a positive number, not "
+                f"{args.initial!r} and {args.increment!r}")
+    if args.number < 0:
+        return f"number must be 0 or more, not {args.number}"
+    if args.video and args.number < 1:
+        return "--video needs at least one frame"
+    if args.video and Path(args.video).is_dir():
+        return f"--video {args.video}: is a folder"
+    return None
+
+
+def _run(bpy, args: argparse.Namespace) -> int:
+    from .. import importer
+    from ..core.errors import UfoError
     from . import frames as frame_files
 
-    output = Path(args.output)
+    width, height = (int(x) for x in str(args.resolution).lower().split("x"))
+    _register_extension()
+    bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
+    scene = bpy.context.scene
+    try:  # the scene first: a bad input leaves nothing made on disk
+        root = importer.import_ug(args.infile, time_initial=args.initial,
+                                  time_increment=args.increment, frame_count=args.number,
+                                  frame_start=args.frame_start, fps=args.fps,
+                                  allow_exec=args.allow_exec)
+    except (UfoError, OSError, ValueError) as e:
+        print(str(e), file=sys.stderr)
+        return 2
+    output, pattern = split_output(args.output)
     problem = frame_files.unwritable(output)
     if problem:
         print(f"bump-render: -o {args.output}: {problem}", file=sys.stderr)
         return 2
-    _register_extension()
-    bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
-    scene = bpy.context.scene
-    try:
-        importer.import_ug(args.infile, time_initial=args.initial,
-                           time_increment=args.increment, frame_count=args.number,
-                           frame_start=args.frame_start, fps=args.fps,
-                           allow_exec=args.allow_exec)
-    except (UfoError, OSError, ValueError) as e:
-        print(str(e), file=sys.stderr)
-        return 2
+    for where in root.get("bump_skipped_exec", ()):
+        print(f"bump-render: warning: {where}: mexecute not run (no --allow-exec): its "
+              "geometry stays empty", file=sys.stderr)
     _setup(scene, bpy, args, width, height)
     recorder = None
     if args.record:
@@ -162,23 +238,27 @@ def main(argv: list[str] | None = None) -> int:
             print(f"bump-render: {e}", file=sys.stderr)
             return 1
     frames = [args.frame_start + k for k in range(args.number)]
+    paths = {f: frame_path(output, f, args.format, pattern) for f in frames}
     done_before = recorder.confirmed() if recorder else set()
     start = time.monotonic()
     rendered = 0
     try:
-        manifest = _start_manifest(output, args, width, height, frames)
-        for n, frame in enumerate(frames, 1):
-            path = frame_path(output, frame, args.format)
-            if not manifest.keeps(frame, path, args.format):
-                _render_frame(bpy, scene, frame, path, args.format, manifest)
-                rendered += 1
-            if recorder is not None and frame not in done_before:
-                recorder.record(frame, path)
-            if not args.quiet:
-                elapsed = time.monotonic() - start
-                left = elapsed / max(rendered, 1) * (len(frames) - n) if rendered else 0.0
-                print(f"bump-render: frame {frame} ({n}/{len(frames)}) {path.name}, "
-                      f"{left:.0f} s left", file=sys.stderr, flush=True)
+        with _interrupt_between_frames() as interrupted:
+            manifest = _start_manifest(output, args, width, height, list(paths.values()))
+            for n, frame in enumerate(frames, 1):
+                path = paths[frame]
+                if not manifest.keeps(frame, path, args.format):
+                    _render_frame(bpy, scene, frame, path, args.format, manifest, interrupted)
+                    rendered += 1
+                if interrupted():
+                    raise KeyboardInterrupt
+                if recorder is not None and frame not in done_before:
+                    recorder.record(frame, path)
+                if not args.quiet:
+                    elapsed = time.monotonic() - start
+                    left = elapsed / max(rendered, 1) * (len(frames) - n) if rendered else 0.0
+                    print(f"bump-render: frame {frame} ({n}/{len(frames)}) {path.name}, "
+                          f"{left:.0f} s left", file=sys.stderr, flush=True)
     except KeyboardInterrupt:
         print("bump-render: interrupted; rerun to resume", file=sys.stderr)
         return 130
@@ -194,9 +274,44 @@ def main(argv: list[str] | None = None) -> int:
         if recorder is not None:
             recorder.close()
     if args.video:
-        encode_video(bpy, [frame_path(output, f, args.format) for f in frames], Path(args.video),
-                     args.fps, width, height)
+        encode_video(bpy, list(paths.values()), Path(args.video), args.fps, width, height)
     return 0
+
+
+@contextlib.contextmanager
+def _interrupt_between_frames():
+    """Ctrl-C (SIGINT) noted, not raised: Blender's frame-change handlers and render engines
+    swallow a KeyboardInterrupt raised inside them, so the run would go on to the end. The
+    loop asks between frames; the frame in flight is discarded."""
+    hit: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield lambda: False
+        return
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: hit.append(signum))
+    try:
+        yield lambda: bool(hit)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+@contextlib.contextmanager
+def _quiet(quiet: bool):
+    """With --quiet, Blender's own output (its C code writes to file descriptor 1: tile logs,
+    "Saved:" lines) goes to /dev/null; bump-render's messages are on stderr."""
+    if not quiet:
+        yield
+        return
+    sys.stdout.flush()
+    saved = os.dup(1)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 1)
+    os.close(devnull)
+    try:
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
 
 
 def _register_extension() -> None:
@@ -242,16 +357,16 @@ def run_settings(args: argparse.Namespace, width: int, height: int) -> dict:
 
 
 def _start_manifest(output: Path, args: argparse.Namespace, width: int, height: int,
-                    frames: list[int]):
+                    paths: list[Path]):
     """The run's manifest, written before any frame: the frames it keeps from an earlier run
     with the same settings (none with --overwrite). Leftover temporary files go."""
     from . import frames as frame_files
 
     manifest = frame_files.Manifest.resume(output, run_settings(args, width, height))
     if args.overwrite:
-        manifest.forget(frames)
-    for frame in frames:  # a run killed while saving leaves its frame in flight half-written
-        frame_files.discard(_part_path(frame_path(output, frame, args.format)))
+        manifest.forget([args.frame_start + k for k in range(len(paths))])
+    for path in paths:  # a run killed while saving leaves its frame in flight half-written
+        frame_files.discard(_part_path(path))
     try:
         manifest.save()
     except OSError as e:
@@ -261,10 +376,12 @@ def _start_manifest(output: Path, args: argparse.Namespace, width: int, height: 
     return manifest
 
 
-def _render_frame(bpy, scene, frame: int, path: Path, fmt: str, manifest) -> None:
+def _render_frame(bpy, scene, frame: int, path: Path, fmt: str, manifest,
+                  interrupted=lambda: False) -> None:
     """Render one frame to ``path`` through a temporary name, checked whole and fsync'd; the
     manifest lists it before it takes its name, and an earlier file of that name goes first,
-    so a kill at any point leaves either no listed frame or a whole one."""
+    so a kill at any point leaves either no listed frame or a whole one. Interrupted while it
+    rendered, the frame is discarded (KeyboardInterrupt)."""
     from . import frames as frame_files
 
     scene.frame_set(frame)
@@ -275,6 +392,9 @@ def _render_frame(bpy, scene, frame: int, path: Path, fmt: str, manifest) -> Non
     except RuntimeError as e:
         frame_files.discard(tmp)
         raise frame_files.FrameWriteError(f"frame {frame}: Blender failed: {e}") from None
+    if interrupted():
+        frame_files.discard(tmp)
+        raise KeyboardInterrupt
     if not frame_files.is_whole(tmp, fmt):
         frame_files.discard(tmp)
         why = frame_files.why(path.parent)
