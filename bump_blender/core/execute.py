@@ -9,10 +9,11 @@ the statement, the frame and the command's stderr.
 from __future__ import annotations
 
 import os
+import selectors
 import signal
 import subprocess
 import sys
-import threading
+import time
 
 from .errors import UfoError
 from .model import Template
@@ -51,27 +52,17 @@ def run_command(
         )
     except OSError as e:
         raise node.error(f"mexecute ({when}) could not start /bin/sh: {e}") from None
-    # Read both pipes in threads, each up to a cap, so neither a chatty generator nor one that
-    # never stops can fill memory; the timeout covers the whole run.
+    # Read both pipes, each up to a cap, until both close or the time is up, so neither a
+    # chatty generator nor one that never stops can fill memory. When the shell ends, its whole
+    # process group is killed: a background child (`(sleep 60) & cat cube`) neither outlives
+    # the command nor keeps the pipes open past the timeout (the issue's timeout bypass).
     out_buf, err_buf = bytearray(), bytearray()
-    readers = [
-        threading.Thread(target=_drain, args=(proc.stdout, out_buf, max_output + 1, proc)),
-        threading.Thread(target=_drain, args=(proc.stderr, err_buf, 64 * 1024, None)),
-    ]
-    for r in readers:
-        r.start()
-    try:
-        proc.wait(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        _kill(proc)
-        for r in readers:
-            r.join()
+    timed_out = _communicate(proc, out_buf, err_buf, max_output + 1, timeout)
+    if timed_out:
         err = err_buf.decode("latin-1", "replace").strip()
         detail = f"; stderr: {err[-2000:]}" if err else ""
         raise node.error(f"mexecute ({when}) timed out after {timeout:g} s: {shown}"
                          f"{detail}") from None
-    for r in readers:
-        r.join()
     out = bytes(out_buf)
     stderr = err_buf.decode("latin-1", "replace").strip()
     if len(out) > max_output:
@@ -84,21 +75,59 @@ def run_command(
     return out.decode("latin-1"), stderr
 
 
-def _drain(pipe, buf: bytearray, cap: int, proc: subprocess.Popen | None) -> None:
-    while True:
-        chunk = pipe.read1(65536) if hasattr(pipe, "read1") else pipe.read(65536)
-        if not chunk:
-            break
-        if len(buf) < cap:
-            buf.extend(chunk[: cap - len(buf)])
-        if len(buf) >= cap and proc is not None:
-            _kill(proc)  # enough: the output is over the limit whatever follows
-            break
-    pipe.close()
-
-
-def _kill(proc: subprocess.Popen) -> None:
+def _communicate(proc: subprocess.Popen, out_buf: bytearray, err_buf: bytearray,
+                 out_cap: int, timeout: float) -> bool:
+    """Read the command's output (stdout up to ``out_cap`` bytes, stderr's first 64 KiB) until
+    both pipes close; kill the process group when the shell ends, when stdout passes its cap
+    and at the deadline. Returns whether the deadline came first. The shell is reaped here."""
+    deadline = time.monotonic() + timeout
+    sel = selectors.DefaultSelector()
+    caps = {proc.stdout: (out_buf, out_cap), proc.stderr: (err_buf, 64 * 1024)}
+    for pipe in caps:
+        sel.register(pipe, selectors.EVENT_READ)
+    group_killed = timed_out = False
     try:
-        os.killpg(proc.pid, signal.SIGKILL)  # the whole pipeline, not only the shell
-    except OSError:
-        proc.kill()
+        while sel.get_map():
+            if not group_killed and _has_ended(proc):
+                _kill_group(proc)  # what the shell left running in the background goes too
+                group_killed = True
+            left = deadline - time.monotonic()
+            if left <= 0:
+                timed_out = True
+                break
+            for key, _ in sel.select(min(left, 0.05)):
+                buf, cap = caps[key.fileobj]
+                chunk = os.read(key.fd, 65536)
+                if not chunk:
+                    sel.unregister(key.fileobj)
+                    continue
+                if len(buf) < cap:
+                    buf.extend(chunk[: cap - len(buf)])
+                if len(buf) >= cap and buf is out_buf:
+                    _kill_group(proc)  # enough: the output is over the limit whatever follows
+                    group_killed = True
+                    sel.unregister(key.fileobj)
+    finally:
+        sel.close()
+        _kill_group(proc)  # before the shell is reaped, while its pid names the group
+        for pipe in caps:
+            pipe.close()
+        proc.wait()
+    return timed_out
+
+
+def _has_ended(proc: subprocess.Popen) -> bool:
+    """Whether the shell has exited, without reaping it (so its process group id cannot be
+    given to another process before the group is killed)."""
+    try:
+        info = os.waitid(os.P_PID, proc.pid, os.WEXITED | os.WNOHANG | os.WNOWAIT)
+    except ChildProcessError:
+        return True
+    return info is not None
+
+
+def _kill_group(proc: subprocess.Popen) -> None:
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)  # the whole pipeline, background jobs included
+    except (ProcessLookupError, PermissionError):
+        pass  # the group is gone already
