@@ -44,7 +44,7 @@ from .core import model as m
 from .core import parser, rig, writer
 from .core.animation import Animation
 from .core.flatten import Frame
-from .core.framemap import FrameMap
+from .core.framemap import FrameMap, frame_count
 from .core.scene import Geometry, Scope
 from .core.transforms import compose
 
@@ -320,13 +320,7 @@ def _bounds(frame: Frame, known: Mapping[int, np.ndarray] | None = None,
 
 
 def _frame_count(anim: Animation, options: ImportOptions) -> int:
-    if options.frame_count > 0:
-        return options.frame_count
-    extent = anim.time_extent()
-    if extent is None:
-        return 0
-    _lo, hi = extent
-    return max(1, math.floor((hi - options.time_initial) / options.time_increment + 1e-9) + 1)
+    return frame_count(anim, options.time_initial, options.time_increment, options.frame_count)
 
 
 # --- phase 2: Blender ----------------------------------------------------------------------------

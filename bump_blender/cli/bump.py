@@ -11,6 +11,7 @@ definitions and instances (unflattened) and reports progress; more ``-d``, more 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import subprocess
 import sys
@@ -34,8 +35,8 @@ def build_parser() -> argparse.ArgumentParser:
         "frame per time step.",
     )
     p.add_argument("infile", help="extended-UFO input file")
-    p.add_argument("initial", type=float, help="time at the first frame")
-    p.add_argument("increment", type=float, help="time step per frame")
+    p.add_argument("initial", type=_time, help="time at the first frame")
+    p.add_argument("increment", type=_time, help="time step per frame")
     p.add_argument("number", type=_count, help="number of frames")
     p.add_argument("-p", dest="prefix", help="write frames to PREFIX.0 … PREFIX.(number-1)")
     p.add_argument("-r", dest="renderfile",
@@ -52,6 +53,16 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _time(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be a finite number, not {text!r}")
+    return value
+
+
 def _count(text: str) -> int:
     n = int(text)
     if n < 0:
@@ -65,6 +76,10 @@ def main(argv: list[str] | None = None) -> int:
         limits = DEFAULT_LIMITS.with_overrides(args.limit)
     except ValueError as e:
         print(f"bump: {e}", file=sys.stderr)
+        return EXIT_INPUT
+    if args.number > limits.max_frames:
+        print(f"bump: {args.number} frames were asked for, over the limit of "
+              f"{limits.max_frames} frames (max_frames)", file=sys.stderr)
         return EXIT_INPUT
     if not args.prefix and not args.renderfile:
         return render_with_blender(args)

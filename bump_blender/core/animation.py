@@ -11,6 +11,7 @@ answers, as plain data:
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass, field
 
@@ -196,6 +197,10 @@ class Animation:
                                   f"{'; its stderr: ' + stderr[-2000:] if stderr else ''}")
                     e.args = (e.message,)
                 raise _at_frame(e, T, self.frame_index) from None
+            try:
+                _refuse_templates(sub.block, tpl)
+            except UfoError as e:
+                raise _at_frame(e, T, self.frame_index) from None
             blocks.append(sub.block.statements)
         statements: list[m.Statement] = []
         it = iter(blocks)
@@ -211,7 +216,7 @@ class Animation:
             for d in live.defs.values():
                 if d not in self._scopes:
                     self._scopes[d] = self._compile_scope(d.block, live, d)
-            self._compile_motions_live(live)
+            self._compile_motions_live(live, {id(x) for b in blocks for x in b})
         except UfoError as e:
             raise _at_frame(e, T, self.frame_index) from None
         self._dynamic_cache[defn] = (key, live)
@@ -228,13 +233,25 @@ class Animation:
             if sc.is_dynamic:
                 self.scope_at(sc, d, T)
 
-    def _compile_motions_live(self, live: Scope) -> None:
-        for st in live.moves:  # motions written in the def's static part, on its new instances
+    def _compile_motions_live(self, live: Scope, generated: set[int]) -> None:
+        """The motions of a def's contents at one time: those of its static part, and those
+        the generated text holds, run under the same rules as written ones (a target must
+        exist; the issue: a bump statement in generated text is never silently dropped)."""
+        for st in live.moves:
             entries = ([self._motions.move(st, live)] if isinstance(st, m.Move)
                        else [self._motions.use(r, live) for r in st.components])
+            found = False
             for inst in live.instances:
                 if inst.name == st.target:
                     self.uses[inst] = entries
+                    found = True
+            if id(st) not in generated or found:
+                continue
+            if st.target.startswith("-"):
+                raise st.error(f"a motion of the camera ('{st.target}') in the text a meval or "
+                               "mexecute produces is not supported: write it in the file")
+            raise st.error(f"no instance or array named '{st.target}' in def "
+                           f"'{live.name or 'the file'}'")
 
     def _execute(self, tpl: m.Template, command: str, T: float) -> tuple[str, str]:
         if not self.allow_exec:
@@ -296,7 +313,11 @@ class Animation:
         transforms, _ = evaluate_uses(uses, T, self.limits.max_transforms)
         mtx, _ = compose(transforms)
         p = np.array(base if base is not None else (0.0, 0.0, 0.0), dtype=float)
-        q = mtx[:3, :3] @ p + (0.0 if direction else mtx[:3, 3])
+        with np.errstate(all="ignore"):
+            q = mtx[:3, :3] @ p + (0.0 if direction else mtx[:3, 3])
+        if not np.isfinite(q).all():
+            raise uses[0].node.error(f"the motions of the camera's {flag} make it not finite "
+                                     "(inf or NaN)")
         return (float(q[0]), float(q[1]), float(q[2]))
 
     def frame(self, T: float, frame_index: int | None = None,
@@ -307,6 +328,7 @@ class Animation:
 
         self.frame_index = frame_index
         try:
+            check_time(T, self.scene.source.filename)
             return flatten(self, T, definition)
         except UfoError as e:
             raise _at_frame(e, T, frame_index) from None
@@ -323,6 +345,25 @@ class Animation:
                 if any(not isinstance(p, str) and p.uses_time for p in tpl.parts):
                     lo, hi = min(lo, 0.0), max(hi, 1.0)
         return None if lo == np.inf else (float(lo), float(hi))
+
+
+def _refuse_templates(block: m.Block, tpl: m.Template) -> None:
+    """A meval or mexecute inside the text a meval or mexecute produced is an error (the
+    issue: it was dropped without a word). Running it would mean generating text from generated
+    text, without end in the worst case; move, mdef and mapply in generated text are run."""
+    for st in block.statements:
+        if isinstance(st, m.Template):
+            raise st.error(f"a {st.kind} inside the text that a {tpl.kind} produced is not run; "
+                           "generated text may hold move, mdef and mapply but not meval or "
+                           "mexecute")
+        if isinstance(st, m.Definition):
+            _refuse_templates(st.block, tpl)
+
+
+def check_time(T: float, filename: str) -> None:
+    """A time must be a finite number: T = initial + k·increment can overflow to inf."""
+    if not math.isfinite(T):
+        raise UfoError(f"time T={T} is not a finite number", filename)
 
 
 def _offset_map(tpl: m.Template, T: float):

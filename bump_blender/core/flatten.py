@@ -134,7 +134,10 @@ def flatten(anim: Animation, T: float, definition: m.Definition | None = None) -
                 where = path[-1].source.where(path[-1].offset) if path else ()
                 raise LimitError(f"the flattened frame has over {limits.max_faces} faces "
                                  "(max_faces)", *where)
+            _check_finite(sc, mtx, path)
             frame.pieces.append(Piece(sc, mtx, flip, color, path, copies))
+        elif sc.lights and path and not np.isfinite(mtx).all():
+            raise path[-1].error(_NOT_FINITE)
         for light in sc.lights:
             lc = sc.lookup("colors", light.color) if light.color else None
             frame.lights.append(PlacedLight(light, mtx, lc))
@@ -164,8 +167,38 @@ def flatten(anim: Animation, T: float, definition: m.Definition | None = None) -
         root = anim.scope_at(anim.root, None, T)
     else:
         root = anim.scope_at(anim.def_scope(definition), definition, T)
-    walk(root, np.eye(4), False, None, (), ())
+    with np.errstate(all="ignore"):  # an overflow is reported where it shows (_check_finite)
+        walk(root, np.eye(4), False, None, (), ())
     return frame
+
+
+_NOT_FINITE = ("the transformations here make a vertex that is not finite (inf or NaN): a "
+               "scale that overflows, or a perspective -M4 whose w is 0 at a vertex")
+
+
+def _check_finite(sc: Scope, mtx: np.ndarray, path: tuple[m.Instance, ...]) -> None:
+    """Non-finite geometry is an error, at the innermost instance placing it: a matrix that
+    overflowed (a scale in a long repetition), or a perspective divide by a zero w. World
+    coordinates are only worked out when a bound on them says they might not be finite."""
+    if not path:
+        return  # the file's own geometry: its numbers were checked when it was parsed
+    if not np.isfinite(mtx).all():
+        raise path[-1].error(_NOT_FINITE)
+    perspective = mtx[3, 0] or mtx[3, 1] or mtx[3, 2] or mtx[3, 3] != 1.0
+    if not perspective and np.abs(mtx[:3]).sum() * (_reach(sc) + 1.0) < 1e300:
+        return
+    with np.errstate(all="ignore"):
+        world = apply(mtx, sc.coords)
+    if not np.isfinite(world).all():
+        raise path[-1].error(_NOT_FINITE)
+
+
+def _reach(sc: Scope) -> float:
+    """The largest absolute coordinate of a scope's vertices (kept on the scope)."""
+    r = sc.__dict__.get("_reach")
+    if r is None:
+        r = sc.__dict__["_reach"] = float(np.abs(sc.coords).max()) if sc.coords.size else 0.0
+    return r
 
 
 def _count(counts: dict[str, int], n: int, limits, inst: m.Instance) -> None:

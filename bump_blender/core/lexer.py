@@ -20,14 +20,15 @@ import math
 import re
 from collections.abc import Iterator
 from dataclasses import dataclass, field
+from sys import intern
 
 import numpy as np
 from lark import Token
 from lark.lexer import Lexer
 
-from .errors import UfoError
+from .errors import LimitError, UfoError
 from .model import FaceChunk, Instance, Source, Transform, VertexChunk
-from .transforms import ARITY
+from .transforms import ARITY, problem
 
 NAME = r"[A-Za-z_:#][A-Za-z0-9_:#.\-]*"
 NUMBER = r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"
@@ -53,7 +54,7 @@ TEXT_KEYWORDS = frozenset(("meval", "mexecute"))
 
 # --- the bulk path ------------------------------------------------------------------------------
 # A run ends at the first ';' after which a statement starts that is not a plain v or f.
-_RUN_END_RE = re.compile(r";\s*+(?!v\s|f[\s(])(?=\S)")
+_RUN_END_RE = re.compile(r";\s*+(?!v\s|[fw][\s(])(?=\S)")
 # Each pattern starts at the ';' before its statement and stops before the ';' after it, so with
 # a ';' prefixed to the run, every statement is matched exactly once if and only if the number of
 # matches equals the number of statements: that count is the whole validation.
@@ -68,10 +69,10 @@ _PNAME = NAME + "+"
 # (one group for the name and the three numbers: one string per statement, no tuple; one split
 # of them all parts the words)
 _BULK_V_RE = re.compile(rf";\s*+v\s++({_PNAME}\s++{_NUM}\s++{_NUM}\s++{_NUM})(?=\s*;)")
-_BULK_F_RE = re.compile(
-    rf";\s*+f(?:\s++({_PNAME}))?\s*+\(\s*+(?![-+.0-9)])([A-Za-z0-9_:#.\-\s]*+)\)"
-    rf"(?:\s*+({_PNAME}))?(?=\s*;)"
-)
+_FACE = (r"(?:\s++({_PNAME}))?\s*+\(\s*+(?![-+.0-9)])([A-Za-z0-9_:#.\-\s]*+)\)"
+         r"(?:\s*+({_PNAME}))?(?=\s*;)").replace("{_PNAME}", _PNAME)
+_BULK_F_RE = re.compile(r";\s*+f" + _FACE)
+_BULK_W_RE = re.compile(r";\s*+w" + _FACE)  # wires: the same form
 _BULK_STOPS = ("{", "}", "$", '"')  # what a run never holds: comments, fields, quoted names
 _BULK_MIN_STATEMENTS = 16  # below this the ordinary path is as fast and simpler
 
@@ -96,6 +97,7 @@ class LexInput:
     """What the parser hands the lexer: the source, and a place for the bulk chunks it reads."""
 
     source: Source
+    max_nesting: int = 64  # defs in defs (Limits.max_nesting): counted here, as they open
     bulk: dict[int, list[VertexChunk | FaceChunk | Instance]] = field(default_factory=dict)
     text_starts: dict[int, int] = field(default_factory=dict)  # meval/mexecute: '(' -> text
 
@@ -123,6 +125,7 @@ class _Scanner:
         self.literal = literal
         self.no_bulk_before = 0
         self.no_instances_before = 0
+        self.open_defs = 0  # defs opened and not yet ended
         # the last run-end search: from run_from, the first run end is at run_stop (its ';')
         self.run_from = self.run_stop = self.run_end = -1
         self.stop_at = [-2] * len(_BULK_STOPS)  # next offset of each stop character, -1: none
@@ -175,7 +178,7 @@ class _Scanner:
                 if ch == ";":  # an empty statement: the report ends mapplys with one
                     pos += 1
                     continue
-                if ch in "vf" and pos >= self.no_bulk_before:
+                if ch in "vfw" and pos >= self.no_bulk_before:
                     end = self.bulk(pos)
                     if end:
                         yield _token("BULK", "", pos)
@@ -209,6 +212,13 @@ class _Scanner:
                 m = _NAME_RE.match(text, pos)
                 if m and m.group() in STATEMENT_KEYWORDS:
                     word = m.group()
+                    if word == "def":
+                        self.open_defs += 1
+                        if self.open_defs > self.inp.max_nesting:
+                            raise LimitError(f"defs nested more than {self.inp.max_nesting} "
+                                             "deep (max_nesting)", *self.src.where(pos))
+                    elif word == "end" and self.open_defs:
+                        self.open_defs -= 1
                     yield _token(lit[word], word, pos)
                     at_start = False
                     want_filename = word in ("include", "execute")
@@ -338,7 +348,8 @@ class _Scanner:
             return 0
         vs = _BULK_V_RE.findall(run)
         fs = _BULK_F_RE.findall(run)
-        if len(vs) + len(fs) != count:
+        ws = _BULK_W_RE.findall(run) if "w" in run else []
+        if len(vs) + len(fs) + len(ws) != count:
             self.no_bulk_before = end  # something unusual: let the ordinary path find it
             return 0
         chunks: list[VertexChunk | FaceChunk] = []
@@ -354,14 +365,16 @@ class _Scanner:
                 self.no_bulk_before = end
                 return 0
             chunks.append(VertexChunk(self.src, pos, names, coords, None, (pos, end)))
-        if fs:
-            fnames, contours, colors = zip(*fs, strict=True)
+        for kind, found in (("f", fs), ("w", ws)):
+            if not found:
+                continue
+            fnames, contours, colors = zip(*found, strict=True)
             if not _names_only(contours):
                 self.no_bulk_before = end
                 return 0
             chunks.append(
                 FaceChunk(
-                    self.src, pos, "f", _none_for_empty(fnames), list(contours),
+                    self.src, pos, kind, _none_for_empty(fnames), list(contours),
                     _none_for_empty(colors), None, (pos, end),
                 )
             )
@@ -377,7 +390,9 @@ class _Scanner:
             tforms = _transforms(m.group(5))
             if tforms is None:
                 break
-            out.append(Instance(src, m.start(1), m.group(2), m.group(3), m.group(4), tforms))
+            color = m.group(4)
+            out.append(Instance(src, m.start(1), m.group(2), intern(m.group(3)),
+                                color and intern(color), tforms))
             end = m.end()
         if not out:
             self.no_instances_before = pos + 1
@@ -393,17 +408,17 @@ def _transforms(text: str) -> list[Transform] | None:
     for w in text.split():
         if w[0] == "-" and w[1].isalpha():  # a flag ('-' and a digit or '.' is a number)
             if op is not None:
-                if len(args) not in ARITY.get(op, ()):
+                if len(args) not in ARITY.get(op, ()) or problem(op, args):
                     return None
                 out.append(Transform(op, tuple(args)))
-            op, args = w, []
+            op, args = intern(w), []
         else:
             value = float(w)
             if not math.isfinite(value):
                 return None
             args.append(value)
     if op is not None:
-        if len(args) not in ARITY.get(op, ()):
+        if len(args) not in ARITY.get(op, ()) or problem(op, args):
             return None
         out.append(Transform(op, tuple(args)))
     return out
@@ -431,7 +446,7 @@ def _none_for_empty(words: tuple[str, ...]) -> list[str | None]:
 def bulk_statement_offsets(text: str, span: tuple[int, int], kind: str) -> list[int]:
     """Offsets of the ``kind`` statements of a bulk run (only called to report an error)."""
     run = ";" + text[span[0] : span[1]]
-    pattern = _BULK_V_RE if kind == "v" else _BULK_F_RE
+    pattern = {"v": _BULK_V_RE, "f": _BULK_F_RE, "w": _BULK_W_RE}[kind]
     out = []
     for m in pattern.finditer(run):
         k = m.start() + 1

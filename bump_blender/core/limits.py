@@ -19,6 +19,11 @@ class Limits:
     max_repetitions: int = 1_000_000  # repetitions of one mapply
     max_transforms: int = 100_000  # entries in one instance's transformation list at a time
     max_text_bytes: int = 256 * 1024 * 1024  # one source file, or one generator's output
+    max_includes: int = 1_000  # include statements read in one parse, at every level
+    max_include_bytes: int = 256 * 1024 * 1024  # text of all the files one parse includes
+    max_keys: int = 1_000_000  # (time value) keys of all the motions of one parse
+    max_frames: int = 1_000_000  # frames of one import or one bump run
+    max_samples: int = 1_000_000  # per-frame samples of camera and matrix motions, one import
     exec_timeout: float = 30.0  # seconds one mexecute command may run
 
     def with_overrides(self, pairs: list[str]) -> Limits:

@@ -13,6 +13,7 @@ identifiers of real files (``c_rgb f …;``, ``f end (…) nb;``) need nothing s
 from __future__ import annotations
 
 import bisect
+from array import array
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -207,11 +208,27 @@ class Key:
 
 @dataclass(slots=True, eq=False)
 class TransformComponent(Node):
-    """``(style -op (time p…) …)``: one time-dependent transformation."""
+    """``(style -op (time p…) …)``: one time-dependent transformation.
+
+    Its keys are kept as two flat arrays of doubles, ``times`` (one per key) and ``values``
+    (``width`` per key, key after key), not one object per key: a million keys cost 16 MB,
+    not the 150 MB of a million tuples. :attr:`keys` gives them as :class:`Key` objects.
+    """
 
     style: str
     op: str
-    keys: list[Key]
+    times: array
+    values: array
+    width: int
+
+    @property
+    def keys(self) -> list[Key]:
+        w, v = self.width, self.values
+        return [Key(t, tuple(v[k * w : (k + 1) * w])) for k, t in enumerate(self.times)]
+
+    @property
+    def key_count(self) -> int:
+        return len(self.times)
 
 
 @dataclass(slots=True, eq=False)

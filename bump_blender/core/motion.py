@@ -23,6 +23,7 @@ from . import model as m
 from . import styles
 from .errors import LimitError, UfoError
 from .model import Transform
+from .transforms import DIRECTED, problem
 
 # Repetition boundaries are found with floor((T - s) / d); a time a rounding error short of a
 # boundary (0.3 / 0.1 = 2.9999999999999996) belongs to the repetition that starts there.
@@ -42,9 +43,19 @@ class Track:
 
     def at(self, t: float) -> Transform | None:
         if self._curve is None:
-            self._curve = styles.compile_curve(self.style, self.times, self.values)
+            if self.values.shape[1] == 0:  # a mirror: no numbers, it acts from its first key
+                first = float(self.times[0])
+                self._curve = lambda u: () if u >= first else None
+            else:
+                self._curve = styles.compile_curve(self.style, self.times, self.values)
         v = self._curve(t)
-        return None if v is None else Transform(self.op, v)
+        if v is None:
+            return None
+        wrong = (problem(self.op, v) if self.op in DIRECTED or not math.isfinite(sum(v))
+                 else None)
+        if wrong:  # e.g. a direction that passes through 0 0 0 between two keys
+            raise self.node.error(f"{wrong} at local time {t:g}")
+        return Transform(self.op, v)
 
 
 @dataclass(eq=False)
@@ -124,9 +135,12 @@ def apply_use(use: Use, t: float, out: list[Transform], limit: int) -> bool | No
         return None
     motion = use.motion
     if use.duration > 0:
-        done = min(math.floor((t - use.start) / use.duration + _EPS), use.repetitions - 1)
-        rem = max(t - use.start - done * use.duration, 0.0)
-        tau = min(motion.start + rem / use.duration * motion.duration, motion.end)
+        q = (t - use.start) / use.duration  # inf for a tiny window: then every one is done
+        done = min(math.floor(q + _EPS), use.repetitions - 1) if q < use.repetitions \
+            else use.repetitions - 1
+        frac = max(t - use.start - done * use.duration, 0.0) / use.duration
+        tau = motion.end if frac >= 1.0 else min(motion.start + frac * motion.duration,
+                                                 motion.end)
     else:  # a zero-length window: the motion is at once complete
         done, tau = use.repetitions - 1, motion.end
     if done:
@@ -178,20 +192,27 @@ class MotionTable:
 
     def component(self, c: m.Component, scope) -> Track | Use | Visibility:
         if isinstance(c, m.TransformComponent):
-            times = np.array([k.time for k in c.keys], dtype=float)
-            values = np.array([k.params for k in c.keys], dtype=float).reshape(len(c.keys), -1)
+            times = np.frombuffer(c.times, dtype=float).copy()
+            values = np.frombuffer(c.values, dtype=float).reshape(len(times), c.width).copy()
             return Track(c.op, c.style, times, values, c)
         return self.use(c, scope)
 
     def use(self, ref: m.MotionRef, scope) -> Use | Visibility:
         reps = ref.repetitions or 1
+        if not math.isfinite(ref.start + ref.duration * reps):
+            raise ref.error(f"the window ends past the largest time ({ref.start:g} + "
+                            f"{reps} × {ref.duration:g})")
         if ref.is_pseudo:
             return Visibility(ref.name == "disappear", ref.start, ref.duration, reps, ref)
         target = scope.lookup("motions", ref.name)
         if target is None:
             raise ref.error(f"unknown motion '{ref.name}'")
-        return Use(self.motion(target, _scope_of(scope, target)), ref.start, ref.duration, reps,
-                   ref)
+        motion = self.motion(target, _scope_of(scope, target))
+        if ref.duration > 0 and not math.isfinite(motion.duration / ref.duration):
+            # the window maps onto the mdef's with a factor that overflows (5e-324)
+            raise ref.error(f"a window of {ref.duration:g} is too short for motion "
+                            f"'{ref.name}' of duration {motion.duration:g}")
+        return Use(motion, ref.start, ref.duration, reps, ref)
 
     def move(self, mv: m.Move, scope) -> Use:
         """A move is an mdef over global time applied once over its own window (report §4.1.2).
@@ -217,7 +238,7 @@ def _extent(components: list[m.Component]) -> tuple[float, float]:
     lo, hi = math.inf, -math.inf
     for c in components:
         if isinstance(c, m.TransformComponent):
-            lo, hi = min(lo, c.keys[0].time), max(hi, c.keys[-1].time)
+            lo, hi = min(lo, c.times[0]), max(hi, c.times[-1])
         else:
             lo = min(lo, c.start)
             hi = max(hi, c.start + c.duration * (c.repetitions or 1))

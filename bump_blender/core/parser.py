@@ -11,12 +11,16 @@ from __future__ import annotations
 import gc
 import math
 import os
+import sys
+import threading
+from array import array
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
 
 import numpy as np
-from lark import Lark, Token, Tree
+from lark import Lark, Token, Transformer, Tree
 from lark.exceptions import UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
 from . import model as m
@@ -24,11 +28,12 @@ from .errors import LimitError, UfoError
 from .lexer import LexInput, UfoLexer
 from .limits import DEFAULT_LIMITS, Limits
 from .template import compile_template
-from .transforms import ARITY
+from .transforms import ARITY, problem
 
 SHAPES_DIR = Path(__file__).with_name("shapes")
 INCLUDE_SUFFIXES = ("", ".ug", ".ufo")
 STYLES = ("step", "linear", "cspline", "bspline")
+_STYLE_NAMES = {name: name for name in STYLES}  # one string each, not one per component
 
 # Camera options (ug(5) `cam`) and how many numbers each takes.
 CAMERA_ARITY: dict[str, tuple[int, ...]] = {
@@ -49,7 +54,56 @@ def _lark() -> Lark:
     # building them takes ~60 ms, which every short-lived process (a filter called by
     # mexecute each frame, the bump command) would otherwise pay; loading them takes ~5 ms
     return Lark.open("ufo.lark", rel_to=__file__, parser="lalr", lexer=UfoLexer,
-                     propagate_positions=True, cache=True)
+                     propagate_positions=True, cache=True, transformer=_STREAM)
+
+
+class _Stream(Transformer):
+    """Embedded in the LALR parser, so it runs at each reduction: every statement (and every
+    motion key and contour name) is turned into the model by the builder of the parse under
+    way the moment it is complete, and its tree and tokens are let go. Peak memory is then that
+    of the model plus one statement, not of a parse tree of the whole file (which took 90× to
+    120× the file's size for files of wires or colours)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.local = threading.local()
+
+    def builder(self) -> _Builder:
+        return self.local.stack[-1]
+
+    def stmts(self, children: list) -> _Statements:
+        return self.builder().add_statement(children)
+
+    def keys(self, children: list) -> _Keys:
+        return self.builder().add_key(children)
+
+    def names(self, children: list) -> list[str]:
+        if len(children) == 1:
+            return [str(children[0])]
+        children[0].append(str(children[1]))
+        return children[0]
+
+
+_STREAM = _Stream()
+
+
+@dataclass
+class _Statements:
+    """The statements of a block so far; consecutive ordinary ``v`` statements wait in
+    ``vertices`` to become one chunk."""
+
+    out: list = field(default_factory=list)
+    vertices: list = field(default_factory=list)
+
+
+@dataclass
+class _Keys:
+    """The (time value…) keys of one transformation component so far, as flat arrays."""
+
+    times: array = field(default_factory=lambda: array("d"))
+    values: array = field(default_factory=lambda: array("d"))
+    counts: array = field(default_factory=lambda: array("q"))  # values per key
+    offsets: array = field(default_factory=lambda: array("q"))
 
 
 def parse_file(
@@ -81,7 +135,7 @@ def parse_text(
     ``origin`` how its offsets go back to a meval template (see :class:`.model.Source`)."""
     source = m.Source(text, filename, line=line, column=column, origin=origin)
     builder = _Builder(source, Path(base_dir) if base_dir else Path.cwd(), search_path, limits,
-                       _stack)
+                       _stack, _Budget())
     # A big file allocates hundreds of thousands of tuples and strings that all stay alive;
     # the cyclic collector would walk them again and again for nothing, so it waits.
     was_enabled = gc.isenabled()
@@ -112,41 +166,70 @@ def find_include(
     return None
 
 
-def _read(path: Path, limits: Limits, where: m.Node | None) -> str:
+def _read(path: Path, limits: Limits, where: m.Node | None, cap: int | None = None,
+          limit_name: str = "max_text_bytes") -> str:
+    """The file's text, read in chunks up to ``cap`` bytes (default ``max_text_bytes``): its
+    size on disk is never trusted, so /dev/zero, a FIFO or a /proc file stops at the cap."""
+    cap = limits.max_text_bytes if cap is None else cap
     try:
-        size = path.stat().st_size
-        if size > limits.max_text_bytes:
-            raise LimitError(f"{path} is {size} bytes, over the limit of "
-                             f"{limits.max_text_bytes} (max_text_bytes)")
-        return path.read_text(encoding="latin-1")  # 1980s files: bytes are characters
+        data = read_capped(path, cap)
     except OSError as e:
         err = UfoError(f"cannot read {path}: {e.strerror}")
         if where is not None:
             err.located(*where.source.where(where.offset))
         raise err from None
+    if data is None:
+        err = LimitError(f"{path} is over the limit of {cap} bytes ({limit_name})")
+        place = where.source.where(where.offset) if where is not None else (str(path), None, None)
+        raise err.located(*place)
+    return data.decode("latin-1")  # 1980s files: bytes are characters
+
+
+def read_capped(path: str | os.PathLike, cap: int) -> bytearray | None:
+    """The bytes of a file, or None if it holds more than ``cap`` (reading at most cap + 1)."""
+    buf = bytearray()
+    with open(path, "rb", buffering=0) as f:
+        while len(buf) <= cap:
+            chunk = f.read(min(1 << 20, cap + 1 - len(buf)))
+            if not chunk:
+                break
+            buf += chunk
+    return None if len(buf) > cap else buf
+
+
+@dataclass
+class _Budget:
+    """What one parse has used of the limits shared by a file and everything it includes."""
+
+    includes: int = 0
+    include_bytes: int = 0
+    keys: int = 0
 
 
 def _as_name(t: Token | None) -> str | None:
-    return None if t is None else str(t)
+    return None if t is None else sys.intern(str(t))
 
 
 class _Builder:
     """Turns one source's parse tree into a Block (and the includes it pulls in)."""
 
     def __init__(self, source: m.Source, base_dir: Path, search_path, limits: Limits,
-                 stack: tuple[Path, ...]) -> None:
+                 stack: tuple[Path, ...], budget: _Budget) -> None:
         self.source = source
+        self.budget = budget
         self.base_dir = base_dir
         self.search_path = search_path
         self.limits = limits
         self.stack = stack
         self.sources = [source]
-        self.inp = LexInput(source)
+        self.inp = LexInput(source, limits.max_nesting)
 
     def error(self, message: str, offset: int) -> UfoError:
         return self.source.error(message, offset)
 
     def build(self) -> m.Block:
+        stack = _STREAM.local.__dict__.setdefault("stack", [])
+        stack.append(self)
         try:
             tree = _lark().parse(self.inp)
         except UnexpectedToken as e:
@@ -156,7 +239,9 @@ class _Builder:
                              len(self.source.text)) from None
         except UnexpectedInput as e:  # pragma: no cover - the lexer raises UfoError itself
             raise self.error(str(e), getattr(e, "pos_in_stream", 0) or 0) from None
-        return self.block(tree.children, 0, 0)
+        finally:
+            stack.pop()
+        return self.block(tree.children[0] if tree.children else None)
 
     def _expected(self, names) -> str:
         words = sorted({_FRIENDLY.get(n, "a statement") for n in names})
@@ -177,25 +262,27 @@ class _Builder:
         return self.error(msg, tok.start_pos)
 
     # --- statements -------------------------------------------------------------------------
-    def block(self, items: list, depth: int, offset: int) -> m.Block:
-        if depth > self.limits.max_nesting:
-            raise LimitError(f"defs nested more than {self.limits.max_nesting} deep "
-                             "(max_nesting)", *self.source.where(offset))
-        out: list[m.Statement] = []
-        pending_v: list[tuple[str, float, float, float, int]] = []
-        for item in items:
-            if isinstance(item, Tree) and item.data == "vertex":
-                name, x, y, z = item.children
-                pending_v.append((str(name), self.num(x), self.num(y), self.num(z),
-                                  item.meta.start_pos))
-                continue
-            if pending_v:
-                out.append(self._vertex_chunk(pending_v))
-                pending_v = []
-            out.extend(self.statement(item, depth))
-        if pending_v:
-            out.append(self._vertex_chunk(pending_v))
-        return m.Block(out)
+    def add_statement(self, children: list) -> _Statements:
+        """One more statement of a block (the ``stmts`` rule's reduction)."""
+        acc, item = (_Statements(), children[0]) if len(children) == 1 else children
+        if isinstance(item, Tree) and item.data == "vertex":
+            name, x, y, z = item.children
+            acc.vertices.append((str(name), self.num(x), self.num(y), self.num(z),
+                                 item.meta.start_pos))
+            return acc
+        if acc.vertices:
+            acc.out.append(self._vertex_chunk(acc.vertices))
+            acc.vertices = []
+        acc.out.extend(self.statement(item))
+        return acc
+
+    def block(self, acc: _Statements | None) -> m.Block:
+        if acc is None:
+            return m.Block([])
+        if acc.vertices:
+            acc.out.append(self._vertex_chunk(acc.vertices))
+            acc.vertices = []
+        return m.Block(acc.out)
 
     def _vertex_chunk(self, rows) -> m.VertexChunk:
         names = [r[0] for r in rows]
@@ -203,7 +290,7 @@ class _Builder:
         offsets = [r[4] for r in rows]
         return m.VertexChunk(self.source, offsets[0], names, coords, offsets)
 
-    def statement(self, t: Tree, depth: int) -> list[m.Statement]:
+    def statement(self, t: Tree) -> list[m.Statement]:
         kind = t.data
         src = self.source
         c = t.children
@@ -213,8 +300,8 @@ class _Builder:
         if kind in ("face", "wire"):
             name, *contours, color = c
             return [m.FaceChunk(src, off, kind[0], [_as_name(name)],
-                                [[[str(v) for v in ct.children] for ct in contours]],
-                                [_as_name(color)], [off])]
+                                [[ct.children[0] for ct in contours]], [_as_name(color)],
+                                [off])]
         if kind == "color":
             name, *nums = c
             values = tuple(self.num(x) for x in nums)
@@ -235,10 +322,10 @@ class _Builder:
         if kind in ("instance", "array"):
             return [self.instance(t, off)]
         if kind == "definition":
-            name, *body = c
-            return [m.Definition(src, off, str(name), self.block(body, depth + 1, off))]
+            name, body = c
+            return [m.Definition(src, off, str(name), self.block(body))]
         if kind == "include":
-            return self.include(c[0], off, depth)
+            return self.include(c[0], off)
         if kind == "execute":
             return [m.Execute(src, off, str(c[0]))]
         if kind == "camera":
@@ -277,7 +364,7 @@ class _Builder:
         rest = c[3:]
         inner = [x for x in rest if isinstance(x, Tree) and x.data == "tform"]
         if t.data == "instance":
-            return m.Instance(self.source, off, _as_name(name), str(def_name), _as_name(color),
+            return m.Instance(self.source, off, _as_name(name), _as_name(def_name), _as_name(color),
                               [self.tform(x) for x in inner])
         count_tree = next(x for x in rest if isinstance(x, Tree) and x.data == "number")
         k = rest.index(count_tree)
@@ -291,12 +378,12 @@ class _Builder:
             raise LimitError(f"array of {int(value)} copies is over the limit of "
                              f"{self.limits.max_array_count} (max_array_count)",
                              *self.source.where(tok.start_pos))
-        return m.Instance(self.source, off, _as_name(name), str(def_name), _as_name(color),
+        return m.Instance(self.source, off, _as_name(name), _as_name(def_name), _as_name(color),
                           inner, int(value), increment)
 
     def tform(self, t: Tree, arity=ARITY, what: str = "transformation") -> m.Transform:
         flag, *nums = t.children
-        op = str(flag)
+        op = sys.intern(str(flag))  # one string per flag, however many statements use it
         if op not in arity:
             raise self.error(f"unknown {what} '{op}'", flag.start_pos)
         args = tuple(self.num(x) for x in nums)
@@ -304,6 +391,9 @@ class _Builder:
             want = " or ".join(map(str, arity[op]))
             raise self.error(f"{op} takes {want} number{'s' if arity[op] != (1,) else ''}, "
                              f"got {len(args)}", flag.start_pos)
+        wrong = problem(op, args) if arity is ARITY else None
+        if wrong:
+            raise self.error(wrong, flag.start_pos)
         return m.Transform(op, args)
 
     def num(self, t: Tree | Token) -> float:
@@ -336,33 +426,57 @@ class _Builder:
                 r = int(value)
             return m.MotionRef(self.source, off, str(name), self.num(start),
                                self.window_duration(duration), r)
-        style, flag, *keys = t.children
+        style, flag, keys = t.children
         if str(style) not in STYLES:
             raise self.error(f"unknown motion style '{style}' (step, linear, cspline or "
                              "bspline)", style.start_pos)
         op = str(flag)
         if op not in ARITY:
             raise self.error(f"unknown transformation '{op}'", flag.start_pos)
-        out: list[m.Key] = []
-        count = None
-        for k in keys:
-            time, *params = (self.num(x) for x in k.children)
-            if len(params) not in ARITY[op] or (count is not None and len(params) != count):
-                counts = (count,) if count is not None else ARITY[op]
-                want = " or ".join(map(str, counts))
-                plural = "" if counts == (1,) else "s"
-                raise self.error(f"{op} takes {want} value{plural} per key, "
-                                 f"got {len(params)}", _offset(k))
-            count = len(params)
-            if out and time < out[-1].time:
-                raise self.error(f"key times must not decrease ({time:g} after "
-                                 f"{out[-1].time:g})", _offset(k))
-            out.append(m.Key(time, tuple(params)))
-        if not out:
+        if keys is None:
             raise self.error(f"({style} {op}) has no (time value) keys", off)
-        return m.TransformComponent(self.source, off, str(style), op, out)
+        width = self._check_keys(op, keys)
+        return m.TransformComponent(self.source, off, _STYLE_NAMES[str(style)], sys.intern(op),
+                                    keys.times, keys.values, width)
 
-    def include(self, tok: Token, off: int, depth: int) -> list[m.Statement]:
+    def add_key(self, children: list) -> _Keys:
+        """One more (time value…) key of a component (the ``keys`` rule's reduction)."""
+        acc, key = (_Keys(), children[0]) if len(children) == 1 else children
+        budget = self.budget
+        budget.keys += 1
+        if budget.keys > self.limits.max_keys:
+            raise LimitError(f"more than {self.limits.max_keys} motion keys in one parse "
+                             "(max_keys)", *self.source.where(_offset(key)))
+        time, *params = (self.num(x) for x in key.children)
+        acc.times.append(time)
+        acc.values.extend(params)
+        acc.counts.append(len(params))
+        acc.offsets.append(_offset(key))
+        return acc
+
+    def _check_keys(self, op: str, keys: _Keys) -> int:
+        """Every key has as many values as the first, a number ``op`` takes, and no time is
+        before the one of the key before; returns that number."""
+        counts, times = keys.counts, keys.times
+        count = counts[0]
+        bad_count = count not in ARITY[op] or counts.count(count) != len(counts)
+        decreasing = bool((np.diff(np.frombuffer(times, dtype=float)) < 0).any())
+        if not (bad_count or decreasing):
+            return count
+        for k in range(len(counts)):
+            n = counts[k]
+            if n not in ARITY[op] or (k and n != count):
+                wanted = (count,) if k else ARITY[op]
+                want = " or ".join(map(str, wanted))
+                plural = "" if wanted == (1,) else "s"
+                raise self.error(f"{op} takes {want} value{plural} per key, got {n}",
+                                 keys.offsets[k])
+            if k and times[k] < times[k - 1]:
+                raise self.error(f"key times must not decrease ({times[k]:g} after "
+                                 f"{times[k - 1]:g})", keys.offsets[k])
+        raise AssertionError("unreachable")  # pragma: no cover
+
+    def include(self, tok: Token, off: int) -> list[m.Statement]:
         name = str(tok)
         path = find_include(name, self.base_dir, self.search_path)
         if path is None:
@@ -375,10 +489,21 @@ class _Builder:
         if len(self.stack) > self.limits.max_nesting:
             raise LimitError(f"includes nested more than {self.limits.max_nesting} deep "
                              "(max_nesting)", *self.source.where(off))
+        budget, limits = self.budget, self.limits
+        budget.includes += 1
+        if budget.includes > limits.max_includes:
+            raise LimitError(f"more than {limits.max_includes} includes in one parse "
+                             "(max_includes)", *self.source.where(off))
         node = m.Node(self.source, off)
-        text = _read(path, self.limits, node)
-        sub = _Builder(m.Source(text, str(path)), path.parent, self.search_path, self.limits,
-                       (*self.stack, real))
+        left = limits.max_include_bytes - budget.include_bytes
+        if left < limits.max_text_bytes:
+            text = _read(path, limits, node, max(left, 0), "max_include_bytes: the text of all "
+                         "the files one parse includes")
+        else:
+            text = _read(path, limits, node)
+        budget.include_bytes += len(text)
+        sub = _Builder(m.Source(text, str(path)), path.parent, self.search_path, limits,
+                       (*self.stack, real), budget)
         block = sub.build()
         self.sources.extend(sub.sources)
         return block.statements

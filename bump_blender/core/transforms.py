@@ -15,6 +15,7 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
+from .errors import UfoError
 from .model import Transform
 
 # How many numbers each flag takes (a tuple where several counts are accepted).
@@ -30,11 +31,27 @@ MIRRORS = frozenset(("-mx", "-my", "-mz", "-ma", "-mv"))
 _AXES = {"x": 0, "y": 1, "z": 2}
 
 
+DIRECTED = frozenset(("-tv", "-sv", "-rv", "-mv"))  # flags whose first three numbers are a
+# direction, which must not be zero
+
+
+def problem(op: str, args: Sequence[float]) -> str | None:
+    """What is wrong with a transformation's numbers (None: nothing), for a located error
+    before any matrix is made: a zero direction, or numbers that are not finite."""
+    if not all(math.isfinite(a) for a in args):
+        return f"{op} has a number that is not finite ({', '.join(map(str, args))})"
+    if op in DIRECTED and args[0] == args[1] == args[2] == 0.0:
+        return f"{op} needs a non-zero direction, got 0 0 0"
+    if op in DIRECTED and not math.isfinite(math.hypot(*args[:3])):
+        return f"{op} has a direction too long to be made a unit vector"
+    return None
+
+
 def _unit(v: Sequence[float], op: str) -> np.ndarray:
     a = np.asarray(v, dtype=float)
     n = float(np.linalg.norm(a))
-    if n == 0.0:
-        raise ValueError(f"{op} needs a non-zero direction")
+    if n == 0.0 or not math.isfinite(n):  # checked where written: this is a safety net
+        raise UfoError(f"{op} needs a non-zero, finite direction")
     return a / n
 
 
