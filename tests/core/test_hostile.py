@@ -1,0 +1,156 @@
+"""Every statement kind at a hostile size, run by the ``bump`` command in a subprocess under a
+2 GB address-space cap (``RLIMIT_AS``): each run ends in success or a located error (exit 2,
+``file[:line:col]: message`` or ``bump: message``, never a traceback), within a generous time,
+and leaves no process behind.
+
+Sizes are hostile either outright (a 10⁹-copy array, 10⁵ nested defs, 2³¹ frames, a scale of
+10³⁰⁸) or against a lowered limit (``max_text_bytes=400000``, ``max_keys=1000``), so that the whole
+module runs in well under a minute.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import resource
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+
+MEMORY_CAP = 2 << 30  # bytes of address space per run
+TIME_LIMIT = 60.0  # seconds per run: a hang guard, not a speed test
+MARK = f"7{os.getpid()}.5"  # in every mexecute's sleeps, to count what is left running
+
+TRI = "def tri;\nv a 0 0 0; v b 1 0 0; v c 0 1 0;\nf (a b c);\nend;\n"
+
+
+def _repeat(make, n: int) -> str:
+    return "".join(make(k) for k in range(n))
+
+
+SMALL = ["--limit", "max_text_bytes=400000"]  # the files of ~300 kB below are parsed
+CASES: dict[str, tuple[str, list[str]]] = {
+    # kind: (file text, extra arguments)
+    "v": (_repeat(lambda k: f"v p{k} {k} 1e308 -1e308;\n", 12_000), SMALL),
+    "v-over-the-cap": (_repeat(lambda k: f"v p{k} {k} 0 0;\n", 12_000),
+                       ["--limit", "max_text_bytes=100000"]),
+    "v-out-of-range": ("v a 1e999 0 0;\n", []),
+    "f": (_repeat(lambda k: f"f (p{k} p{k + 1} p{k + 2});\n", 12_000), SMALL),
+    "f-unknown-vertex": (_repeat(lambda k: f"v p{k} 0 0 0;\n", 100) + "f (p0 q p1);\n", []),
+    "w": (_repeat(lambda k: f"w (p{k} p{k + 1});\n", 15_000), SMALL),
+    "w-long-contour": ("w (" + " ".join(f"p{k}" for k in range(30_000)) + ");\n", SMALL),
+    "c": (_repeat(lambda k: f"c col{k} 0.5 {k} 0.8;\n", 10_000), SMALL),
+    "c_rgb": (_repeat(lambda k: f"c_rgb col{k} 1e308 0.25 0.75;\n", 7_000), SMALL),
+    "l": (_repeat(lambda k: f"l l{k} 0.5 1e308 1e308 1e308;\n", 7_000), SMALL),
+    "i": (TRI + _repeat(lambda k: f"i (tri -sa 1e300 -sa 1e300 -tx {k});\n", 100), []),
+    "i-many": (TRI + _repeat(lambda k: f"i (tri -tx {k});\n", 8_000), SMALL),
+    "a-huge-count": (TRI + "a (tri) 1000000000 -tx 1;\n", []),
+    "a-nested": (TRI + "def b;\na (tri) 1000 -tx 1;\nend;\na (b) 1000 -ty 1;\n", []),
+    "cam": (_repeat(lambda k: f"cam c{k} -ep 1 2 {k} -vc 0 0 0 -va 30;\n", 6_000), SMALL),
+    "cam-moving-far": ("cam -ep 0 0 10;\n(move -ep 0 10000000 (linear -tx (0 0) (10000000 4)));\n"
+                       + TRI + "i (tri);\n", ["--limit", "max_frames=10"]),
+    "def-deep": ("def d;\n" * 100_000 + "end;\n" * 100_000, []),
+    "def-many": (_repeat(lambda k: f"def d{k}; end;\n", 15_000), SMALL),
+    "include-bomb": ("", []),  # written by the test: 30 files, each including the next twice
+    "mdef-deep": (_repeat(lambda k: f"(mdef m{k} 0 1 (m{k + 1} 0 1));\n", 2_000)
+                  + "(mdef m2000 0 1 (linear -tx (0 0) (1 1)));\n" + TRI
+                  + "i o (tri);\n(mapply o (m0 0 1));\n", []),
+    "mdef-many": (_repeat(lambda k: f"(mdef m{k} 0 1 (linear -tx (0 0) (1 {k})));\n", 5_000),
+                  SMALL),
+    "move-keys": ("(move o 0 1 (linear -tx" + _repeat(lambda k: f" ({k} {k})", 3_000) + "));\n"
+                  + TRI + "i o (tri);\n", ["--limit", "max_keys=1000"]),
+    "move-zero-direction": (TRI + "i o (tri);\n(move o 0 2 (linear -rv (0 1 0 0 90) "
+                            "(2 -1 0 0 90)));\n", []),
+    "move-step-mirror": (TRI + "i o (tri);\n(move o 0 1 (step -mx (0) (1)));\n", []),
+    "mapply-repetitions": (TRI + "i o (tri);\n(mdef grow 0 1 (linear -sa (0 1) (1 10)));\n"
+                           "(mapply o (grow 0 1 1000000));\n",
+                           ["--limit", "max_transforms=10", "--initial", "500000"]),
+    "mapply-overflow": (TRI + "i o (tri);\n(mdef grow 0 1 (linear -sa (0 1) (1 10)));\n"
+                        "(mapply o (grow 0 1 1000));\n", ["--initial", "400"]),
+    "mapply-tiny-window": (TRI + "i o (tri);\n(mdef spin 0 1 (linear -ry (0 0) (1 90)));\n"
+                           "(mapply o (spin 0 5e-324));\n", []),
+    "M4-zero-w": (TRI + "i (tri -M4 1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 0);\n", []),
+    "meval-huge": (TRI + "def d;\n(meval i (tri -sa $pow(10, 200)$ -sa $pow(10, 200)$););\n"
+                   "end;\ni (d);\n", []),
+    "meval-nested": (TRI + "def d;\n(meval i (tri); (meval v a 0 0 0;););\nend;\ni (d);\n", []),
+    "mexecute-background": (TRI + f"def d;\n(mexecute (sleep {MARK}) & echo 'v a 0 0 0;');\n"
+                            "end;\ni (d);\n", ["--allow-exec", "--limit", "exec_timeout=2"]),
+    "mexecute-holds-pipes": (TRI + f"def d;\n(mexecute sleep {MARK} & sleep {MARK});\nend;\n"
+                             "i (d);\n", ["--allow-exec", "--limit", "exec_timeout=2"]),
+    "mexecute-chatty": (TRI + "def d;\n(mexecute yes 'v a 0 0 0;');\nend;\ni (d);\n",
+                        ["--allow-exec", "--limit", "max_text_bytes=100000"]),
+    "frames": (TRI + "i (tri);\n", ["--number", "2147483648"]),
+}
+
+LOCATED = re.compile(r"^(bump: |\S+?(:\d+:\d+)?: )")
+
+
+def _cap() -> None:
+    resource.setrlimit(resource.RLIMIT_AS, (MEMORY_CAP, MEMORY_CAP))
+
+
+def run_case(tmp: Path, kind: str) -> tuple[str, subprocess.CompletedProcess, float]:
+    text, extra = CASES[kind]
+    folder = tmp / kind
+    folder.mkdir()
+    if kind == "include-bomb":
+        for k in range(30):
+            body = (f"include f{k + 1}.ug;\ninclude f{k + 1}.ug;\n" if k < 29 else TRI)
+            (folder / f"f{k}.ug").write_text(body)
+        path = folder / "f0.ug"
+    else:
+        path = folder / "s.ug"
+        path.write_text(text)
+    initial, number, args = "0", "2", []
+    it = iter(extra)
+    for a in it:
+        if a == "--initial":
+            initial = next(it)
+        elif a == "--number":
+            number = next(it)
+        else:
+            args.append(a)
+    argv = [sys.executable, "-m", "bump_blender.cli.bump", str(path), initial, "1", number,
+            "-p", str(folder / "out"), *args]
+    t0 = time.perf_counter()
+    out = subprocess.run(argv, capture_output=True, text=True, timeout=TIME_LIMIT,
+                         preexec_fn=_cap, check=False)
+    return kind, out, time.perf_counter() - t0
+
+
+def leftovers(marker: str) -> int:
+    count = 0
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                count += marker.encode() in Path(f"/proc/{entry}/cmdline").read_bytes()
+            except OSError:
+                pass
+    return count
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("hostile")
+    with ThreadPoolExecutor(max_workers=2) as pool:  # the machine has two cores
+        done = list(pool.map(lambda k: run_case(tmp, k), CASES))
+    time.sleep(0.3)
+    return {kind: (out, secs) for kind, out, secs in done}
+
+
+@pytest.mark.parametrize("kind", list(CASES))
+def test_hostile_input_ends_in_success_or_a_located_error(results, kind):
+    out, secs = results[kind]
+    assert "Traceback" not in out.stderr, out.stderr[-3000:]
+    assert out.returncode in (0, 2), (out.returncode, out.stderr[-3000:])
+    if out.returncode == 2:
+        assert LOCATED.match(out.stderr), out.stderr[-3000:]
+    assert secs < TIME_LIMIT
+
+
+def test_hostile_input_leaves_no_process_behind(results):
+    assert leftovers(MARK) == 0
