@@ -19,9 +19,9 @@ import time
 from pathlib import Path
 
 from ..core.animation import Animation
-from ..core.errors import UfoError
+from ..core.errors import LimitError, UfoError
 from ..core.limits import DEFAULT_LIMITS
-from ..core.parser import parse_file
+from ..core.parser import parse_file, read_capped
 from ..core.writer import tforms, write_frame, write_unflattened
 
 EXIT_INPUT = 2  # bad input or arguments: file:line:col: message
@@ -110,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
             if args.prefix:
                 _write_atomic(Path(f"{args.prefix}.{k}"), text)
             else:
-                _render(args.renderfile, text, k, T)
+                _render(args.renderfile, text, k, T, limits.max_text_bytes)
             progress.step(k + 1)
         progress.done()
     except UfoError as e:
@@ -186,12 +186,17 @@ def _write_atomic(path: Path, text: str) -> None:
         raise _RunError(f"cannot write {path}: {e.strerror}") from None
 
 
-def _render(renderfile: str, text: str, k: int, T: float) -> None:
-    """Cat the frame through the command line the render file holds now (report §4.2)."""
+def _render(renderfile: str, text: str, k: int, T: float, cap: int) -> None:
+    """Cat the frame through the command line the render file holds now (report §4.2); the
+    file is read up to ``cap`` bytes (max_text_bytes), whatever its size says."""
     try:
-        command = Path(renderfile).read_text(encoding="latin-1").strip()
+        data = read_capped(renderfile, cap)
     except OSError as e:
         raise _RunError(f"frame {k}: cannot read render file {renderfile}: {e.strerror}") from None
+    if data is None:
+        raise LimitError(f"render file {renderfile} is over the limit of {cap} bytes "
+                         "(max_text_bytes)", renderfile)
+    command = data.decode("latin-1").strip()
     if not command:
         raise _RunError(f"frame {k}: render file {renderfile} is empty")
     proc = subprocess.run(["/bin/sh", "-c", command], input=text.encode("latin-1"),

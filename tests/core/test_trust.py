@@ -272,3 +272,13 @@ def test_camera_and_matrix_samples_past_max_samples_are_an_error():
                                          r"\(max_samples\)"):
         frames(cam + matrix, requested=600, max_samples=1000)
     assert frames(cam + matrix, requested=500, max_samples=1000) == 500
+
+
+def test_a_render_file_is_read_up_to_the_cap(tmp_path):
+    path = tmp_path / "s.ug"
+    path.write_text(TRI + "i (tri);\n")
+    out = subprocess.run([*BUMP, str(path), "0", "1", "1", "-r", "/dev/zero", "--limit",
+                          "max_text_bytes=100000"], capture_output=True, text=True, timeout=60,
+                         check=False)
+    assert out.returncode == 2, out.stderr
+    assert out.stderr.startswith("/dev/zero: render file /dev/zero is over the limit of 100000")
