@@ -119,6 +119,11 @@ def main(argv: list[str] | None = None) -> int:
     except _RunError as e:
         print(f"bump: {e}", file=sys.stderr)
         return EXIT_RUN
+    except MemoryError:  # the limits keep memory near the file's size; a small machine may
+        # still run out: say so, without a traceback
+        print(f"bump: {args.infile}: out of memory; lower a limit (--limit NAME=VALUE, e.g. "
+              "max_text_bytes or max_faces) or free memory", file=sys.stderr)
+        return EXIT_INPUT
     except KeyboardInterrupt:
         print("bump: interrupted", file=sys.stderr)
         return 130

@@ -282,3 +282,15 @@ def test_a_render_file_is_read_up_to_the_cap(tmp_path):
                          check=False)
     assert out.returncode == 2, out.stderr
     assert out.stderr.startswith("/dev/zero: render file /dev/zero is over the limit of 100000")
+
+
+def test_bump_reports_running_out_of_memory_without_a_traceback(tmp_path, monkeypatch,
+                                                                capsys):
+    from bump_blender.cli import bump
+
+    def exhausted(*args, **kw):
+        raise MemoryError  # what 40 MB of wires did before the parser streamed
+
+    monkeypatch.setattr(bump, "parse_file", exhausted)
+    assert bump.main(["s.ug", "0", "1", "1", "-p", str(tmp_path / "o")]) == 2
+    assert capsys.readouterr().err.startswith("bump: s.ug: out of memory; lower a limit")
