@@ -45,7 +45,7 @@ from .core import parser, rig, writer
 from .core.animation import Animation
 from .core.errors import UfoError
 from .core.flatten import Frame
-from .core.framemap import FrameMap, auto_increment
+from .core.framemap import FrameMap, auto_increment, frame_count
 from .core.scene import Geometry, Scope
 from .core.transforms import compose
 
@@ -376,13 +376,7 @@ def _resolve_increment(opts: ImportOptions, plans: Sequence[FilePlan]) -> Import
 
 
 def _frame_count(anim: Animation, options: ImportOptions) -> int:
-    if options.frame_count > 0:
-        return options.frame_count
-    extent = anim.time_extent()
-    if extent is None:
-        return 0
-    _lo, hi = extent
-    return max(1, math.floor((hi - options.time_initial) / options.time_increment + 1e-9) + 1)
+    return frame_count(anim, options.time_initial, options.time_increment, options.frame_count)
 
 
 # --- phase 2: Blender ----------------------------------------------------------------------------

@@ -11,6 +11,7 @@ definitions and instances (unflattened) and reports progress; more ``-d``, more 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import subprocess
 import sys
@@ -18,10 +19,10 @@ import time
 from pathlib import Path
 
 from ..core.animation import Animation
-from ..core.errors import UfoError
+from ..core.errors import LimitError, UfoError
 from ..core.launchers import bootstrap_code
 from ..core.limits import DEFAULT_LIMITS
-from ..core.parser import parse_file
+from ..core.parser import parse_file, read_capped
 from ..core.writer import tforms, write_frame, write_unflattened
 
 EXIT_INPUT = 2  # bad input or arguments: file:line:col: message
@@ -35,8 +36,8 @@ def build_parser() -> argparse.ArgumentParser:
         "frame per time step.",
     )
     p.add_argument("infile", help="extended-UFO input file")
-    p.add_argument("initial", type=float, help="time at the first frame")
-    p.add_argument("increment", type=float, help="time step per frame")
+    p.add_argument("initial", type=_time, help="time at the first frame")
+    p.add_argument("increment", type=_time, help="time step per frame")
     p.add_argument("number", type=_count, help="number of frames")
     p.add_argument("-p", dest="prefix", help="write frames to PREFIX.0 … PREFIX.(number-1)")
     p.add_argument("-r", dest="renderfile",
@@ -53,6 +54,16 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _time(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be a finite number, not {text!r}")
+    return value
+
+
 def _count(text: str) -> int:
     n = int(text)
     if n < 0:
@@ -66,6 +77,10 @@ def main(argv: list[str] | None = None) -> int:
         limits = DEFAULT_LIMITS.with_overrides(args.limit)
     except ValueError as e:
         print(f"bump: {e}", file=sys.stderr)
+        return EXIT_INPUT
+    if args.number > limits.max_frames:
+        print(f"bump: {args.number} frames were asked for, over the limit of "
+              f"{limits.max_frames} frames (max_frames)", file=sys.stderr)
         return EXIT_INPUT
     if not args.prefix and not args.renderfile:
         return render_with_blender(args)
@@ -96,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
             if args.prefix:
                 _write_atomic(Path(f"{args.prefix}.{k}"), text)
             else:
-                _render(args.renderfile, text, k, T)
+                _render(args.renderfile, text, k, T, limits.max_text_bytes)
             progress.step(k + 1)
         progress.done()
     except UfoError as e:
@@ -105,6 +120,11 @@ def main(argv: list[str] | None = None) -> int:
     except _RunError as e:
         print(f"bump: {e}", file=sys.stderr)
         return EXIT_RUN
+    except MemoryError:  # the limits keep memory near the file's size; a small machine may
+        # still run out: say so, without a traceback
+        print(f"bump: {args.infile}: out of memory; lower a limit (--limit NAME=VALUE, e.g. "
+              "max_text_bytes or max_faces) or free memory", file=sys.stderr)
+        return EXIT_INPUT
     except KeyboardInterrupt:
         print("bump: interrupted", file=sys.stderr)
         return 130
@@ -173,12 +193,17 @@ def _write_atomic(path: Path, text: str) -> None:
         raise _RunError(f"cannot write {path}: {e.strerror}") from None
 
 
-def _render(renderfile: str, text: str, k: int, T: float) -> None:
-    """Cat the frame through the command line the render file holds now (report §4.2)."""
+def _render(renderfile: str, text: str, k: int, T: float, cap: int) -> None:
+    """Cat the frame through the command line the render file holds now (report §4.2); the
+    file is read up to ``cap`` bytes (max_text_bytes), whatever its size says."""
     try:
-        command = Path(renderfile).read_text(encoding="latin-1").strip()
+        data = read_capped(renderfile, cap)
     except OSError as e:
         raise _RunError(f"frame {k}: cannot read render file {renderfile}: {e.strerror}") from None
+    if data is None:
+        raise LimitError(f"render file {renderfile} is over the limit of {cap} bytes "
+                         "(max_text_bytes)", renderfile)
+    command = data.decode("latin-1").strip()
     if not command:
         raise _RunError(f"frame {k}: render file {renderfile} is empty")
     proc = subprocess.run(["/bin/sh", "-c", command], input=text.encode("latin-1"),
