@@ -46,7 +46,7 @@ from .core.animation import Animation
 from .core.errors import UfoError
 from .core.flatten import Frame
 from .core.framemap import FrameMap, auto_increment, frame_count
-from .core.scene import Geometry, Scope
+from .core.scene import Scope
 from .core.transforms import compose
 
 __all__ = ["ImportOptions", "import_files", "import_ug", "prepare"]
@@ -277,15 +277,6 @@ def _mirror_parity(plan: rig.ObjectPlan, state) -> bool:
         if inst.is_array and k % 2 == 1:
             flip ^= compose(st.increment)[1]
     return flip
-
-
-def _colors_of(scope: Scope, geo: Geometry, inherited: m.Color | None) -> list[m.Color | None]:
-    """The resolved colour of every face of ``geo`` (the inherited one where it names none)."""
-    cache: dict[str | None, m.Color | None] = {None: inherited}
-    for name in dict.fromkeys(geo.colors):  # each name looked up once, no loop per face
-        if name is not None:
-            cache[name] = scope.lookup("colors", name)
-    return list(map(cache.__getitem__, geo.colors))
 
 
 def _static_mesh(plan: rig.ObjectPlan, flipped: bool, file_name: str) -> MeshPlan:

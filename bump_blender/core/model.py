@@ -289,10 +289,6 @@ class Template(Node):
     text_offset: int = 0  # offset of ``text`` in the source
     spans: list[int] = field(default_factory=list)  # characters of ``text`` each part stands for
 
-    @property
-    def is_static(self) -> bool:
-        return all(isinstance(p, str) for p in self.parts)
-
 
 Statement = (
     VertexChunk

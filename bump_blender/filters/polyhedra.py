@@ -363,25 +363,6 @@ def stellate(p: Polyhedron, height: float) -> Polyhedron:
     return Polyhedron(vertices, tuple(faces), tuple(colors), p.color_defs)
 
 
-def combine(parts: Iterable[Polyhedron]) -> Polyhedron:
-    """Several polyhedra as one (their vertices and faces side by side, colour statements
-    merged in order without repeats)."""
-    verts: list[np.ndarray] = []
-    faces: list[Face] = []
-    colors: list[str | None] = []
-    defs: dict[str, None] = {}
-    base = 0
-    for part in parts:
-        verts.append(part.vertices)
-        faces += [tuple(base + i for i in f) for f in part.faces]
-        colors += part.colors
-        defs.update(dict.fromkeys(part.color_defs))
-        base += len(part.vertices)
-    vertices = np.concatenate(verts) if verts else np.zeros((0, 3))
-    return Polyhedron(vertices, tuple(faces), tuple(colors), tuple(defs))
-
-
-# --- writing -------------------------------------------------------------------------------
 def write_ufo(p: Polyhedron, header: str | None = None, *, prefix: str = "p") -> str:
     """UFO text: an optional ``{ header }`` comment, the colour statements, one ``v`` per vertex
     (named ``prefix0``, ``prefix1``, …; numbers that read back exactly) and one ``f`` per face."""
