@@ -244,7 +244,7 @@ def _run(bpy, args: argparse.Namespace) -> int:
     rendered = 0
     try:
         with _interrupt_between_frames() as interrupted:
-            manifest = _start_manifest(output, args, width, height, list(paths.values()))
+            manifest = _start_manifest(output, args, width, height, paths)
             for n, frame in enumerate(frames, 1):
                 path = paths[frame]
                 if not manifest.keeps(frame, path, args.format):
@@ -357,15 +357,15 @@ def run_settings(args: argparse.Namespace, width: int, height: int) -> dict:
 
 
 def _start_manifest(output: Path, args: argparse.Namespace, width: int, height: int,
-                    paths: list[Path]):
+                    paths: dict[int, Path]):
     """The run's manifest, written before any frame: the frames it keeps from an earlier run
     with the same settings (none with --overwrite). Leftover temporary files go."""
     from . import frames as frame_files
 
     manifest = frame_files.Manifest.resume(output, run_settings(args, width, height))
     if args.overwrite:
-        manifest.forget([args.frame_start + k for k in range(len(paths))])
-    for path in paths:  # a run killed while saving leaves its frame in flight half-written
+        manifest.forget(list(paths))
+    for path in paths.values():  # a run killed while saving leaves its frame in flight half-written
         frame_files.discard(_part_path(path))
     try:
         manifest.save()

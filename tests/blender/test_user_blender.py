@@ -188,12 +188,12 @@ def test_the_child_cannot_import_the_checkout(extension, tmp_path):
     code = """
 import importlib.util, json, sys
 print("RESULT " + json.dumps({"spec": importlib.util.find_spec("bump_blender") is None,
-                             "path": sys.path}))
+                             "path": sys.path, "python": sys.executable}))
 """
     got = run_users_script(extension, tmp_path, code)
     assert got["spec"] is True
     assert not any(str(ROOT) == os.path.realpath(p) for p in got["path"] if p)
-    assert sys.executable  # the same venv's python, started by its full path
+    assert got["python"] == sys.executable  # this venv's python, started by its full path
 
 
 def test_a_bad_field_is_a_located_error_not_a_traceback(extension, tmp_path):
