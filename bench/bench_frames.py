@@ -44,8 +44,8 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
 from bump_blender.cli import bump  # noqa: E402
-from bump_blender.core import model as m  # noqa: E402
-from bump_blender.core.parser import parse_file  # noqa: E402
+from bump_blender.core.ufo import model as m  # noqa: E402
+from bump_blender.core.ufo.parser import parse_file  # noqa: E402
 
 SAMPLES = (100, 1000, 2000)
 GROWTH_LIMIT_MB = 8.0  # RSS or traced heap, frame 2000 against frame 100
@@ -163,9 +163,9 @@ def main(argv: list[str] | None = None) -> int:
         src.write_text(scene_text(args.instances))
         t0 = time.perf_counter()
         scene = parse_file(src)
-        from bump_blender.core.animation import Animation
+        from bump_blender.core.engine.compiled_scene import CompiledScene
 
-        anim = Animation(scene)
+        anim = CompiledScene(scene)
         setup_s = time.perf_counter() - t0
         moving = len(anim.uses)
         faces0 = anim.frame(0).face_count()

@@ -34,8 +34,8 @@ import bpy  # noqa: E402
 from bench_parse import generate, mesh, profile  # noqa: E402
 
 from bump_blender import importer  # noqa: E402
-from bump_blender.core.animation import Animation  # noqa: E402
-from bump_blender.core.parser import parse_file  # noqa: E402
+from bump_blender.core.engine.compiled_scene import CompiledScene  # noqa: E402
+from bump_blender.core.ufo.parser import parse_file  # noqa: E402
 
 FLOOR_RATIO = 8.0
 GOAL_RATIO = 3.0
@@ -77,8 +77,9 @@ def prepare_only(path: Path) -> None:
 
 
 def core_only(path: Path) -> None:
-    """What the core alone costs: parse and resolve (``Animation``), as the importer calls it."""
-    Animation(parse_file(path), allow_exec=False, skip_exec=True)
+    """What the core alone costs: parse and resolve (``CompiledScene``), as the importer calls
+    it."""
+    CompiledScene(parse_file(path), allow_exec=False, skip_exec=True)
 
 
 def best_of_all(k: int, ug: Path, obj: Path) -> dict[str, list[float]]:

@@ -4,7 +4,7 @@
 Measures, in one run and on one file:
 - the baseline: read the file and ``str.split()`` it (what any Python reader must at least do);
 - ``parse_file`` (best of 3);
-- resolution: ``Animation(scene)`` construction (names checked, face arrays built), best of 3;
+- resolution: ``CompiledScene(scene)`` construction (names checked, face arrays built), best of 3;
 - for information, one flattened frame and ``write_frame``.
 
 Prints a table and writes ``bench/results/bench_parse.json``. Floor 15 MB/s, goal 40 MB/s for
@@ -33,9 +33,9 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
-from bump_blender.core.animation import Animation  # noqa: E402
-from bump_blender.core.parser import parse_file  # noqa: E402
-from bump_blender.core.writer import write_frame  # noqa: E402
+from bump_blender.core.engine.compiled_scene import CompiledScene  # noqa: E402
+from bump_blender.core.engine.frame_writer import write_frame  # noqa: E402
+from bump_blender.core.ufo.parser import parse_file  # noqa: E402
 
 FLOOR_MBPS = 15.0
 GOAL_MBPS = 40.0
@@ -124,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
 
         split_s, split_all, n_tokens = best_of(args.repeat, lambda: read_split(path))
         parse_s, parse_all, scene = best_of(args.repeat, lambda: parse_file(path))
-        resolve_s, resolve_all, anim = best_of(args.repeat, lambda: Animation(scene))
+        resolve_s, resolve_all, anim = best_of(args.repeat, lambda: CompiledScene(scene))
         t0 = time.perf_counter()
         frame = anim.frame(0)
         flatten_s = time.perf_counter() - t0
@@ -139,7 +139,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = [
         ("read + str.split()", split_s, split_mbps, f"{n_tokens:,} tokens"),
         ("parse_file", parse_s, parse_mbps, f"{parse_s / split_s:.2f}× read+split"),
-        ("Animation() (resolve)", resolve_s, mb / resolve_s, f"{vertices:,} v, {faces:,} f"),
+        ("CompiledScene() (resolve)", resolve_s, mb / resolve_s, f"{vertices:,} v, {faces:,} f"),
         ("parse + resolve", parse_s + resolve_s, mb / (parse_s + resolve_s), ""),
         ("frame(0) (flatten)", flatten_s, mb / flatten_s, "1 run"),
         ("write_frame", write_s, mb / write_s, f"{len(frame_text) / 1e6:.1f} MB out, 1 run"),

@@ -88,7 +88,7 @@ CHILD = r"""
 import resource, sys
 sys.path.insert(0, sys.argv[1])
 from bump_blender.core.limits import Limits
-from bump_blender.core.parser import _lark, parse_file
+from bump_blender.core.ufo.parser import _lark, parse_file
 _lark()
 if len(sys.argv) > 2:
     big = Limits(max_keys=10**9, max_text_bytes=10**10) if hasattr(Limits(), "max_keys") \
@@ -113,7 +113,7 @@ def profile(kind: str, mb: float, keys: int) -> None:
     import tracemalloc
 
     from bump_blender.core.limits import Limits
-    from bump_blender.core.parser import parse_file
+    from bump_blender.core.ufo.parser import parse_file
 
     with tempfile.TemporaryDirectory(prefix="bench_mem_") as tmp:
         path = Path(tmp) / f"{kind}.ufo"

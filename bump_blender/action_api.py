@@ -9,7 +9,8 @@ Keys are written in bulk: ``keyframe_points.add(n)`` plus ``foreach_set`` for ev
 enum attributes as their integer values from ``bl_rna``, then a single ``fcurve.update()``.
 Handle x at exactly h/3 from the key reproduces a cubic segment (semantics §BL.1); ``update()``
 never moves FREE handles, and turns ALIGNED ones onto one line, which moves nothing (beyond
-float32 rounding) when they are collinear already (:mod:`.core.fcurves` writes ALIGNED only there).
+float32 rounding) when they are collinear already
+(:mod:`.core.plan.fcurves` writes ALIGNED only there).
 
 Typical use::
 

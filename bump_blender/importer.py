@@ -3,11 +3,13 @@
 Two phases:
 
 1. **Pure** (:func:`prepare`): parse and compile each file with the core, plan its object tree
-   (:func:`.core.rig.plan`), flatten the frame at T0 = ``time_initial``, and turn every def's own
+   (:func:`.core.plan.object_plan.plan`), flatten the frame at T0 = ``time_initial``, and turn
+   every def's own
    faces into mesh arrays. Nothing in bpy is touched, so a bad file stops here.
 2. **Blender** (:func:`import_files`): one mesh datablock per def's geometry, shared by all its
    instances; one material per UG colour (:mod:`.materials`); one object per
-   :class:`~.core.rig.ObjectPlan`, parented as the plan says, with its channels at T0; lights,
+   :class:`~.core.plan.object_plan.ObjectPlan`, parented as the plan says, with its channels at
+   T0; lights,
    world colour and camera (:mod:`.lights_camera`); then ``motion_to_fcurves.animate`` when it
    is there, and the scene's frame range and rate.
 
@@ -40,14 +42,16 @@ import numpy as np
 from mathutils import Matrix, Vector
 
 from . import lights_camera, materials, meshes, mexecute, motion_to_fcurves, trust
-from .core import model as m
-from .core import parser, rig, writer
-from .core.animation import Animation
+from .core.engine import frame_writer as writer
+from .core.engine.compiled_scene import CompiledScene
+from .core.engine.flatten import Frame
+from .core.engine.scope import Scope
+from .core.engine.transforms import compose
 from .core.errors import UfoError
-from .core.flatten import Frame
-from .core.framemap import FrameMap, auto_increment, frame_count
-from .core.scene import Scope
-from .core.transforms import compose
+from .core.plan import object_plan as rig
+from .core.plan.framemap import FrameMap, auto_increment, frame_count
+from .core.ufo import model as m
+from .core.ufo import parser
 
 __all__ = ["ImportOptions", "import_files", "import_ug", "prepare"]
 
@@ -59,7 +63,7 @@ class ImportOptions:
     """The import options (the operator's properties, or keyword arguments of import_ug)."""
 
     time_initial: float = 0.0  # T at frame_start
-    time_increment: float = 1.0  # T step per frame; 0: automatic (core.framemap.auto_increment)
+    time_increment: float = 1.0  # T step per frame; 0: automatic (framemap.auto_increment)
     frame_count: int = 0  # 0: from the motions' extent
     frame_start: int = 1
     fps: float = 30.0
@@ -158,7 +162,7 @@ class FilePlan:
 
     path: Path
     name: str
-    anim: Animation
+    anim: CompiledScene
     root: rig.ObjectPlan
     frame: Frame
     objects: dict[rig.ObjectPlan, ObjectInfo] = field(default_factory=dict)
@@ -207,7 +211,7 @@ def prepare(path: str | os.PathLike, options: ImportOptions) -> FilePlan:
     path = Path(path)
     t0 = options.time_initial
     scene = parser.parse_file(path)
-    anim = Animation(scene, allow_exec=options.allow_exec, skip_exec=not options.allow_exec)
+    anim = CompiledScene(scene, allow_exec=options.allow_exec, skip_exec=not options.allow_exec)
     name = _file_name(path)
     root = rig.plan(anim, name)
     frame = anim.frame(t0)
@@ -256,7 +260,7 @@ def _scene_text(scene: m.Scene) -> str:
     return writer.write_block(scene.block)
 
 
-def _has_mexecute(anim: Animation) -> bool:
+def _has_mexecute(anim: CompiledScene) -> bool:
     """Whether any scope of the scene holds mexecute text."""
     stack = [anim.root]
     while stack:
@@ -313,7 +317,7 @@ def _static_mesh(plan: rig.ObjectPlan, flipped: bool, file_name: str) -> MeshPla
     return MeshPlan(name + (" reversed" if flipped else ""), arrays, slots, inherited_slot)
 
 
-def _dynamic_mesh(anim: Animation, plan: rig.ObjectPlan, t0: float, flipped: bool) -> MeshPlan:
+def _dynamic_mesh(anim: CompiledScene, plan: rig.ObjectPlan, t0: float, flipped: bool) -> MeshPlan:
     """The contents of a meval/mexecute def at T0, in the def's own frame, exactly as the
     frame-change handler rebuilds them (:func:`.mexecute.contents_at`); faces without a colour
     show the instance's inherited one (or the neutral default)."""
@@ -366,7 +370,7 @@ def _resolve_increment(opts: ImportOptions, plans: Sequence[FilePlan]) -> Import
     return resolved
 
 
-def _frame_count(anim: Animation, options: ImportOptions) -> int:
+def _frame_count(anim: CompiledScene, options: ImportOptions) -> int:
     return frame_count(anim, options.time_initial, options.time_increment, options.frame_count)
 
 
@@ -471,7 +475,7 @@ def _where(node: m.Node | None) -> tuple[str, int] | None:
     return filename, line
 
 
-def _all_colors(anim: Animation) -> list[m.Color]:
+def _all_colors(anim: CompiledScene) -> list[m.Color]:
     """Every colour statement of the file and its defs (includes spliced in), in file order."""
     out: list[m.Color] = []
 

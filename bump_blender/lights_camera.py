@@ -24,10 +24,10 @@ import bpy
 import numpy as np
 from mathutils import Matrix, Quaternion, Vector
 
-from .core import model as m
-from .core.animation import CameraState
-from .core.colors import rgba
-from .core.flatten import PlacedLight
+from .core.engine.colors import rgba
+from .core.engine.compiled_scene import CameraState
+from .core.engine.flatten import PlacedLight
+from .core.ufo import model as m
 
 __all__ = [
     "FIT_DIRECTION_BLENDER",

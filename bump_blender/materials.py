@@ -1,7 +1,8 @@
 """UNIGRAFIX colours → Blender materials (semantics §5).
 
 Each UG colour is one material named exactly like the colour, its RGBA from
-:func:`.core.colors.rgba`: the Principled BSDF's Base Color and Alpha, and the viewport colour
+:func:`.core.engine.colors.rgba`: the
+Principled BSDF's Base Color and Alpha, and the viewport colour
 (``diffuse_color``, what Workbench and Solid mode show). A translucent colour (alpha < 1) renders
 blended. Faces no colour reaches use one neutral default material.
 
@@ -15,8 +16,8 @@ from __future__ import annotations
 
 import bpy
 
-from .core import model as m
-from .core.colors import DEFAULT_RGBA, rgba
+from .core.engine.colors import DEFAULT_RGBA, rgba
+from .core.ufo import model as m
 
 __all__ = ["DEFAULT_NAME", "PROPERTY", "MaterialCache"]
 

@@ -1,6 +1,6 @@
 """UNIGRAFIX face and wire arrays → Blender mesh datablocks, in bulk.
 
-:func:`mesh_arrays` turns a def's :class:`~.core.scene.Geometry` into the flat arrays Blender
+:func:`mesh_arrays` turns a def's :class:`~.core.engine.scope.Geometry` into the flat arrays Blender
 wants (vertex coordinates, corner vertices, face starts, a material slot and the UG face index per
 polygon, loose edges), with numpy and no Python loop per face; only faces with holes (or with a
 vertex repeated) go through ``mathutils.geometry.tessellate_polygon`` one by one.
@@ -23,7 +23,7 @@ import numpy as np
 from mathutils import Vector
 from mathutils.geometry import tessellate_polygon
 
-from .core.scene import Geometry
+from .core.engine.scope import Geometry
 
 __all__ = ["MeshArrays", "concat", "mesh_arrays", "new_mesh"]
 

@@ -4,7 +4,8 @@
 its options on the root object, and tags every object that shows a meval/mexecute def
 (``bump_def``). A ``@persistent`` frame-change handler turns the current frame into T, asks
 the core for the def's contents at T (from the templates compiled once, per
-:class:`~.core.animation.Animation`, which is cached per scene text: no re-parse per frame)
+:class:`~.core.engine.compiled_scene.CompiledScene`,
+which is cached per scene text: no re-parse per frame)
 and writes them into the object's mesh in place: coordinates only when the topology holds,
 a rebuild when it changes. A failing frame (a generator that fails, a bad expression, a
 damaged scene text) leaves the previous mesh and says why once, in the object's ``bump_error``
@@ -35,12 +36,12 @@ import numpy as np
 from bpy.app.handlers import persistent
 
 from . import action_api, meshes, trust
-from .core import model as m
-from .core.animation import Animation
+from .core.engine.compiled_scene import CompiledScene
+from .core.engine.execute import ExecNotAllowed
 from .core.errors import UfoError
-from .core.execute import ExecNotAllowed
-from .core.framemap import FrameMap
-from .core.parser import parse_text
+from .core.plan.framemap import FrameMap
+from .core.ufo import model as m
+from .core.ufo.parser import parse_text
 
 TEXT_PROP = "bump_scene_text"  # on the root: the name of the Text datablock
 TEXT_PREFIX = "bump: "  # that Text's name starts so
@@ -51,7 +52,7 @@ FLIP_PROP = "bump_flip"  # whether its faces must be reversed (UG mirror parity 
 ERROR_PROP = "bump_error"  # on a dynamic object: why its last update failed
 FILE_DEF = "*"  # bump_def of a root whose file itself is meval/mexecute (free-standing)
 
-_cache: dict[str, Animation] = {}
+_cache: dict[str, CompiledScene] = {}
 _errors: dict[str, str] = {}
 
 
@@ -71,7 +72,7 @@ def tag_dynamic(obj: bpy.types.Object, def_path: str, inherited: str, flip: bool
     obj[FLIP_PROP] = bool(flip)
 
 
-def def_path(anim: Animation, definition: m.Definition) -> str:
+def def_path(anim: CompiledScene, definition: m.Definition) -> str:
     """The def's name with the names of the defs around it: outer/inner."""
     names = [definition.name]
     scope = anim.def_scope(definition).parent
@@ -81,7 +82,7 @@ def def_path(anim: Animation, definition: m.Definition) -> str:
     return "/".join(reversed(names))
 
 
-def _find_def(anim: Animation, path: str) -> m.Definition | bool | None:
+def _find_def(anim: CompiledScene, path: str) -> m.Definition | bool | None:
     """The def a ``bump_def`` names; None for the whole file; False if there is none."""
     if path == FILE_DEF:
         return None
@@ -96,7 +97,7 @@ def _find_def(anim: Animation, path: str) -> m.Definition | bool | None:
 
 
 # --- the live update ----------------------------------------------------------------------------
-def animation_for(root: bpy.types.Object) -> tuple[Animation, dict] | None:
+def animation_for(root: bpy.types.Object) -> tuple[CompiledScene, dict] | None:
     """The compiled scene of an imported root (cached by the text's content and by whether
     its mexecute may run now)."""
     txt = bpy.data.texts.get(root.get(TEXT_PROP, ""))
@@ -111,7 +112,7 @@ def animation_for(root: bpy.types.Object) -> tuple[Animation, dict] | None:
         scene = parse_text(text, options.get("filename", txt.name),
                            base_dir=options.get("folder") or None)
         # "refuse": a mexecute reached raises ExecNotAllowed, so its def keeps its mesh
-        anim = Animation(scene, allow_exec=mode == "run", skip_exec=mode == "skip",
+        anim = CompiledScene(scene, allow_exec=mode == "run", skip_exec=mode == "skip",
                          cwd=options.get("folder") or None)
         _cache[key] = anim
     return anim, options
@@ -152,7 +153,7 @@ def frame_map(options: dict) -> FrameMap:
         raise UfoError(f"the import options kept in the .blend are damaged ({e})") from None
 
 
-def contents_at(anim: Animation, definition: m.Definition | None, T: float,
+def contents_at(anim: CompiledScene, definition: m.Definition | None, T: float,
                 flip: bool) -> tuple[meshes.MeshArrays, list[m.Color | None]]:
     """The def's contents at T as one mesh's arrays, in the def's own frame, and the colour of
     each material slot (None: the object's inherited colour)."""
@@ -235,7 +236,7 @@ def write_mesh(me: bpy.types.Mesh, arrays: meshes.MeshArrays,
     return True
 
 
-def _live_objects(anim: Animation, root: bpy.types.Object):
+def _live_objects(anim: CompiledScene, root: bpy.types.Object):
     """(object, def) for the root and every object below it that shows a live def (the def is
     None for a root whose whole file is meval/mexecute)."""
     for obj in (root, *root.children_recursive):
@@ -345,7 +346,7 @@ def unregister_handlers() -> None:
 
 # --- bake --------------------------------------------------------------------------------------
 def bake(root: bpy.types.Object, frame_start: int, frame_end: int,
-         anim: Animation | None = None) -> dict[str, str]:
+         anim: CompiledScene | None = None) -> dict[str, str]:
     """Bake every live object of ``root`` over the frames; returns {object: how}.
 
     ``anim``: the compiled scene when the caller has it (the importer), else it is compiled

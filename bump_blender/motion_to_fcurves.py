@@ -1,6 +1,7 @@
 """bump motions as keyframed F-curves on the objects the importer made from the plan.
 
-The keys come from :mod:`.core.fcurves` (exact, the source's keys); this module only writes them
+The keys come from :mod:`.core.plan.fcurves` (exact, the source's keys); this module only
+writes them
 through :mod:`.action_api`. A file's objects share one action, each with its own slot; each
 slot's curves are grouped under the statement and component they come from (``mapply planet2:
 spin linear -ry``), so the Graph Editor shows where every curve was written. Matrix
@@ -16,8 +17,8 @@ import bpy
 import numpy as np
 
 from . import action_api
-from .core import rig
-from .core.fcurves import FrameMap, handle_types, slot_keys
+from .core.plan import object_plan as rig
+from .core.plan.fcurves import FrameMap, handle_types, slot_keys
 
 SAMPLED_PATHS = ("location", "rotation_quaternion", "scale")
 

@@ -117,7 +117,7 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
     def execute(self, context):
         from . import importer
         from .core.errors import UfoError
-        from .core.framemap import intended_double
+        from .core.plan.framemap import intended_double
 
         options = {name: getattr(self, name) for name in (
             "time_initial", "time_increment", "frame_count", "frame_start", "fps",

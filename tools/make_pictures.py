@@ -9,7 +9,7 @@
   ``tools/bpy_env.py 45`` sets up when it is missing: the same frame as the poster of
   ``tools/main_job.py``.
 * ``docs/styles.png``: the four motion styles (step, linear, cspline, bspline) on the same keys,
-  computed by ``bump_blender.core.styles.evaluate_many`` (the engine's own code: the report's
+  computed by ``bump_blender.core.engine.styles.evaluate_many`` (the engine's own code: the report's
   four-weight formula, values beyond either end of the key list counted as zero, nothing before
   the first key, the last value held after the last key). Drawn without any plotting library:
   numpy rasterises the lines at 3x and averages down, a 5x7 pixel font writes the labels, and
@@ -187,7 +187,7 @@ class Canvas:
 def make_styles(path: Path) -> None:
     import numpy as np
 
-    from bump_blender.core.styles import STYLES, evaluate_many
+    from bump_blender.core.engine.styles import STYLES, evaluate_many
 
     times = np.array([k[0] for k in KEYS], dtype=float)
     values = np.array([[k[1]] for k in KEYS], dtype=float)
@@ -257,7 +257,7 @@ def _can_plot() -> bool:
     try:
         import numpy  # noqa: F401
 
-        import bump_blender.core.styles  # noqa: F401
+        import bump_blender.core.engine.styles  # noqa: F401
     except ImportError:
         return False
     return True

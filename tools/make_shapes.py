@@ -1,4 +1,4 @@
-"""Generate the shipped shape library (bump_blender/core/shapes/*.ug).
+"""Generate the shipped shape library (bump_blender/core/ufo/shapes/*.ug).
 
 The five Platonic solids, centred on the origin and inscribed in the sphere of radius √3 that
 holds the cube spanning ±1 (the report's `box`), faces counter-clockwise seen from outside.
@@ -60,7 +60,7 @@ def hull_faces(pts: np.ndarray) -> list[list[int]]:
 
 
 def main() -> None:
-    folder = Path(__file__).resolve().parents[1] / "bump_blender" / "core" / "shapes"
+    folder = Path(__file__).resolve().parents[1] / "bump_blender" / "core" / "ufo" / "shapes"
     folder.mkdir(exist_ok=True)
     for name, pts in solids().items():
         faces = hull_faces(pts)

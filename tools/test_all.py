@@ -82,6 +82,8 @@ def main() -> int:
         failures.append("ruff")
     if run([py, "tools/check_imports.py"]) != 0:
         failures.append("check_imports (absolute self-imports)")
+    if run([py, "tools/import_graph.py"]) != 0:
+        failures.append("import_graph (a cycle or a stage importing a later one)")
     code, counts = pytest(py, "core", ["tests/core"])
     for k in total:
         total[k] += counts[k]

@@ -18,12 +18,13 @@ import sys
 import time
 from pathlib import Path
 
-from ..core.animation import Animation
+from ..core.engine.compiled_scene import CompiledScene
+from ..core.engine.frame_writer import tforms, write_frame, write_unflattened
+from ..core.engine.launchers import bootstrap_code
 from ..core.errors import LimitError, UfoError
-from ..core.launchers import bootstrap_code
 from ..core.limits import DEFAULT_LIMITS
-from ..core.parser import parse_file, read_capped
-from ..core.writer import tforms, write_frame, write_unflattened
+from ..core.ufo.files import read_capped
+from ..core.ufo.parser import parse_file
 
 EXIT_INPUT = 2  # bad input or arguments: file:line:col: message
 EXIT_RUN = 1  # a renderer or the file system failed
@@ -88,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         t0 = time.perf_counter()
         scene = parse_file(args.infile, limits=limits)
-        anim = Animation(scene, limits=limits, allow_exec=args.allow_exec)
+        anim = CompiledScene(scene, limits=limits, allow_exec=args.allow_exec)
         say(1, f"parsed {args.infile} in {time.perf_counter() - t0:.3f} s: "
                f"{len(anim.uses)} moving instances")
         progress = _Progress(args.number, enabled=not args.no_progress and not args.debug

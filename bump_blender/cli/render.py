@@ -345,7 +345,7 @@ def _part_path(path: Path) -> Path:
 def run_settings(args: argparse.Namespace, width: int, height: int) -> dict:
     """What the frames depend on, for the run manifest: the scene's text with its includes,
     the times and the render settings."""
-    from ..core import parser
+    from ..core.ufo import parser
     from . import frames as frame_files
 
     scene = parser.parse_file(args.infile)

@@ -47,7 +47,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.writer import exact
+from ..core.engine.frame_writer import exact
 from .polyhedra import (
     ArgumentParser,
     Polyhedron,

@@ -4,7 +4,7 @@ A :class:`Polyhedron` is read from UFO text (the top-level ``v`` and ``f`` state
 followed, through the core parser), changed by :func:`truncate` or :func:`stellate`, and written
 back by :func:`write_ufo`. Every function returns a new value and never changes its argument.
 
-Conventions (those of the shape library, ``bump_blender/core/shapes``):
+Conventions (those of the shape library, ``bump_blender/core/ufo/shapes``):
 
 * faces are lists of vertex indices, counter-clockwise seen from outside; :func:`read_ufo`
   checks that the solid is closed and manifold, and turns faces round where needed so that
@@ -31,11 +31,11 @@ from typing import NoReturn
 
 import numpy as np
 
-from ..core import model as m
+from ..core.engine.frame_writer import color_stmt, exact
+from ..core.engine.scope import declare
 from ..core.errors import UfoError
-from ..core.parser import parse_text
-from ..core.scene import declare
-from ..core.writer import color_stmt, exact
+from ..core.ufo import model as m
+from ..core.ufo.parser import parse_text
 
 Face = tuple[int, ...]
 

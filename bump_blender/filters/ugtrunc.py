@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import sys
 
-from ..core.writer import exact
+from ..core.engine.frame_writer import exact
 from .polyhedra import (
     ArgumentParser,
     finite_float,

@@ -58,7 +58,7 @@ def frame_at(T: float, t0: float, dt: float) -> int:
 
 @pytest.fixture(scope="module")
 def core(extension):
-    return extension.module("core.parser"), extension.module("core.animation")
+    return extension.module("core.ufo.parser"), extension.module("core.engine.compiled_scene")
 
 
 def test_every_example_is_covered():
@@ -76,7 +76,7 @@ def test_example_imports_matches_the_engine_and_renders(name, extension, core, t
     assert (scene.frame_start, scene.frame_end) == (1, n)
     assert scene.camera is not None, "the example's cam statement gives the scene a camera"
     parser, animation = core
-    anim = animation.Animation(parser.parse_file(EXAMPLES / name), allow_exec=allow)
+    anim = animation.CompiledScene(parser.parse_file(EXAMPLES / name), allow_exec=allow)
     cores = {T: anim.frame(T) for T in times}
     size = scene_size(cores.values())
     for T in times:

@@ -39,9 +39,9 @@ OP = "import_scene.unigrafix"
 @pytest.fixture(scope="module")
 def core(extension) -> SimpleNamespace:
     return SimpleNamespace(
-        parser=extension.module("core.parser"),
-        animation=extension.module("core.animation"),
-        colors=extension.module("core.colors"),
+        parser=extension.module("core.ufo.parser"),
+        animation=extension.module("core.engine.compiled_scene"),
+        colors=extension.module("core.engine.colors"),
         errors=extension.module("core.errors"),
     )
 
@@ -52,7 +52,7 @@ def importer(extension):
 
 
 def core_anim(core, path: Path):
-    return core.animation.Animation(core.parser.parse_file(path))
+    return core.animation.CompiledScene(core.parser.parse_file(path))
 
 
 @dataclass

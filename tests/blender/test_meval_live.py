@@ -72,8 +72,10 @@ def _import(extension, path: Path, **opts):
     opts = {"time_initial": 0.0, "time_increment": 0.1, "frame_count": 11, "frame_start": 1,
             **opts}
     root = extension.module("importer").import_ug(path, **opts)
-    parser, animation = extension.module("core.parser"), extension.module("core.animation")
-    anim = animation.Animation(parser.parse_file(path), allow_exec=opts.get("allow_exec", False))
+    parser = extension.module("core.ufo.parser")
+    animation = extension.module("core.engine.compiled_scene")
+    allow = opts.get("allow_exec", False)
+    anim = animation.CompiledScene(parser.parse_file(path), allow_exec=allow)
     return root, anim
 
 

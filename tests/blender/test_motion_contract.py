@@ -100,7 +100,7 @@ i grid (row);
 
 @pytest.fixture(scope="module")
 def core(extension):
-    return extension.module("core.parser"), extension.module("core.animation")
+    return extension.module("core.ufo.parser"), extension.module("core.engine.compiled_scene")
 
 
 @pytest.mark.parametrize("name", list(CASES))
@@ -113,7 +113,7 @@ def test_blender_matches_the_engine_at_every_frame_and_subframe(name, extension,
     root = importer.import_ug(path, time_initial=t0, time_increment=dt, frame_count=frames,
                               frame_start=1)
     parser, animation = core
-    anim = animation.Animation(parser.parse_file(path))
+    anim = animation.CompiledScene(parser.parse_file(path))
     worst = check_frames(bpy, anim, root, t0, dt, range(1, frames + 1), (0.0, 0.25, 0.5), name)
     print(f"{name}: worst deviation {worst:.2e} over {3 * frames} samples")
 

@@ -16,11 +16,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bump_blender.core import lexer
-from bump_blender.core import model as m
-from bump_blender.core.animation import Animation
-from bump_blender.core.parser import parse_file, parse_text
-from bump_blender.core.writer import write_block, write_frame
+from bump_blender.core.engine.compiled_scene import CompiledScene
+from bump_blender.core.engine.frame_writer import write_block, write_frame
+from bump_blender.core.ufo import lexer, patterns
+from bump_blender.core.ufo import model as m
+from bump_blender.core.ufo.parser import parse_file, parse_text
 
 CSB5 = Path(__file__).resolve().parents[1] / "fixtures" / "real-ug" / "csb5.macro.ug"
 FIXTURES = Path(__file__).resolve().parent.parent / "fixtures"
@@ -44,13 +44,13 @@ def _component(c: m.Component) -> tuple:
 def _vertex_positions(st: m.VertexChunk) -> list[int]:
     if st.offsets is not None:
         return st.offsets
-    return lexer.bulk_statement_offsets(st.source.text, st.span, "v")
+    return patterns.bulk_statement_offsets(st.source.text, st.span, "v")
 
 
 def _face_positions(st: m.FaceChunk) -> list[int]:
     if st.offsets is not None:
         return st.offsets
-    return lexer.bulk_statement_offsets(st.source.text, st.span, st.kind)
+    return patterns.bulk_statement_offsets(st.source.text, st.span, st.kind)
 
 
 def dump(block: m.Block, positions: bool = False) -> list[tuple]:
@@ -178,7 +178,7 @@ def test_csb5_face_named_end(csb5):
     assert faces.contour_names(k) == [["zCb", "jdb", "ACb", "BCb"]]
     assert faces.colors[k] == "nb"
     assert faces.names.count("end") == 1
-    offs = lexer.bulk_statement_offsets(csb5.source.text, faces.span, "f")
+    offs = patterns.bulk_statement_offsets(csb5.source.text, faces.span, "f")
     assert csb5.source.where(offs[k])[1:] == (3540, 1)
     # the first face and vertex, as written
     assert (faces.names[0], faces.contour_names(0), faces.colors[0]) == (
@@ -188,7 +188,7 @@ def test_csb5_face_named_end(csb5):
 
 
 def test_csb5_resolves_and_flattens(csb5):
-    frame = Animation(csb5).frame(0)
+    frame = CompiledScene(csb5).frame(0)
     assert frame.face_count() == 1685
     (piece,) = frame.pieces
     geo = piece.scope.faces
@@ -304,7 +304,7 @@ def test_fixture_round_trip(fixture_scene):
 def test_fixture_animates(fixture_scene):
     """The fixture is a valid scene, not only valid syntax: it resolves and flattens, its
     motions act, and its flattened frame parses back."""
-    anim = Animation(fixture_scene, allow_exec=True)
+    anim = CompiledScene(fixture_scene, allow_exec=True)
     f0 = anim.frame(0, 0)
     assert f0.camera.eye == (0.0, 0.0, 10.0)
     assert anim.frame(10, 1).camera.eye == (0.0, 0.0, 15.0)
@@ -362,7 +362,7 @@ def test_generated_bulk_and_ordinary_agree(monkeypatch):
     assert all(not bulk for _, bulk in chunk_kinds(slow))
     assert dump(fast.block, positions=True) == dump(slow.block, positions=True)
     assert len(dump(fast.block)) == 2 + 300 + 8 + 4 + 298
-    a, b = Animation(fast).frame(0), Animation(slow).frame(0)
+    a, b = CompiledScene(fast).frame(0), CompiledScene(slow).frame(0)
     assert write_frame(a) == write_frame(b)
 
 
@@ -380,7 +380,7 @@ def test_mixed_v_and_f_run_keeps_each_order(monkeypatch):
     slow = slow_parse(monkeypatch, parse_text, "v p0 0 0 0;\n" + text)
     assert chunk_kinds(fast) == [("VertexChunk", True), ("FaceChunk", True)]
     assert dump(fast.block, positions=True) == dump(slow.block, positions=True)
-    assert Animation(fast).frame(0).face_count() == 19
+    assert CompiledScene(fast).frame(0).face_count() == 19
 
 
 def test_execute_name_with_a_quote_round_trips():

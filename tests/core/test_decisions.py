@@ -18,13 +18,13 @@ import numpy as np
 import pytest
 
 from bump_blender.cli.bump import main as bump
-from bump_blender.core.animation import Animation, ExecNotAllowed
-from bump_blender.core.colors import DEFAULT_RGBA, rgba
+from bump_blender.core.engine.colors import DEFAULT_RGBA, rgba
+from bump_blender.core.engine.compiled_scene import CompiledScene, ExecNotAllowed
 from bump_blender.core.errors import UfoError
 from bump_blender.core.limits import Limits
-from bump_blender.core.model import Definition, Instance, MApply, MotionDef, Move, Template
-from bump_blender.core.parser import parse_file, parse_text
-from bump_blender.core.template import render, render_mapped
+from bump_blender.core.ufo.model import Definition, Instance, MApply, MotionDef, Move, Template
+from bump_blender.core.ufo.parser import parse_file, parse_text
+from bump_blender.core.ufo.template import render, render_mapped
 
 CUBE = [(x, y, z) for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]  # the library cube
 TRI = "def tri;\n  v a 0 0 0;\n  v b 1 0 0;\n  v c 0 1 0;\n  f (a b c);\nend;\n"
@@ -49,15 +49,15 @@ def assert_ops(transforms, expected, tol=1e-9):
         assert_close(g[1:], e[1:], tol)
 
 
-def anim_of(text: str, tmp_path: Path | None = None, **kw) -> Animation:
+def anim_of(text: str, tmp_path: Path | None = None, **kw) -> CompiledScene:
     if tmp_path is None:
-        return Animation(parse_text(text, "scene.ug"), **kw)
+        return CompiledScene(parse_text(text, "scene.ug"), **kw)
     path = tmp_path / "scene.ug"
     path.write_text(text)
-    return Animation(parse_file(path), **kw)
+    return CompiledScene(parse_file(path), **kw)
 
 
-def named(anim: Animation, name: str) -> Instance:
+def named(anim: CompiledScene, name: str) -> Instance:
     found = [i for i in anim.root.instances if i.name == name] or [
         i for i in anim.uses if i.name == name]
     assert len(found) == 1, name
@@ -102,7 +102,7 @@ def run_bump(capsys, *args):
 
 def frame_faces(path: Path):
     """A written frame parsed back: (colour statement, outline points) per face."""
-    fr = Animation(parse_file(path)).frame(0)
+    fr = CompiledScene(parse_file(path)).frame(0)
     return [(col, contours[0]) for col, contours, _ in fr.faces()]
 
 
@@ -384,7 +384,7 @@ def test_d10_repetition_boundary_is_exact_in_decimal():
     assert_ops(tlist(anim, "o", 0.3), [("-tx", 1)] * 3 + [("-tx", 0)], 1e-6)
 
 
-def style_scene(component: str) -> Animation:
+def style_scene(component: str) -> CompiledScene:
     return anim_of(PROTO + "i o (protocube);\n" + f"(move o 0 100 {component})\n")
 
 
@@ -706,7 +706,7 @@ def test_d18_frame_is_flat_world_faces_with_colours_and_lights(tmp_path, capsys)
     for col, pts in faces:
         assert col.name == "red" and rgba(col) == (1, 0, 0, 1)  # its colour name, defined
         assert_close(np.abs(pts - (10, 0, 0)), np.ones_like(pts))  # world: centred at x = 10
-    lights = {pl.light.name: pl for pl in Animation(scene).frame(0).lights}
+    lights = {pl.light.name: pl for pl in CompiledScene(scene).frame(0).lights}
     assert set(lights) == {"sun", "spot"}
     assert_close(lights["spot"].direction(), (0, 1, 0))  # in world coordinates
 
@@ -821,7 +821,7 @@ def test_d22_single_precision_times_are_recovered(typed, frames):
     of T = 0 … 1 is that of the double typed (0.05 → 21 frames, not 20)."""
     import struct
 
-    from bump_blender.core.framemap import intended_double
+    from bump_blender.core.plan.framemap import intended_double
 
     single = struct.unpack("<f", struct.pack("<f", typed))[0]
     assert intended_double(single) == typed
@@ -832,7 +832,7 @@ def test_d22_single_precision_times_are_recovered(typed, frames):
 def test_d22_other_singles_keep_their_shortest_decimal(value):
     import struct
 
-    from bump_blender.core.framemap import intended_double
+    from bump_blender.core.plan.framemap import intended_double
 
     single = struct.unpack("<f", struct.pack("<f", value))[0]
     got = intended_double(single)
@@ -910,7 +910,7 @@ def test_d19_positions_after_a_double_dollar():
 @pytest.mark.parametrize(("span", "step"), [
     (100, 1.0), (23, 1.0), (22.9, 0.5), (9, 0.25), (3, 0.1), (1, 0.04), (0.5, 0.02), (0, 1.0)])
 def test_auto_increment_gives_round_steps_and_at_least_24_frames(span, step):
-    from bump_blender.core.framemap import AUTO_MIN_FRAMES, auto_increment
+    from bump_blender.core.plan.framemap import AUTO_MIN_FRAMES, auto_increment
 
     got = auto_increment(span)
     assert got == step

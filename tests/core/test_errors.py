@@ -17,11 +17,11 @@ from pathlib import Path
 import pytest
 
 from bump_blender.cli import bump
-from bump_blender.core import model as m
-from bump_blender.core.animation import Animation, ExecNotAllowed
+from bump_blender.core.engine.compiled_scene import CompiledScene, ExecNotAllowed
 from bump_blender.core.errors import LimitError, UfoError
 from bump_blender.core.limits import Limits
-from bump_blender.core.parser import parse_file, parse_text
+from bump_blender.core.ufo import model as m
+from bump_blender.core.ufo.parser import parse_file, parse_text
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -34,10 +34,10 @@ VS = "".join(f"v v{k} {k} 0 0;\n" for k in range(20))
 
 
 def run(text: str, T: float | None = 0.0, frame: int | None = None, *,
-        limits: Limits | None = None, filename: str = "x.ufo", **kw) -> Animation:
+        limits: Limits | None = None, filename: str = "x.ufo", **kw) -> CompiledScene:
     kw_limits = {"limits": limits} if limits is not None else {}
     scene = parse_text(text, filename, **kw_limits)
-    anim = Animation(scene, **kw_limits, **kw)
+    anim = CompiledScene(scene, **kw_limits, **kw)
     if T is not None:
         anim.frame(T, frame)
     return anim
@@ -454,11 +454,11 @@ def test_max_copies_can_be_raised():
 
 _MEMORY_PROBE = """
 import resource, sys
-from bump_blender.core.animation import Animation
+from bump_blender.core.engine.compiled_scene import CompiledScene
 from bump_blender.core.errors import LimitError
-from bump_blender.core.parser import parse_text
+from bump_blender.core.ufo.parser import parse_text
 try:
-    Animation(parse_text(sys.stdin.read(), "x.ufo")).frame(0)
+    CompiledScene(parse_text(sys.stdin.read(), "x.ufo")).frame(0)
 except LimitError as e:
     print(e)
 print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024)

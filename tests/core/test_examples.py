@@ -25,8 +25,9 @@ import pytest
 from rotations import ry, rz
 
 from bump_blender.cli.bump import main as bump
-from bump_blender.core.animation import Animation
-from bump_blender.core.parser import SHAPES_DIR, parse_file
+from bump_blender.core.engine.compiled_scene import CompiledScene
+from bump_blender.core.ufo.files import SHAPES_DIR
+from bump_blender.core.ufo.parser import parse_file
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ROOT / "examples"
@@ -92,12 +93,12 @@ def faces_of(frame) -> list[tuple[str | None, np.ndarray]]:
 
 def read_frame(path: Path) -> list[tuple[str | None, np.ndarray]]:
     """A frame written by ``bump -p``, parsed back (it is plain, flattened UNIGRAFIX)."""
-    return faces_of(Animation(parse_file(path)).frame(0.0))
+    return faces_of(CompiledScene(parse_file(path)).frame(0.0))
 
 
 @cache
-def animation(name: str) -> Animation:
-    return Animation(parse_file(EXAMPLES / name), allow_exec=name in EXEC)
+def animation(name: str) -> CompiledScene:
+    return CompiledScene(parse_file(EXAMPLES / name), allow_exec=name in EXEC)
 
 
 def piece_faces(name: str, T: float, instance: str) -> list[np.ndarray]:

@@ -14,9 +14,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from bump_blender.core import expr as expr_module
 from bump_blender.core.errors import LimitError, UfoError
-from bump_blender.core.expr import MAX_DEPTH, MAX_LENGTH, compile_expr, format_number
+from bump_blender.core.ufo import expr as expr_module
+from bump_blender.core.ufo.expr import MAX_DEPTH, MAX_LENGTH, compile_expr, format_number
 
 N = settings().max_examples  # 100 in the default Hypothesis profile (tests/core/conftest.py)
 
@@ -498,17 +498,20 @@ def test_compiled_once(monkeypatch: pytest.MonkeyPatch) -> None:
     def boom(*args: object) -> None:
         raise AssertionError("re-tokenized at call time")
 
-    monkeypatch.setattr(expr_module, "_tokenize", boom)
+    monkeypatch.setattr(expr_module, "tokenize", boom)
     monkeypatch.setattr(expr_module, "_Parser", boom)
     assert [e(T) for T in (0, 75, 100)] == [2.5, 1.25, 0.0]
 
 
 def test_no_python_eval_anywhere() -> None:
-    tree = ast.parse(Path(expr_module.__file__).read_text(encoding="utf-8"))
     banned = {"eval", "exec", "compile", "__import__", "getattr", "globals", "locals", "vars"}
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
-            assert node.func.id not in banned, node.func.id
+    folder = Path(expr_module.__file__).parent
+    files = sorted(folder.glob("expr*.py"))
+    assert [f.name for f in files] == ["expr.py", "expr_nodes.py", "expr_text.py"]
+    for path in files:
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
+                assert node.func.id not in banned, (path.name, node.func.id)
 
 
 # --------------------------------------------------------------------------------------------

@@ -22,10 +22,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bump_blender.core.animation import Animation
+from bump_blender.core.engine.compiled_scene import CompiledScene
+from bump_blender.core.engine.scope import declare, resolve
 from bump_blender.core.errors import UfoError
-from bump_blender.core.parser import SHAPES_DIR, parse_file, parse_text
-from bump_blender.core.scene import declare, resolve
+from bump_blender.core.ufo.files import SHAPES_DIR
+from bump_blender.core.ufo.parser import parse_file, parse_text
 from bump_blender.filters import mkrobot, ugstar, ugtrunc
 from bump_blender.filters.polyhedra import (
     Polyhedron,
@@ -532,13 +533,13 @@ def test_mkrobot_main_and_no_colours(monkeypatch, capsys):
 
 
 # --- through bump's mexecute (the report's scenes, corrected, calling our programs) -----------
-def animate(tmp_path: Path, text: str, monkeypatch) -> Animation:
+def animate(tmp_path: Path, text: str, monkeypatch) -> CompiledScene:
     monkeypatch.setenv("PYTHONPATH", env()["PYTHONPATH"])
     (tmp_path / "cube").write_text(shape_text("cube"))
     (tmp_path / "octa").write_text(shape_text("octa"))
     path = tmp_path / "scene.ug"
     path.write_text(text)
-    return Animation(parse_file(path), allow_exec=True)
+    return CompiledScene(parse_file(path), allow_exec=True)
 
 
 def face_count(frame) -> int:

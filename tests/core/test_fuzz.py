@@ -5,7 +5,7 @@ inserted, deleted, replaced, slices duplicated) of the fixtures and of the repor
 For every input:
 - ``parse_text`` returns a Scene or raises UfoError, nothing else;
 - when it parses, ``write_block`` writes text that parses again to the same model,
-  and ``Animation(...)`` with ``.frame(0)`` and ``.frame(1.5)`` succeeds or raises UfoError;
+  and ``CompiledScene(...)`` with ``.frame(0)`` and ``.frame(1.5)`` succeeds or raises UfoError;
 - no example takes longer than a few seconds (a SIGALRM timer stops a hang, which fails the
   test) or allocates more than a bounded amount of memory (tracemalloc peak per example).
 
@@ -28,12 +28,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from bump_blender.core import lexer
-from bump_blender.core.animation import Animation
+from bump_blender.core.engine.compiled_scene import CompiledScene
+from bump_blender.core.engine.frame_writer import write_block, write_frame
 from bump_blender.core.errors import UfoError
 from bump_blender.core.limits import Limits
-from bump_blender.core.parser import parse_text
-from bump_blender.core.writer import write_block, write_frame
+from bump_blender.core.ufo import lexer
+from bump_blender.core.ufo.parser import parse_text
 
 try:  # the canonical model dump of the corpus tests (tests/core is on sys.path under pytest)
     from test_corpus import dump
@@ -107,7 +107,7 @@ def _exercise(text: str, base_dir: Path) -> str:
         again = parse_text(written, "again.ufo", base_dir=base_dir, search_path=[], limits=SMALL)
         assert dump(again.block) == dump(scene.block)
         try:
-            anim = Animation(scene, limits=SMALL, allow_exec=False)
+            anim = CompiledScene(scene, limits=SMALL, allow_exec=False)
             for k, T in enumerate((0.0, 1.5)):
                 write_frame(anim.frame(T, k))
         except UfoError:
@@ -286,7 +286,7 @@ def outcome(text: str, bulk: bool):
     try:
         with deadline(TIMEOUT_S):
             scene = parse_text(text, "fuzz.ufo", search_path=[], limits=SMALL)
-            Animation(scene, limits=SMALL)  # resolution: unknown and duplicate vertices
+            CompiledScene(scene, limits=SMALL)  # resolution: unknown and duplicate vertices
             return "ok", dump(scene.block, positions=True)
     except UfoError as e:
         return "error", str(e)

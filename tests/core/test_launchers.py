@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from bump_blender.core import launchers
+from bump_blender.core.engine import launchers
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ROOT / "examples"
@@ -43,7 +43,7 @@ def test_launchers_come_first_and_run_with_this_python():
 
 
 def test_a_pipeline_through_a_launcher(tmp_path):
-    cube = ROOT / "bump_blender" / "core" / "shapes" / "cube.ug"
+    cube = ROOT / "bump_blender" / "core" / "ufo" / "shapes" / "cube.ug"
     env = launchers.command_env({"PATH": PLAIN_PATH})
     out = subprocess.run(["/bin/sh", "-c", f"ugtrunc -t 0.25 {cube} | ugstar -h 1 | head -1"],
                          env=env, capture_output=True, text=True, timeout=60, cwd=tmp_path)

@@ -1,7 +1,8 @@
 """Every example of the bump report, run end to end (issue 2, "Show" (a)).
 
 Each complete scene of the report (§3.2, §3.3, §3.4, §4.1.2, §4.1.3, Appendix A, the tutorial of
-Appendix C and the man page of Appendix D) is parsed, compiled into an :class:`Animation` and asked
+Appendix C and the man page of Appendix D) is parsed, compiled into a
+:class:`CompiledScene` and asked
 for its state and flattened frames; most are also run through the ``bump`` command
 (``bump_blender.cli.bump.main``), and a written frame is parsed back. Fragments are completed in the
 smallest way (a def for an instance that the report leaves out) and said so; where the report's
@@ -29,12 +30,12 @@ import pytest
 from rotations import rx, ry, rz
 
 from bump_blender.cli.bump import main as bump
-from bump_blender.core import execute
-from bump_blender.core.animation import Animation, ExecNotAllowed
+from bump_blender.core.engine import execute
+from bump_blender.core.engine.compiled_scene import CompiledScene, ExecNotAllowed
 from bump_blender.core.errors import UfoError
-from bump_blender.core.model import Template
-from bump_blender.core.parser import parse_file, parse_text
-from bump_blender.core.template import render
+from bump_blender.core.ufo.model import Template
+from bump_blender.core.ufo.parser import parse_file, parse_text
+from bump_blender.core.ufo.template import render
 
 FIXTURES = Path(__file__).resolve().parent.parent / "fixtures" / "report"
 SCRIPTS = ("ugtrunc", "ugrunc", "ugstar", "mkrobot", "ugplot")
@@ -97,8 +98,8 @@ def stage(tmp_path: Path, text: str, *fixtures: str, name: str = "scene.ug") -> 
     return path
 
 
-def animate(tmp_path: Path, text: str, *fixtures: str, **kw) -> Animation:
-    return Animation(parse_file(stage(tmp_path, text, *fixtures)), **kw)
+def animate(tmp_path: Path, text: str, *fixtures: str, **kw) -> CompiledScene:
+    return CompiledScene(parse_file(stage(tmp_path, text, *fixtures)), **kw)
 
 
 @pytest.fixture
@@ -117,7 +118,7 @@ def on_path(tmp_path, monkeypatch):
     return tmp_path
 
 
-def named(anim: Animation, name: str):
+def named(anim: CompiledScene, name: str):
     found = [i for i in anim.uses if i.name == name]
     assert len(found) == 1, f"no single moving instance named {name}"
     return found[0]
@@ -155,7 +156,7 @@ def run_bump(capsys, *args) -> tuple[int, str]:
 
 def read_frame(path: Path):
     """A written frame, parsed back and flattened (it must be plain, static UFO)."""
-    return Animation(parse_file(path)).frame(0.0)
+    return CompiledScene(parse_file(path)).frame(0.0)
 
 
 def frame_points(path: Path) -> np.ndarray:
@@ -576,7 +577,7 @@ def test_s4_1_3_slide_and_spin(tmp_path):
 # ================================================================================================
 # Appendix A, the box that produces the platonic solids
 # ================================================================================================
-def box_scene(tmp_path) -> Animation:
+def box_scene(tmp_path) -> CompiledScene:
     return animate(tmp_path, (FIXTURES / "box.ug").read_text())
 
 
@@ -920,7 +921,7 @@ ROLL_D = ROLL_C  # Appendix D prints the same definition, word for word
 def test_c_general_forms_are_not_ufo(form):
     """The tutorial's general forms are templates, not scenes: a located error, not a crash."""
     with pytest.raises(UfoError) as e:
-        Animation(parse_text(form, "form.ug"))
+        CompiledScene(parse_text(form, "form.ug"))
     assert e.value.filename == "form.ug" and e.value.line is not None
 
 

@@ -12,10 +12,11 @@ import math
 import numpy as np
 import pytest
 
-from bump_blender.core import fcurves, rig
-from bump_blender.core.animation import Animation
-from bump_blender.core.parser import parse_text
-from bump_blender.core.styles import BezierKeys, bezier_eval
+from bump_blender.core.engine.compiled_scene import CompiledScene
+from bump_blender.core.engine.styles import BezierKeys, bezier_eval
+from bump_blender.core.plan import fcurves
+from bump_blender.core.plan import object_plan as rig
+from bump_blender.core.ufo.parser import parse_text
 
 SCENE = """
 def p; v a 0 0 0; v b 1 0 0; v c 0 1 0; f (a b c); end;
@@ -39,8 +40,8 @@ i c3 (p -sx 2 -rz 30 -tx 1 -ry 20 -M3 1 0.5 0 0 1 0 0 0 1 -rv 1 1 0 30 -mx);
 
 
 @pytest.fixture(scope="module")
-def anim() -> Animation:
-    return Animation(parse_text(SCENE, "rig.ufo"))
+def anim() -> CompiledScene:
+    return CompiledScene(parse_text(SCENE, "rig.ufo"))
 
 
 def _world(obj: rig.ObjectPlan, t: float) -> np.ndarray:
@@ -51,7 +52,7 @@ def _world(obj: rig.ObjectPlan, t: float) -> np.ndarray:
     return mtx
 
 
-def test_plan_world_matrices_equal_the_flattened_frame(anim: Animation) -> None:
+def test_plan_world_matrices_equal_the_flattened_frame(anim: CompiledScene) -> None:
     root = rig.plan(anim, "rig")
     meshes = [o for o in root.walk() if o.has_geometry]
     worst = 0.0
@@ -64,7 +65,7 @@ def test_plan_world_matrices_equal_the_flattened_frame(anim: Animation) -> None:
     assert worst < 1e-9
 
 
-def test_channels_rebuild_each_object_matrix(anim: Animation) -> None:
+def test_channels_rebuild_each_object_matrix(anim: CompiledScene) -> None:
     """What an object's Blender channels hold gives back its local matrix (Euler order,
     axis-angle and quaternion modes included)."""
     root = rig.plan(anim, "rig")
@@ -80,12 +81,12 @@ def test_channels_rebuild_each_object_matrix(anim: Animation) -> None:
                               [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
                               [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
             elif mode == "AXIS_ANGLE":
-                from bump_blender.core.transforms import rotation
+                from bump_blender.core.engine.transforms import rotation
 
                 ax = np.array(rot[1:]) / np.linalg.norm(rot[1:])
                 r = rotation(ax, math.degrees(rot[0]))[:3, :3]
             else:
-                from bump_blender.core.transforms import rotation
+                from bump_blender.core.engine.transforms import rotation
 
                 r = np.eye(3)
                 for ch in mode:  # Blender's Euler 'XYZ' applies X first
@@ -99,7 +100,7 @@ def test_channels_rebuild_each_object_matrix(anim: Animation) -> None:
             assert np.allclose(mtx, obj.local_matrix(t), atol=1e-9), (obj.name, t)
 
 
-def test_planet2_needs_two_objects_planet1_one(anim: Animation) -> None:
+def test_planet2_needs_two_objects_planet1_one(anim: CompiledScene) -> None:
     root = rig.plan(anim, "rig")
     names = [o.name for o in root.walk()]
     assert names.count("planet1") == 1 and "planet2 -ry" in names
@@ -108,7 +109,7 @@ def test_planet2_needs_two_objects_planet1_one(anim: Animation) -> None:
     assert [s.op for s in p2.segment.slots] == ["-tx"]
 
 
-def test_slot_keys_reproduce_every_slot(anim: Animation) -> None:
+def test_slot_keys_reproduce_every_slot(anim: CompiledScene) -> None:
     fmap = fcurves.FrameMap(0.0, 0.1, 1)
     root = rig.plan(anim, "rig")
     checked = 0
@@ -134,7 +135,7 @@ def test_slot_keys_reproduce_every_slot(anim: Animation) -> None:
     assert checked >= 10
 
 
-def test_cspline_keys_sit_on_the_source_keys_inside_the_window(anim: Animation) -> None:
+def test_cspline_keys_sit_on_the_source_keys_inside_the_window(anim: CompiledScene) -> None:
     """roll's window is local 1..2: keys at frames of local 1 and 2 with values 50 and 100."""
     fmap = fcurves.FrameMap(0.0, 1.0, 1)
     slots = rig.motion_slots(anim.uses[next(i for i in anim.uses if i.name == "c3")], "c3")
@@ -148,7 +149,7 @@ def test_cspline_keys_sit_on_the_source_keys_inside_the_window(anim: Animation) 
 
 def test_rotation_quaternion_of_half_turns_and_others():
     """Shepperd's method: 180° turns about skew axes (w = 0) keep the signs of x, y, z."""
-    from bump_blender.core.rig import rotation_quaternion
+    from bump_blender.core.plan.matrices import rotation_quaternion
 
     def matrix_of(q):
         w, x, y, z = q
@@ -174,7 +175,7 @@ def test_rotation_quaternion_of_half_turns_and_others():
 def test_repetitions_name_their_objects():
     text = ("def tri; v a 0 0 0; v b 1 0 0; v c 0 1 0; f (a b c); end;\ni b (tri);\n"
             "(mdef spin 0 1 (linear -ry (0 0) (1 360)))\n(mapply b (spin 5 10 2))\n")
-    root = rig.plan(Animation(parse_text(text, "t.ufo")), "t")
+    root = rig.plan(CompiledScene(parse_text(text, "t.ufo")), "t")
     names = sorted(p.name for p in root.walk())
     # the innermost object (the mesh, carrying repetition 1) keeps the instance's name
     assert names == ["b", "b -ry #2", "t"]
@@ -197,7 +198,7 @@ i u (p); i w (p); i l (p); i s (p); i late (p); i jump (p);
 
 
 def edit_keys(name: str) -> fcurves.ChannelKeys:
-    anim = Animation(parse_text(EDIT, "edit.ufo"))
+    anim = CompiledScene(parse_text(EDIT, "edit.ufo"))
     (slot,) = rig.motion_slots(anim.uses[next(i for i in anim.uses if i.name == name)], name)
     (ck,) = fcurves.slot_keys(slot, fcurves.FrameMap(0.0, 1.0, 1))
     return ck
@@ -242,11 +243,11 @@ def _realigned(ck: fcurves.ChannelKeys) -> BezierKeys:
     return BezierKeys(ck.co, left, right, tuple(ck.interpolation))
 
 
-def test_switching_to_aligned_changes_nothing(anim: Animation) -> None:
+def test_switching_to_aligned_changes_nothing(anim: CompiledScene) -> None:
     """Every key written ALIGNED (end keys included) already has collinear handles, so
     re-aligning them leaves the curve as it is at every sampled time."""
     fmap = fcurves.FrameMap(0.0, 0.1, 1)
-    edit = Animation(parse_text(EDIT, "edit.ufo"))
+    edit = CompiledScene(parse_text(EDIT, "edit.ufo"))
     checked = 0
     for obj in (o for a in (anim, edit) for o in rig.plan(a, "rig").walk()):
         if obj.segment is None or obj.matrix_part:

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bump_blender.core import styles
+from bump_blender.core.engine import styles
 
 
 def _bezier(p0, p1, p2, p3, u):

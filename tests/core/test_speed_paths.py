@@ -10,10 +10,10 @@ from hypothesis import given
 from hypothesis import strategies as st
 from test_fuzz import FAST, SMALL, TIMEOUT_S, deadline, mutants, outcome
 
-from bump_blender.core import lexer
-from bump_blender.core.animation import Animation
+from bump_blender.core.engine.compiled_scene import CompiledScene
 from bump_blender.core.errors import UfoError
-from bump_blender.core.parser import parse_text
+from bump_blender.core.ufo import lexer
+from bump_blender.core.ufo.parser import parse_text
 
 try:
     from test_corpus import dump
@@ -39,7 +39,7 @@ def instance_outcome(text: str, fast: bool):
     try:
         with deadline(TIMEOUT_S):
             scene = parse_text(text, "fuzz.ufo", search_path=[], limits=SMALL)
-            Animation(scene, limits=SMALL)
+            CompiledScene(scene, limits=SMALL)
             return "ok", dump(scene.block, positions=True)
     except UfoError as e:
         return "error", str(e)
@@ -94,7 +94,7 @@ def test_bulk_contours_with_control_blanks():
     text = ("".join(f"v p{k} {k} 0 0;\n" for k in range(20))
             + "".join(f"f (p{k}\x1cp{k + 1} p{k + 2});\n" for k in range(17)))
     assert outcome(text, bulk=True) == outcome(text, bulk=False)
-    faces = Animation(parse_text(text)).root.faces
+    faces = CompiledScene(parse_text(text)).root.faces
     assert faces.loops[:6].tolist() == [0, 1, 2, 1, 2, 3]
     assert np.diff(faces.contour_start).tolist() == [3] * 17
 

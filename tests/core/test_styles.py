@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bump_blender.core.styles import (
+from bump_blender.core.engine.styles import (
     STYLES,
     basis_matrix,
     bezier_eval,

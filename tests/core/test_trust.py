@@ -17,7 +17,7 @@ import pytest
 
 from bump_blender.core.errors import LimitError, UfoError
 from bump_blender.core.limits import Limits
-from bump_blender.core.parser import parse_file, parse_text
+from bump_blender.core.ufo.parser import parse_file, parse_text
 
 REPO = Path(__file__).resolve().parents[2]
 BUMP = [sys.executable, "-m", "bump_blender.cli.bump"]
@@ -27,7 +27,7 @@ BUMP = [sys.executable, "-m", "bump_blender.cli.bump"]
 # text is parsed once under tracemalloc, and its peak ÷ the text's size printed.
 MEASURE = r"""
 import json, sys, tracemalloc
-from bump_blender.core.parser import parse_text
+from bump_blender.core.ufo.parser import parse_text
 kinds = {
     "w": (lambda k: f"w (p{k} p{k + 1} p{k + 2});\n", 20_000),
     "c": (lambda k: f"c col{k} 0.5 {k % 360} 0.8;\n", 3_000),
@@ -172,41 +172,42 @@ SPIN = "(mdef spin 0 1 (linear -ry (0 0) (1 90)));\n"
     ],
 )
 def test_hostile_numbers_are_located_errors(text, T, expected):
-    from bump_blender.core.animation import Animation
+    from bump_blender.core.engine.compiled_scene import CompiledScene
 
     with pytest.raises(UfoError) as e:
-        Animation(parse_text(text, "x.ufo")).frame(T)
+        CompiledScene(parse_text(text, "x.ufo")).frame(T)
     assert str(e.value).startswith(expected), str(e.value)
 
 
 def test_a_step_mirror_motion_mirrors_from_its_first_key():
-    from bump_blender.core.animation import Animation
+    from bump_blender.core.engine.compiled_scene import CompiledScene
 
-    anim = Animation(parse_text(TRI + "i o (tri);\n(move o 0 1 (step -mx (0.5) (1)));\n", "x"))
+    anim = CompiledScene(parse_text(TRI + "i o (tri);\n(move o 0 1 (step -mx (0.5) (1)));\n", "x"))
     assert anim.frame(0.0).pieces[0].flip is False
     assert anim.frame(0.75).pieces[0].flip is True
     assert anim.frame(0.75).pieces[0].matrix[0, 0] == -1.0
 
 
 def test_a_meval_or_mexecute_in_generated_text_is_an_error():
-    from bump_blender.core.animation import Animation
+    from bump_blender.core.engine.compiled_scene import CompiledScene
 
     text = TRI + "def d;\n(meval i (tri); (mexecute echo hi););\nend;\ni (d);\n"
     with pytest.raises(UfoError, match=r"x\.ufo:6:17: a mexecute inside the text that a meval "
                                        "produced is not run"):
-        Animation(parse_text(text, "x.ufo")).frame(0.0)
+        CompiledScene(parse_text(text, "x.ufo")).frame(0.0)
 
 
 def test_a_move_in_generated_text_is_run_and_checked():
-    from bump_blender.core.animation import Animation
+    from bump_blender.core.engine.compiled_scene import CompiledScene
 
     move = "(move o 0 1 (linear -tx (0 0) (1 $T*10$)));"
-    anim = Animation(parse_text(TRI + f"def d;\n(meval i o (tri); {move});\nend;\ni (d);\n", "x"))
+    text = TRI + f"def d;\n(meval i o (tri); {move});\nend;\ni (d);\n"
+    anim = CompiledScene(parse_text(text, "x"))
     assert anim.frame(0.5).pieces[0].matrix[0, 3] == pytest.approx(2.5)
     bad = (TRI + "def d;\n(meval i o (tri); (move p 0 1 (linear -tx (0 0) (1 1))););\nend;\n"
            "i (d);\n")
     with pytest.raises(UfoError, match=r"x\.ufo:6:19: no instance or array named 'p' in def"):
-        Animation(parse_text(bad, "x.ufo")).frame(0.0)
+        CompiledScene(parse_text(bad, "x.ufo")).frame(0.0)
 
 
 @pytest.mark.parametrize(
@@ -238,10 +239,10 @@ def test_bump_on_a_zero_direction_is_a_located_error(tmp_path):
 
 # --- frames and samples -----------------------------------------------------------------------
 def frames(text: str, requested: int = 0, increment: float = 1.0, **limits) -> int:
-    from bump_blender.core.animation import Animation
-    from bump_blender.core.framemap import frame_count
+    from bump_blender.core.engine.compiled_scene import CompiledScene
+    from bump_blender.core.plan.framemap import frame_count
 
-    anim = Animation(parse_text(text, "x.ufo"), limits=Limits(**limits))
+    anim = CompiledScene(parse_text(text, "x.ufo"), limits=Limits(**limits))
     return frame_count(anim, 0.0, increment, requested)
 
 

@@ -20,7 +20,7 @@ import tempfile
 from pathlib import Path
 
 FILTERS = ("ugtrunc", "ugstar", "mkrobot")
-PACKAGE_DIR = Path(__file__).resolve().parent.parent  # the folder holding core/ and filters/
+PACKAGE_DIR = Path(__file__).resolve().parents[2]  # the folder holding core/ and filters/
 
 _folder: str | None = None
 

@@ -26,9 +26,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import styles
+from ..engine import styles
 from .framemap import FrameMap
-from .rig import Slot
+from .object_plan import Slot
 
 __all__ = ["ChannelKeys", "FrameMap", "handle_types", "slot_keys"]
 

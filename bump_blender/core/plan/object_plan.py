@@ -22,11 +22,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import model as m
-from .motion import Motion, Track, Use, Visibility
-from .scene import Scope
-from .transforms import compose
-from .transforms import matrix as transform_matrix
+from ..engine.motion import Motion, Track, Use, Visibility
+from ..engine.scope import Scope
+from ..engine.transforms import compose
+from ..engine.transforms import matrix as transform_matrix
+from ..ufo import model as m
+from .matrices import decompose, split_matrix
 
 _AXIS = {"x": 0, "y": 1, "z": 2}
 CHANNEL_OPS = frozenset("-sx -sy -sz -sa -mx -my -mz -ma -rx -ry -rz -ra -tx -ty -tz -ta".split())
@@ -225,64 +226,6 @@ class ObjectPlan:
             yield from c.walk()
 
 
-def split_matrix(mtx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Write an affine matrix as outer @ inner, inner a rotation and outer scale-then-rotation-
-    then-translation (what two Blender objects carry exactly): by SVD, A = U·S·Vᵀ."""
-    a = mtx[:3, :3]
-    u, s, vt = np.linalg.svd(a)
-    if np.linalg.det(vt) < 0:  # keep inner a proper rotation; a reflection goes into S
-        vt[2] *= -1
-        s[2] *= -1
-    if np.linalg.det(u) < 0:
-        u[:, 2] *= -1
-        s[2] *= -1
-    inner = np.eye(4)
-    inner[:3, :3] = vt
-    outer = np.eye(4)
-    outer[:3, :3] = u @ np.diag(s)
-    outer[:3, 3] = mtx[:3, 3]
-    return inner, outer
-
-
-def decompose(mtx: np.ndarray) -> tuple[list[float], list[float], list[float]]:
-    """Location, quaternion (w, x, y, z) and scale of a matrix R·S plus translation whose
-    R is a proper rotation (as :func:`split_matrix` makes them)."""
-    a = mtx[:3, :3]
-    scale = np.linalg.norm(a, axis=0)
-    r = a / np.where(scale == 0, 1.0, scale)
-    if np.linalg.det(r) < 0:  # a reflection: carry it in the scale
-        r[:, 2] *= -1
-        scale[2] *= -1
-    return [float(v) for v in mtx[:3, 3]], rotation_quaternion(r), [float(v) for v in scale]
-
-
-def rotation_quaternion(r: np.ndarray) -> list[float]:
-    """The unit quaternion (w, x, y, z) of a proper rotation matrix, by Shepperd's method:
-    divide by the largest of 4w², 4x², 4y², 4z², so that rotations by 180° (w = 0), where the
-    signs of x, y and z are only in the off-diagonal sums, come out right."""
-    d0, d1, d2 = float(r[0, 0]), float(r[1, 1]), float(r[2, 2])
-    tr = d0 + d1 + d2
-    if tr >= max(d0, d1, d2):
-        q = math.sqrt(max(0.0, 1.0 + tr)) * 2.0  # 4w
-        w, x, y, z = (0.25 * q, (r[2, 1] - r[1, 2]) / q, (r[0, 2] - r[2, 0]) / q,
-                      (r[1, 0] - r[0, 1]) / q)
-    elif d0 >= d1 and d0 >= d2:
-        q = math.sqrt(max(0.0, 1.0 + d0 - d1 - d2)) * 2.0  # 4x
-        w, x, y, z = ((r[2, 1] - r[1, 2]) / q, 0.25 * q, (r[0, 1] + r[1, 0]) / q,
-                      (r[0, 2] + r[2, 0]) / q)
-    elif d1 >= d2:
-        q = math.sqrt(max(0.0, 1.0 - d0 + d1 - d2)) * 2.0  # 4y
-        w, x, y, z = ((r[0, 2] - r[2, 0]) / q, (r[0, 1] + r[1, 0]) / q, 0.25 * q,
-                      (r[1, 2] + r[2, 1]) / q)
-    else:
-        q = math.sqrt(max(0.0, 1.0 - d0 - d1 + d2)) * 2.0  # 4z
-        w, x, y, z = ((r[1, 0] - r[0, 1]) / q, (r[0, 2] + r[2, 0]) / q,
-                      (r[1, 2] + r[2, 1]) / q, 0.25 * q)
-    if w < 0.0:  # one of the two equal quaternions: w ≥ 0
-        w, x, y, z = -w, -x, -y, -z
-    return [float(w), float(x), float(y), float(z)]
-
-
 # --- slots from an instance's list ---
 def static_slots(transforms: list[m.Transform], label: str, node: m.Node | None) -> list[Slot]:
     return [Slot(t.op, static=t.args, label=label, node=node) for t in transforms]
@@ -378,7 +321,7 @@ def _euler_mode(axes: list[int]) -> str:
 
 # --- the object tree ---
 class PlanBuilder:
-    """Walks the resolved scene (``Animation``) and plans its objects."""
+    """Walks the resolved scene (``CompiledScene``) and plans its objects."""
 
     def __init__(self, anim, name: str) -> None:
         self.anim = anim

@@ -26,12 +26,17 @@ import numpy as np
 from lark import Token
 from lark.lexer import Lexer
 
-from .errors import LimitError, UfoError
+from ..errors import LimitError, UfoError
 from .model import FaceChunk, Instance, Source, Transform, VertexChunk
-from .transforms import ARITY, problem
-
-NAME = r"[A-Za-z_:#][A-Za-z0-9_:#.\-]*"
-NUMBER = r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"
+from .patterns import (
+    BULK_F_RE,
+    BULK_V_RE,
+    BULK_W_RE,
+    NAME,
+    NUMBER,
+    RUN_END_RE,
+)
+from .transform_flags import ARITY, problem
 
 _NUMBER_RE = re.compile(NUMBER + r"\Z")
 _TOKEN_RE = re.compile(
@@ -52,27 +57,7 @@ STATEMENT_KEYWORDS = frozenset(
 BUMP_KEYWORDS = frozenset(("move", "mdef", "mapply"))
 TEXT_KEYWORDS = frozenset(("meval", "mexecute"))
 
-# --- the bulk path ------------------------------------------------------------------------------
-# A run ends at the first ';' after which a statement starts that is not a plain v or f.
-_RUN_END_RE = re.compile(r";\s*+(?!v\s|[fw][\s(])(?=\S)")
-# Each pattern starts at the ';' before its statement and stops before the ';' after it, so with
-# a ';' prefixed to the run, every statement is matched exactly once if and only if the number of
-# matches equals the number of statements: that count is the whole validation.
-# Numbers are captured loosely and checked by the float conversion (which fails on "1.2.3").
-# A contour must be one or more names: '()' is no contour, and a word led by a digit, '.', '+'
-# or '-' is a number or a flag. The pattern refuses those as the first word; the others are
-# found by _names_only (one numpy pass: a pattern that tells words apart is much slower).
-# Anything else leaves the run to the ordinary path, which reports it where it stands.
-# Possessive quantifiers (*+) spare the regex engine backtracking it can never need here.
-_NUM = r"[-+.0-9][-+.0-9eE]*+"
-_PNAME = NAME + "+"
-# (one group for the name and the three numbers: one string per statement, no tuple; one split
-# of them all parts the words)
-_BULK_V_RE = re.compile(rf";\s*+v\s++({_PNAME}\s++{_NUM}\s++{_NUM}\s++{_NUM})(?=\s*;)")
-_FACE = (r"(?:\s++({_PNAME}))?\s*+\(\s*+(?![-+.0-9)])([A-Za-z0-9_:#.\-\s]*+)\)"
-         r"(?:\s*+({_PNAME}))?(?=\s*;)").replace("{_PNAME}", _PNAME)
-_BULK_F_RE = re.compile(r";\s*+f" + _FACE)
-_BULK_W_RE = re.compile(r";\s*+w" + _FACE)  # wires: the same form
+# --- the bulk path (its patterns: patterns.py) -------------------------------------------------
 _BULK_STOPS = ("{", "}", "$", '"')  # what a run never holds: comments, fields, quoted names
 _BULK_MIN_STATEMENTS = 16  # below this the ordinary path is as fast and simpler
 
@@ -330,7 +315,7 @@ class _Scanner:
             # Searching again from any pos up to run_stop would find the same run end: keep
             # it, so that a run whose statements are read one by one is not scanned again at
             # each (which made lexing quadratic in the run's length).
-            m = _RUN_END_RE.search(text, pos)
+            m = RUN_END_RE.search(text, pos)
             self.run_from = pos
             self.run_stop = m.start() if m else len(text)
             self.run_end = m.start() + 1 if m else text.rfind(";") + 1
@@ -346,9 +331,9 @@ class _Scanner:
         if count < _BULK_MIN_STATEMENTS:
             self.no_bulk_before = end
             return 0
-        vs = _BULK_V_RE.findall(run)
-        fs = _BULK_F_RE.findall(run)
-        ws = _BULK_W_RE.findall(run) if "w" in run else []
+        vs = BULK_V_RE.findall(run)
+        fs = BULK_F_RE.findall(run)
+        ws = BULK_W_RE.findall(run) if "w" in run else []
         if len(vs) + len(fs) + len(ws) != count:
             self.no_bulk_before = end  # something unusual: let the ordinary path find it
             return 0
@@ -441,19 +426,6 @@ def _none_for_empty(words: tuple[str, ...]) -> list[str | None]:
     if not any(words):
         return [None] * len(words)
     return [w or None for w in words]
-
-
-def bulk_statement_offsets(text: str, span: tuple[int, int], kind: str) -> list[int]:
-    """Offsets of the ``kind`` statements of a bulk run (only called to report an error)."""
-    run = ";" + text[span[0] : span[1]]
-    pattern = {"v": _BULK_V_RE, "f": _BULK_F_RE, "w": _BULK_W_RE}[kind]
-    out = []
-    for m in pattern.finditer(run):
-        k = m.start() + 1
-        while run[k].isspace():
-            k += 1
-        out.append(span[0] + k - 1)
-    return out
 
 
 def _blank_comments(text: str) -> str:

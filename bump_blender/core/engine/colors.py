@@ -8,7 +8,7 @@ intensity, a hue with no saturation is fully saturated; alpha = 1 − translucen
 
 from __future__ import annotations
 
-from .model import Color
+from ..ufo.model import Color
 
 DEFAULT_RGBA = (0.8, 0.8, 0.8, 1.0)  # faces no colour reaches: a neutral light grey
 

@@ -8,9 +8,9 @@ import struct
 from dataclasses import dataclass
 from fractions import Fraction
 
-from .errors import LimitError
-from .motion import Track, Use
-from .rig import CHANNEL_OPS  # what Blender's channels carry; -rv is an axis-angle channel
+from ..engine.motion import Track, Use
+from ..errors import LimitError
+from .object_plan import CHANNEL_OPS  # what Blender's channels carry; -rv is an axis-angle channel
 
 MAX_DENOMINATOR = 1000  # simple fractions recovered from single precision: 1/3, 2/7, 1/24 …
 

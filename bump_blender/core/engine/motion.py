@@ -19,11 +19,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import model as m
+from ..errors import LimitError, UfoError
+from ..ufo import model as m
+from ..ufo.model import Transform
+from ..ufo.transform_flags import DIRECTED, problem
 from . import styles
-from .errors import LimitError, UfoError
-from .model import Transform
-from .transforms import DIRECTED, problem
 
 # Repetition boundaries are found with floor((T - s) / d); a time a rounding error short of a
 # boundary (0.3 / 0.1 = 2.9999999999999996) belongs to the repetition that starts there.

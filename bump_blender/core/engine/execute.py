@@ -14,9 +14,9 @@ import signal
 import subprocess
 import time
 
-from .errors import UfoError
+from ..errors import UfoError
+from ..ufo.model import Template
 from .launchers import command_env
-from .model import Template
 
 
 class ExecNotAllowed(UfoError):

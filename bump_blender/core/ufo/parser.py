@@ -23,15 +23,14 @@ import numpy as np
 from lark import Lark, Token, Transformer, Tree
 from lark.exceptions import UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
+from ..errors import LimitError, UfoError
+from ..limits import DEFAULT_LIMITS, Limits
 from . import model as m
-from .errors import LimitError, UfoError
+from .files import find_include, read_text
 from .lexer import LexInput, UfoLexer
-from .limits import DEFAULT_LIMITS, Limits
 from .template import compile_template
-from .transforms import ARITY, problem
+from .transform_flags import ARITY, problem
 
-SHAPES_DIR = Path(__file__).with_name("shapes")
-INCLUDE_SUFFIXES = ("", ".ug", ".ufo")
 STYLES = ("step", "linear", "cspline", "bspline")
 _STYLE_NAMES = {name: name for name in STYLES}  # one string each, not one per component
 
@@ -114,7 +113,7 @@ def parse_file(
 ) -> m.Scene:
     """Parse a file; includes are searched for as :func:`find_include` says."""
     path = Path(path)
-    text = _read(path, limits, None)
+    text = read_text(path, limits, None)
     return parse_text(text, str(path), base_dir=path.parent, search_path=search_path,
                       limits=limits, _stack=(path.resolve(),))
 
@@ -146,55 +145,6 @@ def parse_text(
         if was_enabled:
             gc.enable()
     return m.Scene(block, source, builder.sources)
-
-
-def find_include(
-    name: str, base_dir: Path, search_path: Sequence[str | os.PathLike] | None = None
-) -> Path | None:
-    """The file ``include name;`` means: the including file's folder, then each folder of
-    ``search_path`` (default: ``$BUMP_PATH``, split like ``$PATH``), then the shipped shape
-    library; each tried as written and with ``.ug`` and ``.ufo`` appended."""
-    if search_path is None:
-        search_path = [p for p in os.environ.get("BUMP_PATH", "").split(os.pathsep) if p]
-    p = Path(os.path.expanduser(name))
-    folders = [Path()] if p.is_absolute() else [base_dir, *map(Path, search_path), SHAPES_DIR]
-    for folder in folders:
-        for suffix in INCLUDE_SUFFIXES:
-            candidate = folder / (name + suffix) if suffix else folder / p
-            if candidate.is_file():
-                return candidate
-    return None
-
-
-def _read(path: Path, limits: Limits, where: m.Node | None, cap: int | None = None,
-          limit_name: str = "max_text_bytes") -> str:
-    """The file's text, read in chunks up to ``cap`` bytes (default ``max_text_bytes``): its
-    size on disk is never trusted, so /dev/zero, a FIFO or a /proc file stops at the cap."""
-    cap = limits.max_text_bytes if cap is None else cap
-    try:
-        data = read_capped(path, cap)
-    except OSError as e:
-        err = UfoError(f"cannot read {path}: {e.strerror}")
-        if where is not None:
-            err.located(*where.source.where(where.offset))
-        raise err from None
-    if data is None:
-        err = LimitError(f"{path} is over the limit of {cap} bytes ({limit_name})")
-        place = where.source.where(where.offset) if where is not None else (str(path), None, None)
-        raise err.located(*place)
-    return data.decode("latin-1")  # 1980s files: bytes are characters
-
-
-def read_capped(path: str | os.PathLike, cap: int) -> bytearray | None:
-    """The bytes of a file, or None if it holds more than ``cap`` (reading at most cap + 1)."""
-    buf = bytearray()
-    with open(path, "rb", buffering=0) as f:
-        while len(buf) <= cap:
-            chunk = f.read(min(1 << 20, cap + 1 - len(buf)))
-            if not chunk:
-                break
-            buf += chunk
-    return None if len(buf) > cap else buf
 
 
 @dataclass
@@ -497,10 +447,10 @@ class _Builder:
         node = m.Node(self.source, off)
         left = limits.max_include_bytes - budget.include_bytes
         if left < limits.max_text_bytes:
-            text = _read(path, limits, node, max(left, 0), "max_include_bytes: the text of all "
-                         "the files one parse includes")
+            text = read_text(path, limits, node, max(left, 0),
+                             "max_include_bytes: the text of all the files one parse includes")
         else:
-            text = _read(path, limits, node)
+            text = read_text(path, limits, node)
         budget.include_bytes += len(text)
         sub = _Builder(m.Source(text, str(path)), path.parent, self.search_path, limits,
                        (*self.stack, real), budget)

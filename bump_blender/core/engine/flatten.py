@@ -11,17 +11,14 @@ so nothing is copied until a consumer asks for world coordinates.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-from . import model as m
-from .errors import LimitError
-from .scene import Geometry, Scope
+from ..errors import LimitError
+from ..ufo import model as m
+from .scope import Geometry, Scope
+from .states import CameraState, InstanceState, TimedScene
 from .transforms import apply, compose
-
-if TYPE_CHECKING:
-    from .animation import Animation, CameraState, InstanceState
 
 
 @dataclass(eq=False)
@@ -108,7 +105,7 @@ class Frame:
         return list(seen.values())
 
 
-def flatten(anim: Animation, T: float, definition: m.Definition | None = None) -> Frame:
+def flatten(anim: TimedScene, T: float, definition: m.Definition | None = None) -> Frame:
     """The scene at T; or, with ``definition``, only that def's contents in its own frame (what
     one instance of a meval/mexecute def shows: the Blender layer rebuilds its mesh from it)."""
     limits = anim.limits

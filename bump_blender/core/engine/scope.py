@@ -14,7 +14,7 @@ from typing import NoReturn
 
 import numpy as np
 
-from . import model as m
+from ..ufo import model as m
 
 
 @dataclass
@@ -143,18 +143,10 @@ def _duplicate_vertex(chunks: list[m.VertexChunk]) -> None:
         for k, n in enumerate(c.names):
             if n in seen:
                 first_chunk, first_k = seen[n]
-                line = first_chunk.source.where(_vertex_offset(first_chunk, first_k))[1]
+                line = first_chunk.source.where(first_chunk.offset_of(first_k))[1]
                 raise c.source.error(f"vertex '{n}' is defined twice (first at line {line})",
-                                     _vertex_offset(c, k))
+                                     c.offset_of(k))
             seen[n] = (c, k)
-
-
-def _vertex_offset(c: m.VertexChunk, k: int) -> int:
-    if c.offsets is not None:
-        return c.offsets[k]
-    from .lexer import bulk_statement_offsets
-
-    return bulk_statement_offsets(c.source.text, c.span, "v")[k]
 
 
 def resolve(sc: Scope) -> Scope:

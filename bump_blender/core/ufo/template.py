@@ -7,7 +7,7 @@ evaluates the expressions and joins strings.
 
 from __future__ import annotations
 
-from .errors import UfoError
+from ..errors import UfoError
 from .expr import Expr, compile_expr, format_number
 from .model import Source
 

@@ -18,7 +18,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import UfoError
+from ..errors import UfoError
+from .patterns import bulk_statement_offsets
 
 
 class Source:
@@ -108,6 +109,11 @@ class VertexChunk(Node):
     offsets: list[int] | None = None
     span: tuple[int, int] = (0, 0)
 
+    def offset_of(self, k: int) -> int:
+        if self.offsets is not None:
+            return self.offsets[k]
+        return bulk_statement_offsets(self.source.text, self.span, "v")[k]
+
 
 @dataclass(slots=True, eq=False)
 class FaceChunk(Node):
@@ -132,8 +138,6 @@ class FaceChunk(Node):
     def offset_of(self, k: int) -> int:
         if self.offsets is not None:
             return self.offsets[k]
-        from .lexer import bulk_statement_offsets  # only on errors
-
         return bulk_statement_offsets(self.source.text, self.span, self.kind)[k]
 
 

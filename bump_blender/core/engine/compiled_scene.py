@@ -1,30 +1,29 @@
 """A parsed scene, compiled once, asked for its state at any time T.
 
-:class:`Animation` resolves every def, checks every name, compiles every motion, and then
+:class:`CompiledScene` resolves every def, checks every name, compiles every motion, and then
 answers, as plain data:
-- :meth:`Animation.state`: the transformation list (own transforms, then each motion's) and
+- :meth:`CompiledScene.state`: the transformation list (own transforms, then each motion's) and
   visibility of every instance and array at T, and the camera's parameters;
-- :meth:`Animation.scope_at`: the contents of a def at T (meval/mexecute defs are rebuilt from
+- :meth:`CompiledScene.scope_at`: the contents of a def at T (meval/mexecute defs are rebuilt from
   their compiled templates; the others are resolved once and shared);
-- :meth:`Animation.frame`: the flattened frame (:mod:`.flatten`).
+- :meth:`CompiledScene.frame`: the flattened frame (:mod:`.flatten`).
 """
 
 from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import model as m
-from .errors import LimitError, UfoError
+from ..errors import LimitError, UfoError
+from ..limits import DEFAULT_LIMITS, Limits
+from ..ufo import model as m
+from ..ufo.template import render, render_mapped
 from .execute import ExecNotAllowed, run_command
-from .limits import DEFAULT_LIMITS, Limits
-from .model import Transform
 from .motion import MotionTable, Use, Visibility, evaluate_uses
-from .scene import Scope, check_names, declare, resolve
-from .template import render, render_mapped
+from .scope import Scope, check_names, declare, resolve
+from .states import CameraState, InstanceState, State
 
 CAMERA_TARGETS = ("-ep", "-vc", "-ud", "-va", "-fs", "-fl", "-cl")
 # The lexer's word for a '$' in UFO text; in evaluated meval text it is a literal '$' (a '$$',
@@ -34,36 +33,7 @@ _LITERAL_DOLLAR = ("a literal '$' ('$$', or a '$' that no field closes), which U
                    "cannot hold")
 
 
-@dataclass
-class InstanceState:
-    """An instance's (or array's) transformation lists and visibility at one time."""
-
-    transforms: list[Transform]
-    increment: list[Transform]  # arrays: the increment list, motions appended (semantics §14)
-    visible: bool
-
-
-@dataclass
-class CameraState:
-    """The camera's parameters at one time (None where neither file nor motion gives one)."""
-
-    eye: tuple[float, float, float] | None = None  # -ep
-    center: tuple[float, float, float] | None = None  # -vc
-    up: tuple[float, float, float] | None = None  # -ud
-    view_angle: tuple[float, ...] | None = None  # -va
-    options: dict[str, tuple[float, ...]] = field(default_factory=dict)  # everything else
-    name: str | None = None
-    node: m.Camera | None = None
-
-
-@dataclass
-class State:
-    T: float
-    instances: dict[m.Instance, InstanceState]
-    camera: CameraState | None
-
-
-class Animation:
+class CompiledScene:
     def __init__(
         self,
         scene: m.Scene,
@@ -182,7 +152,7 @@ class Animation:
         ):
             self._frame_cache[defn] = (T, cached[1])
             return cached[1]
-        from .parser import parse_text  # the parser imports nothing from here: no cycle
+        from ..ufo.parser import parse_text  # the parser imports nothing from here: no cycle
 
         blocks: list[list[m.Statement]] = []
         for tpl, (text, back, stderr) in zip(sc.templates, texts, strict=True):
@@ -399,4 +369,4 @@ def _at_frame(e: UfoError, T: float, frame_index: int | None) -> UfoError:
     return e
 
 
-__all__ = ["Animation", "CameraState", "ExecNotAllowed", "InstanceState", "LimitError", "State"]
+__all__ = ["CameraState", "CompiledScene", "ExecNotAllowed", "InstanceState", "LimitError", "State"]

@@ -7,7 +7,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from . import model as m
+from ..ufo import model as m
 from .flatten import Frame
 
 

@@ -1,0 +1,64 @@
+"""Where UFO text comes from: files read in chunks up to a cap (a size on disk is never
+trusted), and the file an ``include`` names (its folder, ``$BUMP_PATH``, the shape library)."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+from ..errors import LimitError, UfoError
+from ..limits import Limits
+from . import model as m
+
+SHAPES_DIR = Path(__file__).with_name("shapes")
+INCLUDE_SUFFIXES = ("", ".ug", ".ufo")
+
+
+def find_include(
+    name: str, base_dir: Path, search_path: Sequence[str | os.PathLike] | None = None
+) -> Path | None:
+    """The file ``include name;`` means: the including file's folder, then each folder of
+    ``search_path`` (default: ``$BUMP_PATH``, split like ``$PATH``), then the shipped shape
+    library; each tried as written and with ``.ug`` and ``.ufo`` appended."""
+    if search_path is None:
+        search_path = [p for p in os.environ.get("BUMP_PATH", "").split(os.pathsep) if p]
+    p = Path(os.path.expanduser(name))
+    folders = [Path()] if p.is_absolute() else [base_dir, *map(Path, search_path), SHAPES_DIR]
+    for folder in folders:
+        for suffix in INCLUDE_SUFFIXES:
+            candidate = folder / (name + suffix) if suffix else folder / p
+            if candidate.is_file():
+                return candidate
+    return None
+
+
+def read_text(path: Path, limits: Limits, where: m.Node | None, cap: int | None = None,
+          limit_name: str = "max_text_bytes") -> str:
+    """The file's text, read in chunks up to ``cap`` bytes (default ``max_text_bytes``): its
+    size on disk is never trusted, so /dev/zero, a FIFO or a /proc file stops at the cap."""
+    cap = limits.max_text_bytes if cap is None else cap
+    try:
+        data = read_capped(path, cap)
+    except OSError as e:
+        err = UfoError(f"cannot read {path}: {e.strerror}")
+        if where is not None:
+            err.located(*where.source.where(where.offset))
+        raise err from None
+    if data is None:
+        err = LimitError(f"{path} is over the limit of {cap} bytes ({limit_name})")
+        place = where.source.where(where.offset) if where is not None else (str(path), None, None)
+        raise err.located(*place)
+    return data.decode("latin-1")  # 1980s files: bytes are characters
+
+
+def read_capped(path: str | os.PathLike, cap: int) -> bytearray | None:
+    """The bytes of a file, or None if it holds more than ``cap`` (reading at most cap + 1)."""
+    buf = bytearray()
+    with open(path, "rb", buffering=0) as f:
+        while len(buf) <= cap:
+            chunk = f.read(min(1 << 20, cap + 1 - len(buf)))
+            if not chunk:
+                break
+            buf += chunk
+    return None if len(buf) > cap else buf
