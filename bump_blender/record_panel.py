@@ -1,4 +1,5 @@
-"""Output Properties ▸ Frame Recorder: the record hook (:mod:`.record`) for F12 renders.
+"""Output Properties ▸ Frame Recorder: the record hook (:mod:`.record`) for F12 renders, and
+:func:`attach_to_blender` for scripts.
 
 The options live on the scene (``scene.bump_record``, a :class:`BUMP_PG_record`), so they are
 saved in the .blend: enable, port (a device or any pyserial URL), baud, the bytes to send, the
@@ -24,6 +25,7 @@ from __future__ import annotations
 
 import os
 import sys
+from collections.abc import Callable
 from typing import Any
 
 import bpy
@@ -40,7 +42,7 @@ from bpy.props import (
 from . import record
 
 __all__ = ["BUMP_OT_record_check", "BUMP_PG_record", "RENDER_PT_bump_record",
-           "recorder_for_scene", "register", "status", "unregister"]
+           "attach_to_blender", "recorder_for_scene", "register", "status", "unregister"]
 
 PROP = "bump_record"  # bpy.types.Scene.bump_record
 
@@ -246,6 +248,46 @@ class RENDER_PT_bump_record(bpy.types.Panel):
         message = status(context.scene)
         if message:
             layout.label(text=message, icon="INFO")
+
+
+def attach_to_blender(recorder: record.Recorder,
+                      on_error: Callable[[record.RecordError], None] | None = None
+                      ) -> Callable[[], None]:
+    """Record every frame Blender writes (F12 animation renders): a ``render_write`` handler.
+
+    ``render_write`` runs right after each frame's file is written.  A handler cannot stop a
+    render, so after the first RecordError the handler records nothing more (later frames on
+    the tape after a gap would be worse than stopping): the error is kept in
+    ``recorder.error`` and passed to ``on_error`` (default: print it).  Re-rendering resumes at
+    the first unconfirmed frame through the journal.  Returns a function that detaches the
+    handler.  Attaching again replaces the previous handler rather than adding a second one.
+    """
+    def report(error: record.RecordError) -> None:
+        print(f"bump: recording stopped: {error}", file=sys.stderr)
+
+    handle_error = on_error or report
+
+    @persistent  # survive loading a .blend after the handler is attached
+    def bump_record_render_write(scene: Any, *_args: Any) -> None:
+        if recorder.error is not None:
+            return
+        frame = scene.frame_current
+        try:
+            recorder.record(frame, scene.render.frame_path(frame=frame))
+        except record.RecordError as error:
+            handle_error(error)
+
+    handlers = bpy.app.handlers.render_write
+    for handler in list(handlers):
+        if getattr(handler, "__name__", "") == bump_record_render_write.__name__:
+            handlers.remove(handler)
+    handlers.append(bump_record_render_write)
+
+    def detach() -> None:
+        if bump_record_render_write in handlers:
+            handlers.remove(bump_record_render_write)
+
+    return detach
 
 
 _CLASSES = (BUMP_PG_record, BUMP_OT_record_check, RENDER_PT_bump_record)

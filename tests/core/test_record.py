@@ -1,10 +1,12 @@
-"""Tests for the frame-record hook (bump_blender/record.py), against a simulated recorder.
+"""Tests for the frame-record hook (the bump_blender/record package), against a simulated
+recorder.
 
 The recorder is tests/fixtures/recorder_sim.py, a separate process on a pseudo-terminal from
 ``os.openpty()``; the Recorder opens the pty's slave by its tty name, as it would open
 /dev/ttyUSB0.  The simulator logs every command it receives, so its log is "the tape": the
 tests compare it with the journal.  Killed-renderer runs use tests/fixtures/record_driver.py
-in a subprocess.  No Blender is needed (attach_to_blender is checked with a stand-in bpy).
+in a subprocess.  No Blender is needed (attach_to_blender, in record_panel.py, is tested
+with real bpy in tests/blender/test_record_attach.py).
 """
 
 from __future__ import annotations
@@ -16,7 +18,6 @@ import signal
 import subprocess
 import sys
 import time
-import types
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -480,47 +481,3 @@ def test_command_line_overrides_config():
     assert recorder_from_args(parser.parse_args(["--no-record"])) is None
     with pytest.raises(SystemExit):
         parser.parse_args(["--record-send", "\\q"])
-
-
-# --------------------------------------------------------------------------------------------
-# Blender (a stand-in bpy: only the handler list and @persistent are used)
-
-
-def test_attach_to_blender(tmp_path, monkeypatch):
-    handlers = types.ModuleType("bpy.app.handlers")
-    handlers.render_write = []
-    handlers.persistent = lambda f: f
-    app = types.ModuleType("bpy.app")
-    app.handlers = handlers
-    bpy = types.ModuleType("bpy")
-    bpy.app = app
-    monkeypatch.setitem(sys.modules, "bpy", bpy)
-    monkeypatch.setitem(sys.modules, "bpy.app", app)
-    monkeypatch.setitem(sys.modules, "bpy.app.handlers", handlers)
-
-    class Scene:
-        frame_current = 0
-
-        class render:  # mimics bpy's scene.render
-            @staticmethod
-            def frame_path(frame: int) -> str:
-                return str(frame_file(tmp_path, frame))
-
-    errors: list[RecordError] = []
-    recorder = Recorder("loop://", ack=b"'\n", **FAST)
-    record.attach_to_blender(recorder, errors.append)
-    detach = record.attach_to_blender(recorder, errors.append)
-    assert len(handlers.render_write) == 1  # attaching twice replaces
-    scene = Scene()
-    for frame in (1, 2):
-        scene.frame_current = frame
-        handlers.render_write[0](scene, None)
-    recorder.ack = b"NO"  # loop:// echoes "'\n": a wrong answer from now on
-    for frame in (3, 4):
-        scene.frame_current = frame
-        handlers.render_write[0](scene, None)
-    assert [e.frame for e in errors] == [3]  # frame 4 was not attempted after the failure
-    assert confirmed_frames(journal_for(tmp_path)) == {1, 2}
-    detach()
-    assert handlers.render_write == []
-    recorder.close()
