@@ -4,11 +4,11 @@
     python3 tools/test_all.py            # venv, lint, core tests, both bpy venvs, Blender tests
     python3 tools/test_all.py --core     # only the core (no Blender download)
 
-Steps: ``.venv`` (CPython of ``python3``) with the project and its test extras; ruff; pytest on
-``tests/core``; ``tools/bpy_env.py`` (bpy 4.5 on CPython 3.11, bpy 5.2 on CPython 3.13 when one
-is found); pytest on ``tests/blender`` once per bpy venv. The last line sums every run as
-``N passed, N failed, N skipped``. Standard library only, so a fresh machine needs nothing but
-python3 and pip.
+Steps: ``.venv`` (CPython of ``python3``) with the project and its test extras; ruff; the import
+lints; mypy (its config in ``pyproject.toml``); pytest on ``tests/core``; ``tools/bpy_env.py``
+(bpy 4.5 on CPython 3.11, bpy 5.2 on CPython 3.13 when one is found); pytest on
+``tests/blender`` once per bpy venv. The last line sums every run as ``N passed, N failed, N
+skipped``. Standard library only, so a fresh machine needs nothing but python3 and pip.
 """
 
 from __future__ import annotations
@@ -84,6 +84,8 @@ def main() -> int:
         failures.append("check_imports (absolute self-imports)")
     if run([py, "tools/import_graph.py"]) != 0:
         failures.append("import_graph (a cycle or a stage importing a later one)")
+    if run([py, "-m", "mypy"]) != 0:  # the config: pyproject.toml's [tool.mypy]
+        failures.append("mypy")
     code, counts = pytest(py, "core", ["tests/core"])
     for k in total:
         total[k] += counts[k]
