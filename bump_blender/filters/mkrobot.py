@@ -184,7 +184,8 @@ def grip_point(pose: Pose) -> np.ndarray:
     """Where the middle of the gripper (between the jaws, halfway along them) is."""
     x = FOREARM_START + FOREARM_LENGTH + pose.extension + WRIST_DEPTH + JAW_LENGTH / 2
     arm = _rot(1, pose.rotation) @ _rot(2, pose.elevation)
-    return arm @ np.array([x, 0.0, 0.0]) + (0.0, pose.height, 0.0)
+    grip: np.ndarray = arm @ np.array([x, 0.0, 0.0]) + (0.0, pose.height, 0.0)
+    return grip
 
 
 def write_robot(parts: Sequence[Part], header: str | None = None,

@@ -249,20 +249,22 @@ def newell_normal(points: np.ndarray) -> np.ndarray:
     """Newell's normal of a polygon (not normalised; its length is twice the area)."""
     points = np.asarray(points, dtype=float)
     nxt = np.roll(points, -1, axis=0)
-    return np.cross(points, nxt).sum(axis=0)
+    normal: np.ndarray = np.cross(points, nxt).sum(axis=0)
+    return normal
 
 
 def face_centroid(points: np.ndarray) -> np.ndarray:
     """The area centroid of a planar polygon (the corners' mean if it has no area)."""
     points = np.asarray(points, dtype=float)
-    mean = points.mean(axis=0)
+    mean: np.ndarray = points.mean(axis=0)
     normal = newell_normal(points)
     nxt = np.roll(points, -1, axis=0)
     areas = np.cross(points - mean, nxt - mean) @ normal  # signed, times 2|n|
     total = float(areas.sum())
     if abs(total) <= 1e-300:
         return mean
-    return ((mean + points + nxt) / 3.0 * areas[:, None]).sum(axis=0) / total
+    centroid: np.ndarray = ((mean + points + nxt) / 3.0 * areas[:, None]).sum(axis=0) / total
+    return centroid
 
 
 def planarity(points: np.ndarray) -> float:

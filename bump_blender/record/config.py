@@ -100,7 +100,7 @@ def load_config(path: str | os.PathLike[str] | None = None) -> dict[str, dict[st
 
 
 def _config_value(where: Path, section: str, key: str, value: Any,
-                  schema: Mapping[str, tuple[type, ...]]) -> Any:
+                  schema: Mapping[str, tuple[type[Any], ...]]) -> Any:
     if key not in schema:
         raise ConfigError(f"{where}: unknown key {key!r} in [{section}] "
                           f"(known: {', '.join(schema)})")

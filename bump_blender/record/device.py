@@ -130,10 +130,11 @@ class Recorder:
         except ImportError as exc:
             raise RecordError(f"cannot open the recorder port {self.url!r}: pyserial is not "
                               f"installed ({exc})", reason="open") from exc
+        errors: tuple[type[BaseException], ...] = (ValueError, *_port_errors())
         try:
             self._port = serial.serial_for_url(self.url, baudrate=self.baud,
                                                timeout=_POLL, write_timeout=self.timeout)
-        except (ValueError, *_port_errors()) as exc:
+        except errors as exc:
             # pyserial raises ValueError for malformed URLs and settings
             raise RecordError(f"cannot open the recorder port {self.url!r} (no frame was "
                               f"recorded): {exc}", reason="open") from exc
@@ -288,7 +289,7 @@ class Recorder:
     def _vanished(self, frame: int, doing: str, exc: BaseException) -> RecordError:
         self.close()
         # termios.error prints as a bare tuple, "(5, 'Input/output error')"
-        args = getattr(exc, "args", ())
+        args: tuple[Any, ...] = getattr(exc, "args", ())
         if not isinstance(exc, OSError) and len(args) == 2 and isinstance(args[0], int):
             why = f"[Errno {args[0]}] {args[1]}"
         else:
