@@ -7,6 +7,7 @@ import options, or by passing a :class:`Limits` to the parser and engine.
 from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
+from typing import Any
 
 
 @dataclass(frozen=True)
@@ -29,7 +30,7 @@ class Limits:
     def with_overrides(self, pairs: list[str]) -> Limits:
         """Parse ``name=value`` strings (the command line's --limit)."""
         known = {f.name: f.type for f in fields(self)}
-        changes = {}
+        changes: dict[str, Any] = {}  # each field's own type
         for pair in pairs:
             name, _, value = pair.partition("=")
             name = name.strip().replace("-", "_")

@@ -40,6 +40,7 @@ Errors
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 from ..errors import LimitError, UfoError
@@ -272,7 +273,7 @@ class _Parser:
             return a
         if op == "!":
 
-            def fn(T: float) -> int:
+            def fn(T: float) -> Any:
                 return 0 if f(T) else 1
 
             return folded(Node(fn, INT, a.uses_t))
@@ -313,17 +314,17 @@ class _Parser:
                 f, g = fns
                 if op0 == "&&":
 
-                    def fn(T: float) -> int:
+                    def fn(T: float) -> Any:
                         return 1 if f(T) and g(T) else 0
 
                 else:
 
-                    def fn(T: float) -> int:
+                    def fn(T: float) -> Any:
                         return 1 if f(T) or g(T) else 0
 
             elif op0 == "&&":
 
-                def fn(T: float) -> int:
+                def fn(T: float) -> Any:
                     for h in fns:
                         if not h(T):
                             return 0
@@ -331,7 +332,7 @@ class _Parser:
 
             else:
 
-                def fn(T: float) -> int:
+                def fn(T: float) -> Any:
                     for h in fns:
                         if h(T):
                             return 1
@@ -366,13 +367,13 @@ class _Parser:
         f0 = first.fn
         chain = tuple(pairs)
 
-        def fn(T: float) -> Any:
+        def chained(T: float) -> Any:
             value = f0(T)
             for step, g in chain:
                 value = step(value, g(T), T)
             return value
 
-        return folded(Node(fn, acc, uses_t))
+        return folded(Node(chained, acc, uses_t))
 
 
 # --------------------------------------------------------------------------------------------
@@ -388,7 +389,7 @@ class Expr:
         self.text = text
         self.uses_time = uses_time
         self.filename, self.line, self.column = where
-        self._fn = fn
+        self._fn: Callable[[float], float | int] = fn
         self._where = where
 
     def __call__(self, T: float) -> float | int:

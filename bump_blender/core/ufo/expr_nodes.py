@@ -205,7 +205,7 @@ def call_node(name: str, args: list[Node], w: Where) -> Node:
         if len(fns) == 1:
             (f,) = fns
 
-            def fn(T: float) -> float:
+            def fn(T: float) -> Any:
                 x = f(T)
                 try:
                     r = mf(x)
@@ -218,7 +218,7 @@ def call_node(name: str, args: list[Node], w: Where) -> Node:
         else:
             f, g = fns
 
-            def fn(T: float) -> float:
+            def fn(T: float) -> Any:
                 x = f(T)
                 y = g(T)
                 try:

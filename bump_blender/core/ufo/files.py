@@ -16,7 +16,7 @@ INCLUDE_SUFFIXES = ("", ".ug", ".ufo")
 
 
 def find_include(
-    name: str, base_dir: Path, search_path: Sequence[str | os.PathLike] | None = None
+    name: str, base_dir: Path, search_path: Sequence[str | os.PathLike[str]] | None = None
 ) -> Path | None:
     """The file ``include name;`` means: the including file's folder, then each folder of
     ``search_path`` (default: ``$BUMP_PATH``, split like ``$PATH``), then the shipped shape
@@ -52,7 +52,7 @@ def read_text(path: Path, limits: Limits, where: m.Node | None, cap: int | None 
     return data.decode("latin-1")  # 1980s files: bytes are characters
 
 
-def read_capped(path: str | os.PathLike, cap: int) -> bytearray | None:
+def read_capped(path: str | os.PathLike[str], cap: int) -> bytearray | None:
     """The bytes of a file, or None if it holds more than ``cap`` (reading at most cap + 1)."""
     buf = bytearray()
     with open(path, "rb", buffering=0) as f:

@@ -18,12 +18,14 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Iterator
+from collections.abc import Generator, Iterator, Sequence
 from dataclasses import dataclass, field
 from sys import intern
+from typing import cast
 
 import numpy as np
 from lark import Token
+from lark.common import LexerConf
 from lark.lexer import Lexer
 
 from ..errors import LimitError, UfoError
@@ -83,18 +85,20 @@ class LexInput:
 
     source: Source
     max_nesting: int = 64  # defs in defs (Limits.max_nesting): counted here, as they open
-    bulk: dict[int, list[VertexChunk | FaceChunk | Instance]] = field(default_factory=dict)
+    bulk: dict[int, Sequence[VertexChunk | FaceChunk | Instance]] = field(default_factory=dict)
     text_starts: dict[int, int] = field(default_factory=dict)  # meval/mexecute: '(' -> text
 
 
 class UfoLexer(Lexer):
     """A custom lexer for lark; it is handed our :class:`LexInput` and yields Tokens."""
 
-    def __init__(self, lexer_conf) -> None:
+    def __init__(self, lexer_conf: LexerConf) -> None:
         # lark names the grammar's literal strings itself ("v" -> V, ";" -> SEMICOLON): find them
         self.literal = {t.pattern.value: t.name for t in lexer_conf.terminals}
 
-    def lex(self, inp: LexInput) -> Iterator[Token]:  # lark's custom-lexer interface 0
+    # lark's custom-lexer interface 0 calls lex with the input alone; the base class declares
+    # the signature of lark's own lexers (state, parser state)
+    def lex(self, inp: LexInput) -> Iterator[Token]:  # type: ignore[override]
         return _Scanner(inp, self.literal).tokens()
 
 
@@ -219,7 +223,7 @@ class _Scanner:
                     raise self.error("'$…$' fields are only evaluated inside meval or mexecute",
                                      pos)
                 raise self.error(f"unexpected character {ch!r}", pos)
-            kind, value = m.lastgroup, m.group()
+            kind, value = cast(str, m.lastgroup), m.group()  # every alternative is named
             if kind == "NUMBER" and not _NUMBER_RE.match(value):
                 raise self.error(f"bad number '{value}'", pos)
             if kind == "PUNCT":
@@ -234,7 +238,7 @@ class _Scanner:
             yield _token(kind, value, pos)
             pos = m.end()
 
-    def filename(self, pos: int):
+    def filename(self, pos: int) -> Generator[Token, None, int]:
         text = self.text
         if text[pos] == '"':
             end = text.find('"', pos + 1)
@@ -259,8 +263,10 @@ class _Scanner:
         m = _NAME_RE.match(self.text, pos)
         word = m.group() if m else ""
         if word in BUMP_KEYWORDS:
+            assert m is not None  # word is not ""
             return word, m.end(), word
         if word in TEXT_KEYWORDS:
+            assert m is not None
             body_start = m.end()
             close = self.matching_paren(start, body_start, dollars=True)
             self.inp.text_starts[start] = body_start
@@ -389,7 +395,8 @@ class _Scanner:
 def _transforms(text: str) -> list[Transform] | None:
     """The transformations of a plain instance, or None if the builder would refuse one."""
     out: list[Transform] = []
-    op, args = None, []
+    op: str | None = None
+    args: list[float] = []
     for w in text.split():
         if w[0] == "-" and w[1].isalpha():  # a flag ('-' and a digit or '.' is a number)
             if op is not None:

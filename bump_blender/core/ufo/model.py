@@ -14,12 +14,22 @@ from __future__ import annotations
 
 import bisect
 from array import array
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, TypeAlias, TypeVar
 
 import numpy as np
 
 from ..errors import UfoError
 from .patterns import bulk_statement_offsets
+
+if TYPE_CHECKING:
+    from .expr import Expr
+
+
+# A meval's rendered text's origin: (the template's text, offset in the rendered text → offset
+# in the template).
+Origin: TypeAlias = tuple[str, Callable[[int], int]]
 
 
 class Source:
@@ -30,7 +40,7 @@ class Source:
     """
 
     def __init__(self, text: str, filename: str = "<input>", *, line: int = 1, column: int = 1,
-                 origin: tuple[str, object] | None = None):
+                 origin: Origin | None = None):
         """``origin``: for text rendered from a meval template, (template text, a function from
         offsets in ``text`` to offsets in the template); positions are reported in the template."""
         self.text = text
@@ -221,8 +231,8 @@ class TransformComponent(Node):
 
     style: str
     op: str
-    times: array
-    values: array
+    times: array[float]
+    values: array[float]
     width: int
 
     @property
@@ -289,7 +299,7 @@ class Template(Node):
 
     kind: str  # "meval" or "mexecute"
     text: str
-    parts: list  # list[str | Expr]
+    parts: list[str | Expr]
     text_offset: int = 0  # offset of ``text`` in the source
     spans: list[int] = field(default_factory=list)  # characters of ``text`` each part stands for
 
@@ -311,13 +321,16 @@ Statement = (
 )
 
 
+_S = TypeVar("_S")
+
+
 @dataclass(slots=True, eq=False)
 class Block:
     """The statements of a def body or a file, in order."""
 
     statements: list[Statement] = field(default_factory=list)
 
-    def walk(self, kind: type | tuple[type, ...]):
+    def walk(self, kind: type[_S] | tuple[type[_S], ...]) -> Iterator[_S]:
         """Yield this block's statements of a type (not those inside nested defs)."""
         for s in self.statements:
             if isinstance(s, kind):

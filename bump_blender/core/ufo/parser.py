@@ -14,14 +14,16 @@ import os
 import sys
 import threading
 from array import array
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
+from typing import Any, Protocol, TypeAlias, cast
 
 import numpy as np
 from lark import Lark, Token, Transformer, Tree
 from lark.exceptions import UnexpectedEOF, UnexpectedInput, UnexpectedToken
+from lark.tree import Meta
 
 from ..errors import LimitError, UfoError
 from ..limits import DEFAULT_LIMITS, Limits
@@ -47,6 +49,18 @@ _FRIENDLY = {
 }  # fmt: skip
 
 
+class _Node(Protocol):
+    """A parse tree node as the builder reads it (a lark Tree): its children are tokens, None
+    (an optional part left out) or what the stream below made of a rule (a _Keys, a list)."""
+
+    @property
+    def data(self) -> str: ...
+    @property
+    def children(self) -> list[Any]: ...
+    @property
+    def meta(self) -> Meta: ...
+
+
 @cache
 def _lark() -> Lark:
     # cache=True keeps the LALR tables in the temp folder, keyed by the grammar and options:
@@ -56,7 +70,7 @@ def _lark() -> Lark:
                      propagate_positions=True, cache=True, transformer=_STREAM)
 
 
-class _Stream(Transformer):
+class _Stream(Transformer[Token, Any]):
     """Embedded in the LALR parser, so it runs at each reduction: every statement (and every
     motion key and contour name) is turned into the model by the builder of the parse under
     way the moment it is complete, and its tree and tokens are let go. Peak memory is then that
@@ -68,22 +82,25 @@ class _Stream(Transformer):
         self.local = threading.local()
 
     def builder(self) -> _Builder:
-        return self.local.stack[-1]
+        return cast(_Builder, self.local.stack[-1])
 
-    def stmts(self, children: list) -> _Statements:
+    def stmts(self, children: list[Any]) -> _Statements:
         return self.builder().add_statement(children)
 
-    def keys(self, children: list) -> _Keys:
+    def keys(self, children: list[Any]) -> _Keys:
         return self.builder().add_key(children)
 
-    def names(self, children: list) -> list[str]:
+    def names(self, children: list[Any]) -> list[str]:
         if len(children) == 1:
             return [str(children[0])]
         children[0].append(str(children[1]))
-        return children[0]
+        return cast(list[str], children[0])
 
 
 _STREAM = _Stream()
+
+
+_VertexRow: TypeAlias = tuple[str, float, float, float, int]  # name, x, y, z, offset
 
 
 @dataclass
@@ -91,24 +108,24 @@ class _Statements:
     """The statements of a block so far; consecutive ordinary ``v`` statements wait in
     ``vertices`` to become one chunk."""
 
-    out: list = field(default_factory=list)
-    vertices: list = field(default_factory=list)
+    out: list[m.Statement] = field(default_factory=list)
+    vertices: list[_VertexRow] = field(default_factory=list)
 
 
 @dataclass
 class _Keys:
     """The (time value…) keys of one transformation component so far, as flat arrays."""
 
-    times: array = field(default_factory=lambda: array("d"))
-    values: array = field(default_factory=lambda: array("d"))
-    counts: array = field(default_factory=lambda: array("q"))  # values per key
-    offsets: array = field(default_factory=lambda: array("q"))
+    times: array[float] = field(default_factory=lambda: array("d"))
+    values: array[float] = field(default_factory=lambda: array("d"))
+    counts: array[int] = field(default_factory=lambda: array("q"))  # values per key
+    offsets: array[int] = field(default_factory=lambda: array("q"))
 
 
 def parse_file(
-    path: str | os.PathLike,
+    path: str | os.PathLike[str],
     *,
-    search_path: Sequence[str | os.PathLike] | None = None,
+    search_path: Sequence[str | os.PathLike[str]] | None = None,
     limits: Limits = DEFAULT_LIMITS,
 ) -> m.Scene:
     """Parse a file; includes are searched for as :func:`find_include` says."""
@@ -122,12 +139,12 @@ def parse_text(
     text: str,
     filename: str = "<input>",
     *,
-    base_dir: str | os.PathLike | None = None,
-    search_path: Sequence[str | os.PathLike] | None = None,
+    base_dir: str | os.PathLike[str] | None = None,
+    search_path: Sequence[str | os.PathLike[str]] | None = None,
     limits: Limits = DEFAULT_LIMITS,
     line: int = 1,
     column: int = 1,
-    origin=None,
+    origin: m.Origin | None = None,
     _stack: tuple[Path, ...] = (),
 ) -> m.Scene:
     """Parse UFO text. ``line``/``column`` say where the text starts in ``filename``, and
@@ -163,7 +180,8 @@ def _as_name(t: Token | None) -> str | None:
 class _Builder:
     """Turns one source's parse tree into a Block (and the includes it pulls in)."""
 
-    def __init__(self, source: m.Source, base_dir: Path, search_path, limits: Limits,
+    def __init__(self, source: m.Source, base_dir: Path,
+                 search_path: Sequence[str | os.PathLike[str]] | None, limits: Limits,
                  stack: tuple[Path, ...], budget: _Budget) -> None:
         self.source = source
         self.budget = budget
@@ -191,9 +209,9 @@ class _Builder:
             raise self.error(str(e), getattr(e, "pos_in_stream", 0) or 0) from None
         finally:
             stack.pop()
-        return self.block(tree.children[0] if tree.children else None)
+        return self.block(cast(_Statements, tree.children[0]) if tree.children else None)
 
-    def _expected(self, names) -> str:
+    def _expected(self, names: Collection[str]) -> str:
         words = sorted({_FRIENDLY.get(n, "a statement") for n in names})
         return " or ".join(words) if len(words) < 6 else "a statement"
 
@@ -212,7 +230,7 @@ class _Builder:
         return self.error(msg, tok.start_pos)
 
     # --- statements -------------------------------------------------------------------------
-    def add_statement(self, children: list) -> _Statements:
+    def add_statement(self, children: list[Any]) -> _Statements:
         """One more statement of a block (the ``stmts`` rule's reduction)."""
         acc, item = (_Statements(), children[0]) if len(children) == 1 else children
         if isinstance(item, Tree) and item.data == "vertex":
@@ -234,13 +252,13 @@ class _Builder:
             acc.vertices = []
         return m.Block(acc.out)
 
-    def _vertex_chunk(self, rows) -> m.VertexChunk:
+    def _vertex_chunk(self, rows: list[_VertexRow]) -> m.VertexChunk:
         names = [r[0] for r in rows]
         coords = np.array([r[1:4] for r in rows], dtype=float).reshape(-1, 3)
         offsets = [r[4] for r in rows]
         return m.VertexChunk(self.source, offsets[0], names, coords, offsets)
 
-    def statement(self, t: Tree) -> list[m.Statement]:
+    def statement(self, t: _Node) -> list[m.Statement]:
         kind = t.data
         src = self.source
         c = t.children
@@ -295,9 +313,10 @@ class _Builder:
             return [m.MotionDef(src, off, str(name), s, d, [self.component(x) for x in comps])]
         if kind == "move":
             target, start, duration, *comps = c
-            s = None if start is None else self.num(start)
-            d = None if duration is None else self.window_duration(duration)
-            return [m.Move(src, off, _target(target), s, d, [self.component(x) for x in comps])]
+            ms = None if start is None else self.num(start)
+            md = None if duration is None else self.window_duration(duration)
+            return [m.Move(src, off, _target(target), ms, md,
+                           [self.component(x) for x in comps])]
         if kind == "mapply":
             target, *comps = c
             refs = [self.component(x) for x in comps]
@@ -305,18 +324,18 @@ class _Builder:
                 if not isinstance(r, m.MotionRef):
                     raise r.error("mapply takes (motion start duration [repetitions]), not a "
                                   "transformation component; use move or mdef for those")
-            return [m.MApply(src, off, _target(target), refs)]
+            return [m.MApply(src, off, _target(target), cast(list[m.MotionRef], refs))]
         raise self.error(f"unsupported statement {kind}", off)  # pragma: no cover
 
-    def instance(self, t: Tree, off: int) -> m.Instance:
+    def instance(self, t: _Node, off: int) -> m.Instance:
         c = t.children
         name, def_name, color = c[0], c[1], c[2]
         rest = c[3:]
-        inner = [x for x in rest if isinstance(x, Tree) and x.data == "tform"]
+        tforms = [x for x in rest if isinstance(x, Tree) and x.data == "tform"]
         if t.data == "instance":
-            return m.Instance(self.source, off, _as_name(name), _as_name(def_name), _as_name(color),
-                              [self.tform(x) for x in inner])
-        count_tree = next(x for x in rest if isinstance(x, Tree) and x.data == "number")
+            return m.Instance(self.source, off, _as_name(name), cast(str, _as_name(def_name)),
+                              _as_name(color), [self.tform(x) for x in tforms])
+        count_tree: _Node = next(x for x in rest if isinstance(x, Tree) and x.data == "number")
         k = rest.index(count_tree)
         inner = [self.tform(x) for x in rest[:k]]
         increment = [self.tform(x) for x in rest[k + 1 :]]
@@ -328,10 +347,11 @@ class _Builder:
             raise LimitError(f"array of {int(value)} copies is over the limit of "
                              f"{self.limits.max_array_count} (max_array_count)",
                              *self.source.where(tok.start_pos))
-        return m.Instance(self.source, off, _as_name(name), _as_name(def_name), _as_name(color),
-                          inner, int(value), increment)
+        return m.Instance(self.source, off, _as_name(name), cast(str, _as_name(def_name)),
+                          _as_name(color), inner, int(value), increment)
 
-    def tform(self, t: Tree, arity=ARITY, what: str = "transformation") -> m.Transform:
+    def tform(self, t: _Node, arity: dict[str, tuple[int, ...]] = ARITY,
+              what: str = "transformation") -> m.Transform:
         flag, *nums = t.children
         op = sys.intern(str(flag))  # one string per flag, however many statements use it
         if op not in arity:
@@ -346,20 +366,20 @@ class _Builder:
             raise self.error(wrong, flag.start_pos)
         return m.Transform(op, args)
 
-    def num(self, t: Tree | Token) -> float:
-        tok = t.children[0] if isinstance(t, Tree) else t
+    def num(self, t: _Node | Token) -> float:
+        tok: Token = t if isinstance(t, Token) else t.children[0]
         value = float(tok)
         if not math.isfinite(value):
-            raise self.error(f"number '{tok}' is out of range", tok.start_pos)
+            raise self.error(f"number '{tok}' is out of range", cast(int, tok.start_pos))
         return value
 
-    def window_duration(self, t: Tree) -> float:
+    def window_duration(self, t: _Node) -> float:
         d = self.num(t)
         if d < 0:
             raise self.error("a duration cannot be negative", t.children[0].start_pos)
         return d
 
-    def component(self, t: Tree) -> m.Component:
+    def component(self, t: _Node) -> m.Component:
         off = _offset(t)
         if t.data == "motion_ref":
             name, start, duration, reps = t.children
@@ -389,7 +409,7 @@ class _Builder:
         return m.TransformComponent(self.source, off, _STYLE_NAMES[str(style)], sys.intern(op),
                                     keys.times, keys.values, width)
 
-    def add_key(self, children: list) -> _Keys:
+    def add_key(self, children: list[Any]) -> _Keys:
         """One more (time value…) key of a component (the ``keys`` rule's reduction)."""
         acc, key = (_Keys(), children[0]) if len(children) == 1 else children
         budget = self.budget
@@ -431,7 +451,7 @@ class _Builder:
         path = find_include(name, self.base_dir, self.search_path)
         if path is None:
             raise self.error(f"include '{name}' not found (searched {self.base_dir}, BUMP_PATH "
-                             "and the shape library)", tok.start_pos)
+                             "and the shape library)", cast(int, tok.start_pos))
         real = path.resolve()
         if real in self.stack:
             chain = " -> ".join(p.name for p in (*self.stack, real))
@@ -459,19 +479,20 @@ class _Builder:
         return block.statements
 
 
-def _offset(t: Tree) -> int:
+def _offset(t: _Node) -> int:
     """Offset of a tree's first token, keywords and parentheses included."""
     if not t.meta.empty:
         return t.meta.start_pos
-    while isinstance(t, Tree):
-        for ch in t.children:
+    node: Any = t  # a tree, then its first child, … down to a token
+    while isinstance(node, Tree):
+        for ch in node.children:
             if ch is not None:
-                t = ch
+                node = ch
                 break
         else:  # pragma: no cover - every rule has a token
             return 0
-    return t.start_pos
+    return cast(int, node.start_pos)
 
 
-def _target(t: Tree) -> str:
+def _target(t: _Node) -> str:
     return str(t.children[0])

@@ -7,6 +7,8 @@ evaluates the expressions and joins strings.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from ..errors import UfoError
 from .expr import Expr, compile_expr, format_number
 from .model import Source
@@ -68,7 +70,8 @@ def render(parts: list[Part], T: float) -> str:
     return "".join(p if isinstance(p, str) else format_number(p(T)) for p in parts)
 
 
-def render_mapped(parts: list[Part], spans: list[int], T: float):
+def render_mapped(parts: list[Part], spans: list[int], T: float
+                  ) -> tuple[str, Callable[[int], int]]:
     """The text at T and a function taking an offset in it back to one in the template (an
     offset inside a field's value goes to the field's ``$``)."""
     pieces: list[str] = []
