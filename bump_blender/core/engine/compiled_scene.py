@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, TypeAlias, cast
 
 import numpy as np
 
@@ -24,6 +26,12 @@ from .execute import ExecNotAllowed, run_command
 from .motion import MotionTable, Use, Visibility, evaluate_uses
 from .scope import Scope, check_names, declare, resolve
 from .states import CameraState, InstanceState, State
+
+if TYPE_CHECKING:
+    from .flatten import Frame
+
+# offsets in rendered meval text → offsets in its template
+OffsetMap: TypeAlias = Callable[[int], int]
 
 CAMERA_TARGETS = ("-ep", "-vc", "-ud", "-va", "-fs", "-fl", "-cl")
 # The lexer's word for a '$' in UFO text; in evaluated meval text it is a literal '$' (a '$$',
@@ -42,7 +50,7 @@ class CompiledScene:
         allow_exec: bool = False,
         skip_exec: bool = False,
         cwd: str | None = None,
-        search_path=None,
+        search_path: Sequence[str | os.PathLike[str]] | None = None,
     ) -> None:
         """``allow_exec``: run mexecute commands. Otherwise a mexecute raises
         :class:`ExecNotAllowed`, or with ``skip_exec`` contributes nothing (and is listed in
@@ -137,7 +145,8 @@ class CompiledScene:
         hit = self._frame_cache.get(defn)
         if hit is not None and hit[0] == T:
             return hit[1]
-        texts: list[tuple[str, object, str]] = []  # (text, offset map, command stderr)
+        texts: list[tuple[str, OffsetMap | None, str]] = []  # (text, offset map, cmd stderr)
+        back: OffsetMap | None
         for tpl in sc.templates:
             text, back = render(tpl.parts, T), _offset_map(tpl, T)
             stderr = ""
@@ -159,6 +168,7 @@ class CompiledScene:
             filename, line, column = tpl.source.where(tpl.text_offset)
             try:
                 if tpl.kind == "meval":
+                    assert back is not None  # a meval's text has its offset map
                     sub = parse_text(text, filename, base_dir=self.cwd,
                                      search_path=self.search_path, limits=self.limits,
                                      line=line, column=column, origin=(tpl.text, back))
@@ -216,7 +226,8 @@ class CompiledScene:
         the generated text holds, run under the same rules as written ones (a target must
         exist; the issue: a bump statement in generated text is never silently dropped)."""
         for st in live.moves:
-            entries = ([self._motions.move(st, live)] if isinstance(st, m.Move)
+            entries: list[Use | Visibility] = ([self._motions.move(st, live)]
+                                               if isinstance(st, m.Move)
                        else [self._motions.use(r, live) for r in st.components])
             found = False
             for inst in live.instances:
@@ -277,15 +288,17 @@ class CompiledScene:
             # report App. C §8: a scalar is moved by scaling; it starts at 1 if not given
             base = (va or (1.0,)) if va is None or len(va) == 1 else va
             p = self._camera_point("-va", (base[0], base[-1], 0.0), T)
+            assert p is not None  # a base is given
             cs.view_angle = (p[0],) if len(base) == 1 else (p[0], p[1])
         else:
             cs.view_angle = va
         return cs
 
-    def _camera_point(self, flag: str, base, T: float, direction: bool = False):
+    def _camera_point(self, flag: str, base: tuple[float, ...] | None, T: float,
+                      direction: bool = False) -> tuple[float, float, float] | None:
         uses = self.camera_uses.get(flag)
-        if not uses:
-            return tuple(base) if base is not None else None
+        if not uses:  # base: the 3 numbers of -ep, -vc or -ud
+            return cast(tuple[float, float, float], tuple(base)) if base is not None else None
         from .transforms import compose  # local: keeps this module's import list short
 
         transforms, _ = evaluate_uses(uses, T, self.limits.max_transforms)
@@ -299,7 +312,7 @@ class CompiledScene:
         return (float(q[0]), float(q[1]), float(q[2]))
 
     def frame(self, T: float, frame_index: int | None = None,
-              definition: m.Definition | None = None):
+              definition: m.Definition | None = None) -> Frame:
         """The flattened frame at T (see :mod:`.flatten`); with ``definition`` only that def's
         contents, in its own frame."""
         from .flatten import flatten
@@ -344,10 +357,10 @@ def check_time(T: float, filename: str) -> None:
         raise UfoError(f"time T={T} is not a finite number", filename)
 
 
-def _offset_map(tpl: m.Template, T: float):
+def _offset_map(tpl: m.Template, T: float) -> OffsetMap:
     """Offsets in the rendered text → offsets in the template, worked out only when an error
     needs one (rendering the map every frame costs as much as evaluating the fields)."""
-    found: list = []
+    found: list[OffsetMap] = []
 
     def back(offset: int) -> int:
         if not found:

@@ -13,6 +13,7 @@ import selectors
 import signal
 import subprocess
 import time
+from typing import IO, cast
 
 from ..errors import UfoError
 from ..ufo.model import Template
@@ -71,13 +72,14 @@ def run_command(
     return out.decode("latin-1"), stderr
 
 
-def _communicate(proc: subprocess.Popen, out_buf: bytearray, err_buf: bytearray,
+def _communicate(proc: subprocess.Popen[bytes], out_buf: bytearray, err_buf: bytearray,
                  out_cap: int, timeout: float) -> bool:
     """Read the command's output (stdout up to ``out_cap`` bytes, stderr's first 64 KiB) until
     both pipes close; kill the process group when the shell ends, when stdout passes its cap
     and at the deadline. Returns whether the deadline came first. The shell is reaped here."""
     deadline = time.monotonic() + timeout
     sel = selectors.DefaultSelector()
+    assert proc.stdout is not None and proc.stderr is not None  # both pipes
     caps = {proc.stdout: (out_buf, out_cap), proc.stderr: (err_buf, 64 * 1024)}
     for pipe in caps:
         sel.register(pipe, selectors.EVENT_READ)
@@ -92,7 +94,7 @@ def _communicate(proc: subprocess.Popen, out_buf: bytearray, err_buf: bytearray,
                 timed_out = True
                 break
             for key, _ in sel.select(min(left, 0.05)):
-                buf, cap = caps[key.fileobj]
+                buf, cap = caps[cast(IO[bytes], key.fileobj)]
                 chunk = os.read(key.fd, 65536)
                 if not chunk:
                     sel.unregister(key.fileobj)
@@ -112,7 +114,7 @@ def _communicate(proc: subprocess.Popen, out_buf: bytearray, err_buf: bytearray,
     return timed_out
 
 
-def _has_ended(proc: subprocess.Popen) -> bool:
+def _has_ended(proc: subprocess.Popen[bytes]) -> bool:
     """Whether the shell has exited, without reaping it (so its process group id cannot be
     given to another process before the group is killed)."""
     try:
@@ -122,7 +124,7 @@ def _has_ended(proc: subprocess.Popen) -> bool:
     return info is not None
 
 
-def _kill_group(proc: subprocess.Popen) -> None:
+def _kill_group(proc: subprocess.Popen[bytes]) -> None:
     try:
         os.killpg(proc.pid, signal.SIGKILL)  # the whole pipeline, background jobs included
     except (ProcessLookupError, PermissionError):

@@ -10,11 +10,14 @@ so nothing is copied until a consumer asks for world coordinates.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 
 from ..errors import LimitError
+from ..limits import Limits
 from ..ufo import model as m
 from .scope import Geometry, Scope
 from .states import CameraState, InstanceState, TimedScene
@@ -37,10 +40,11 @@ class Piece:
 
     def face_color(self, k: int, geo: Geometry | None = None) -> m.Color | None:
         geo = geo or self.scope.faces
+        assert geo is not None  # a face k of the scope's faces, or of the geometry given
         name = geo.colors[k]
         if name is None:
             return self.inherited
-        return self.scope.lookup("colors", name)
+        return cast(m.Color | None, self.scope.lookup("colors", name))
 
 
 @dataclass
@@ -73,7 +77,8 @@ class Frame:
     camera: CameraState | None = None
     states: dict[m.Instance, InstanceState] = field(default_factory=dict)
 
-    def faces(self, wires: bool = False):
+    def faces(self, wires: bool = False
+              ) -> Iterator[tuple[m.Color | None, list[np.ndarray], Piece]]:
         """Yield (colour, [contour (k, 3) arrays in world coordinates], piece) per visible face
         (or wire), contours in the order that shows the front (mirrors reversed)."""
         for piece in self.pieces:
@@ -151,10 +156,11 @@ def flatten(anim: TimedScene, T: float, definition: m.Definition | None = None) 
                 walk(child, mtx @ base, flip ^ base_flip, inner_color, (*path, inst),
                      (*copies, 0))
                 continue
-            _count(counts, inst.count, limits, inst)
+            count = cast(int, inst.count)  # an array's
+            _count(counts, count, limits, inst)
             step, step_flip = compose(st.increment)
             acc = base
-            for k in range(inst.count):
+            for k in range(count):
                 walk(child, mtx @ acc, flip ^ base_flip ^ (step_flip and k % 2 == 1),
                      inner_color, (*path, inst), (*copies, k))
                 acc = step @ acc
@@ -198,7 +204,7 @@ def _reach(sc: Scope) -> float:
     return r
 
 
-def _count(counts: dict[str, int], n: int, limits, inst: m.Instance) -> None:
+def _count(counts: dict[str, int], n: int, limits: Limits, inst: m.Instance) -> None:
     counts["copies"] += n
     if counts["copies"] > limits.max_copies:
         raise LimitError(f"the flattened frame has over {limits.max_copies} instance and array "

@@ -3,12 +3,15 @@ a frame kept unflattened (``bump -d``)."""
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable, Sequence
+from typing import cast
 
 import numpy as np
 
 from ..ufo import model as m
 from .flatten import Frame
+from .scope import Scope
+from .states import CameraState, TimedScene
 
 
 def num(x: float) -> str:
@@ -26,11 +29,11 @@ def exact(x: float) -> str:
     return repr(float(x))
 
 
-def tforms(ts: Iterable[m.Transform], fmt=exact) -> str:
+def tforms(ts: Iterable[m.Transform], fmt: Callable[[float], str] = exact) -> str:
     return " ".join(" ".join([t.op, *(fmt(a) for a in t.args)]) for t in ts)
 
 
-def color_stmt(c: m.Color, fmt=exact) -> str:
+def color_stmt(c: m.Color, fmt: Callable[[float], str] = exact) -> str:
     word = "c_rgb" if c.rgb else "c"
     name = f" {c.name}" if c.name else ""
     return f"{word}{name} {' '.join(fmt(v) for v in c.values)};"
@@ -80,14 +83,16 @@ def _statement(st: m.Statement, ind: str) -> str:
         head = f"(mdef {st.name} {exact(st.start)} {exact(st.duration)}"
         return f"{ind}{head}{_components(st.components, ind)})\n"
     if isinstance(st, m.Move):
-        window = "" if st.start is None else f" {exact(st.start)} {exact(st.duration)}"
+        window = ("" if st.start is None  # a window has both numbers or neither
+                  else f" {exact(st.start)} {exact(cast(float, st.duration))}")
         return f"{ind}(move {st.target}{window}{_components(st.components, ind)})\n"
     if isinstance(st, m.MApply):
         return f"{ind}(mapply {st.target}{_components(st.components, ind)})\n"
     raise TypeError(f"cannot write {type(st).__name__}")  # pragma: no cover
 
 
-def _instance(st: m.Instance, transforms, increment) -> str:
+def _instance(st: m.Instance, transforms: Iterable[m.Transform],
+              increment: Iterable[m.Transform]) -> str:
     word = "a" if st.is_array else "i"
     name = f" {st.name}" if st.name else ""
     color = f" {st.color}" if st.color else ""
@@ -99,12 +104,13 @@ def _instance(st: m.Instance, transforms, increment) -> str:
     return text + ";"
 
 
-def _camera(name: str | None, options: Iterable[m.Transform], fmt=exact) -> str:
+def _camera(name: str | None, options: Iterable[m.Transform],
+            fmt: Callable[[float], str] = exact) -> str:
     opts = tforms(options, fmt)
     return f"cam{' ' + name if name else ''}{' ' + opts if opts else ''};"
 
 
-def _components(comps: list[m.Component], ind: str) -> str:
+def _components(comps: Sequence[m.Component], ind: str) -> str:
     out = []
     for c in comps:
         if isinstance(c, m.TransformComponent):
@@ -123,11 +129,11 @@ def write_frame(frame: Frame, header: str | None = None) -> str:
     out: list[str] = []
     if header:
         out.append(f"{{ {header} }}\n")
-    for c in frame.colors():
-        out.append(color_stmt(c, num) + "\n")
+    for used_color in frame.colors():
+        out.append(color_stmt(used_color, num) + "\n")
     for pl in frame.lights:
-        values = (pl.intensity,) if pl.is_ambient else (pl.intensity, *pl.direction(),
-                                                          *pl.light.values[4:])
+        values = (pl.intensity,) if pl.is_ambient else (
+            pl.intensity, *cast(tuple[float, ...], pl.direction()), *pl.light.values[4:])
         name = f" {pl.light.name}" if pl.light.name else ""
         color = f" {pl.color.name}" if pl.color is not None and pl.color.name else ""
         out.append(f"l{name} {' '.join(num(v) for v in values)}{color};\n")
@@ -155,7 +161,7 @@ def write_frame(frame: Frame, header: str | None = None) -> str:
     return "".join(out)
 
 
-def camera_options(cs) -> list[m.Transform]:
+def camera_options(cs: CameraState) -> list[m.Transform]:
     opts: list[m.Transform] = []
     for flag, value in (("-ep", cs.eye), ("-vc", cs.center), ("-ud", cs.up),
                         ("-va", cs.view_angle)):
@@ -166,14 +172,14 @@ def camera_options(cs) -> list[m.Transform]:
 
 
 # --- unflattened frames (bump -d) -----------------------------------------------------------------
-def write_unflattened(anim, frame: Frame) -> str:
+def write_unflattened(anim: TimedScene, frame: Frame) -> str:
     """The frame as bump's -d wrote it: defs and instances kept, each moving instance's list
     extended by its motions, hidden instances and bump statements left out, meval and
     mexecute defs replaced by what they gave at this time."""
     states = frame.states
 
-    def block_text(sc, ind: str) -> str:
-        out = []
+    def block_text(sc: Scope, ind: str) -> str:
+        out: list[str] = []
         for st in sc.block.statements:
             if isinstance(st, (m.MotionDef, m.Move, m.MApply, m.Template)):
                 continue

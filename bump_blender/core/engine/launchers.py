@@ -34,6 +34,7 @@ def dependency_paths() -> list[str]:
 
     paths: list[str] = []
     for module in (lark, serial):
+        assert module.__file__ is not None  # both are packages on disk
         where = str(Path(module.__file__).resolve().parent.parent)
         if where not in paths:
             paths.append(where)

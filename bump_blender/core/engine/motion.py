@@ -15,6 +15,7 @@ Semantics (report §2.5, §3, §4.2; semantics §8–14):
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -24,6 +25,7 @@ from ..ufo import model as m
 from ..ufo.model import Transform
 from ..ufo.transform_flags import DIRECTED, problem
 from . import styles
+from .scope import Scope
 
 # Repetition boundaries are found with floor((T - s) / d); a time a rounding error short of a
 # boundary (0.3 / 0.1 = 2.9999999999999996) belongs to the repetition that starts there.
@@ -39,7 +41,7 @@ class Track:
     times: np.ndarray
     values: np.ndarray  # (n, k)
     node: m.TransformComponent
-    _curve: object = None
+    _curve: Callable[[float], tuple[float, ...] | None] | None = None
 
     def at(self, t: float) -> Transform | None:
         if self._curve is None:
@@ -162,7 +164,7 @@ class MotionTable:
         self._compiled: dict[int, Motion] = {}
         self._active: list[m.MotionDef] = []
 
-    def motion(self, node: m.MotionDef, scope) -> Motion:
+    def motion(self, node: m.MotionDef, scope: Scope) -> Motion:
         key = id(node)
         if key in self._compiled:
             return self._compiled[key]
@@ -187,17 +189,18 @@ class MotionTable:
         mo.depth = 1 + max((c.motion.depth for c in mo.components if isinstance(c, Use)),
                            default=0)
         if mo.depth > self.max_depth:
+            assert mo.node is not None  # a compiled mdef or move keeps its node
             raise LimitError(f"motions nested more than {self.max_depth} deep "
                              "(max_motion_depth)", *mo.node.source.where(mo.node.offset))
 
-    def component(self, c: m.Component, scope) -> Track | Use | Visibility:
+    def component(self, c: m.Component, scope: Scope) -> Track | Use | Visibility:
         if isinstance(c, m.TransformComponent):
             times = np.frombuffer(c.times, dtype=float).copy()
             values = np.frombuffer(c.values, dtype=float).reshape(len(times), c.width).copy()
             return Track(c.op, c.style, times, values, c)
         return self.use(c, scope)
 
-    def use(self, ref: m.MotionRef, scope) -> Use | Visibility:
+    def use(self, ref: m.MotionRef, scope: Scope) -> Use | Visibility:
         reps = ref.repetitions or 1
         if not math.isfinite(ref.start + ref.duration * reps):
             raise ref.error(f"the window ends past the largest time ({ref.start:g} + "
@@ -214,7 +217,7 @@ class MotionTable:
                             f"'{ref.name}' of duration {motion.duration:g}")
         return Use(motion, ref.start, ref.duration, reps, ref)
 
-    def move(self, mv: m.Move, scope) -> Use:
+    def move(self, mv: m.Move, scope: Scope) -> Use:
         """A move is an mdef over global time applied once over its own window (report §4.1.2).
 
         Its window may be left out (the tutorial's ``(move obj (disappear 0 5))``): it is then
@@ -224,6 +227,7 @@ class MotionTable:
         if start is None:
             start, end = _extent(mv.components)
             duration = end - start
+        assert duration is not None  # the grammar gives a window both numbers or neither
         mo = Motion(f"move {mv.target}", start, duration, node=mv)
         self._active.append(mv)  # type: ignore[arg-type]
         try:
@@ -247,9 +251,9 @@ def _extent(components: list[m.Component]) -> tuple[float, float]:
     return lo, hi
 
 
-def _scope_of(scope, node: m.MotionDef):
+def _scope_of(scope: Scope, node: m.MotionDef) -> Scope:
     """The scope in which an mdef was written (its nested names resolve from there)."""
-    s = scope
+    s: Scope | None = scope
     while s is not None and s.motions.get(node.name) is not node:
         s = s.parent
     return s if s is not None else scope

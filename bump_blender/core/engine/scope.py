@@ -9,12 +9,15 @@ outside it (the report calls the contrary a defect).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import NoReturn
+from typing import Any, NoReturn, TypeAlias, cast
 
 import numpy as np
 
 from ..ufo import model as m
+
+IndexOf: TypeAlias = Callable[[str], int | None]  # a vertex name → its index in the scope
 
 
 @dataclass
@@ -75,7 +78,7 @@ class Scope:
         """Whether the def holds meval or mexecute text (its contents change with time)."""
         return bool(self.templates)
 
-    def lookup(self, table: str, name: str):
+    def lookup(self, table: str, name: str) -> Any:  # the table's entry (a Color, …) or None
         s: Scope | None = self
         while s is not None:
             found = getattr(s, table).get(name)
@@ -179,12 +182,13 @@ def resolve(sc: Scope) -> Scope:
             sc.wires = geo
     if extra:
         sc.coords = np.concatenate([sc.coords, np.array(extra)])
+    assert sc.faces is not None and sc.wires is not None  # both set just above
     for geo in (sc.faces, sc.wires):
         geo.coords = sc.coords
     return sc
 
 
-def _geometry(sc: Scope, chunks: list[m.FaceChunk], index_of) -> Geometry:
+def _geometry(sc: Scope, chunks: list[m.FaceChunk], index_of: IndexOf) -> Geometry:
     loops: list[np.ndarray] = []
     contour_lengths: list[np.ndarray] = []
     face_contours: list[np.ndarray] = []
@@ -242,13 +246,13 @@ def _unknown_colour(ch: m.FaceChunk, k: int) -> NoReturn:
     raise ch.source.error(f"unknown colour '{ch.colors[k]}'", ch.offset_of(k))
 
 
-def _bulk_indices(sc: Scope, ch: m.FaceChunk, index_of,
+def _bulk_indices(sc: Scope, ch: m.FaceChunk, index_of: IndexOf,
                   bad_color: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Vertex indices and contour lengths of a bulk chunk, without a Python loop per face.
 
     ``bad_color`` is the first face with an unknown colour: the first error in text order is
     reported, that one or an unknown vertex of an earlier face."""
-    joined = "\x00".join(ch.contours)
+    joined = "\x00".join(cast(list[str], ch.contours))  # a bulk chunk's contours are text
     words = joined.replace("\x00", " ").split()
     try:  # the usual case: every name is the scope's own (one C loop, no list of ints)
         idx = np.fromiter(map(sc.vertex_index.__getitem__, words), dtype=np.int64,
@@ -275,7 +279,7 @@ _BLANK = np.zeros(256, dtype=bool)
 _BLANK[[0, 9, 10, 11, 12, 13, 28, 29, 30, 31, 32]] = True
 
 
-def _indices_slowly(ch: m.FaceChunk, words: list[str], own: dict[str, int], index_of,
+def _indices_slowly(ch: m.FaceChunk, words: list[str], own: dict[str, int], index_of: IndexOf,
                     bad_color: int | None) -> np.ndarray:
     """Indices of a bulk chunk's words when some are not the scope's own vertices."""
     idx = list(map(own.get, words))
@@ -292,7 +296,7 @@ def _indices_slowly(ch: m.FaceChunk, words: list[str], own: dict[str, int], inde
 
 def _face_of_word(ch: m.FaceChunk, j: int) -> int:
     total = 0
-    for k, c in enumerate(ch.contours):
+    for k, c in enumerate(cast(list[str], ch.contours)):  # a bulk chunk's: text
         total += len(c.split())
         if j < total:
             return k

@@ -23,9 +23,9 @@ from __future__ import annotations
 
 import math
 from bisect import bisect_right
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal, cast
 
 import numpy as np
 
@@ -59,7 +59,7 @@ def _check_style(style: str) -> str:
     return style
 
 
-def _basis(style: str, u: float | np.ndarray) -> tuple:
+def _basis(style: str, u: float | np.ndarray) -> tuple[Any, Any, Any, Any]:  # like u
     """The four basis functions at u, written once for scalars and arrays alike.
 
     :func:`evaluate` and :func:`evaluate_many` both go through here with the same operations in
@@ -164,7 +164,8 @@ def evaluate(
     u = (t - ts[i - 1]) / (ts[i] - ts[i - 1]) if i < n else 0.0
     f0, f1, f2, f3 = _basis(style, u)
     vp = _padded(vs)
-    return f0 * vp[i] + f1 * vp[i + 1] + f2 * vp[i + 2] + f3 * vp[i + 3]
+    value: np.ndarray = f0 * vp[i] + f1 * vp[i + 1] + f2 * vp[i + 2] + f3 * vp[i + 3]
+    return value
 
 
 def evaluate_many(
@@ -321,7 +322,7 @@ def bezier_eval(keys: BezierKeys, t: float) -> float:
 
 def compile_curve(
     style: str, times: Sequence[float] | np.ndarray, values: np.ndarray | Sequence[Sequence[float]]
-):
+) -> Callable[[float], tuple[float, ...] | None]:
     """A fast evaluator for one component: ``f(t) -> tuple | None``, equal to :func:`evaluate`.
 
     Checks and padding are done once here; a call is a bisection and four weights, which is what
@@ -371,11 +372,11 @@ def segment_bezier_many(
     rows = vp[ic[:, None] + np.arange(4)]  # (m, 4): v[i-1] .. v[i+2]
     coef = rows @ _MATRICES[_check_style(style)].T  # (m, 4): c0 .. c3 of p(u)
 
-    def p(u):
-        return ((coef[:, 3] * u + coef[:, 2]) * u + coef[:, 1]) * u + coef[:, 0]
+    def p(u: np.ndarray) -> np.ndarray:
+        return cast(np.ndarray, ((coef[:, 3] * u + coef[:, 2]) * u + coef[:, 1]) * u + coef[:, 0])
 
-    def dp(u):
-        return (3.0 * coef[:, 3] * u + 2.0 * coef[:, 2]) * u + coef[:, 1]
+    def dp(u: np.ndarray) -> np.ndarray:
+        return cast(np.ndarray, (3.0 * coef[:, 3] * u + 2.0 * coef[:, 2]) * u + coef[:, 1])
 
     du = u1 - u0
     p1 = p(u0) + dp(u0) * du / 3.0

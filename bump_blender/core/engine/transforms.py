@@ -30,7 +30,7 @@ def _unit(v: Sequence[float], op: str) -> np.ndarray:
     return a / n
 
 
-def rotation(axis: Sequence[float], degrees: float) -> np.ndarray:
+def rotation(axis: Sequence[float] | np.ndarray, degrees: float) -> np.ndarray:
     """Right-handed rotation about a unit axis through the origin (Rodrigues)."""
     x, y, z = axis
     a = math.radians(degrees)
@@ -79,7 +79,9 @@ def matrix(t: Transform) -> np.ndarray:
             return rotation(e, a[0])
         if axis == "a":  # one angle for all three axes, or one each; x first
             ax, ay, az = (a[0], a[0], a[0]) if len(a) == 1 else a
-            return rotation((0, 0, 1), az) @ rotation((0, 1, 0), ay) @ rotation((1, 0, 0), ax)
+            r: np.ndarray = (rotation((0, 0, 1), az) @ rotation((0, 1, 0), ay)
+                             @ rotation((1, 0, 0), ax))
+            return r
         return rotation(_unit(a[:3], op), a[3])
     if kind == "m":
         if axis in _AXES:
@@ -106,7 +108,7 @@ def compose(transforms: Iterable[Transform]) -> tuple[np.ndarray, bool]:
 
 def apply(m: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Transform an (n, 3) array of points by a column-vector 4×4 matrix."""
-    out = points @ m[:3, :3].T + m[:3, 3]
+    out: np.ndarray = points @ m[:3, :3].T + m[:3, 3]
     if m[3, 0] or m[3, 1] or m[3, 2] or m[3, 3] != 1.0:  # a perspective -M4: divide
         w = points @ m[3, :3] + m[3, 3]
         out = out / w[:, None]
