@@ -50,7 +50,7 @@ class ChannelKeys:
     handle_type: list[str] = field(default_factory=list)  # per key, both sides: ALIGNED or FREE
 
 
-def _channels(op: str, nparams: int) -> list[tuple[str, int, int, float, float]]:
+def _channels(op: str, nparams: int) -> list[tuple[str, int, int, float, float | None]]:
     """(data_path, index, parameter, factor, identity) of each channel an op drives."""
     kind, axis = op[1], op[2:]
     ax = {"x": 0, "y": 1, "z": 2}

@@ -7,10 +7,15 @@ import math
 import struct
 from dataclasses import dataclass
 from fractions import Fraction
+from typing import TYPE_CHECKING, cast
 
 from ..engine.motion import Track, Use
 from ..errors import LimitError
 from .object_plan import CHANNEL_OPS  # what Blender's channels carry; -rv is an axis-angle channel
+
+if TYPE_CHECKING:
+    from ..engine.compiled_scene import CompiledScene
+    from ..engine.motion import Visibility
 
 MAX_DENOMINATOR = 1000  # simple fractions recovered from single precision: 1/3, 2/7, 1/24 …
 
@@ -37,7 +42,7 @@ class FrameMap:
 
 def _single(x: float) -> float:
     """``x`` rounded to single precision (what a Blender FloatProperty stores)."""
-    return struct.unpack("<f", struct.pack("<f", x))[0]
+    return cast(float, struct.unpack("<f", struct.pack("<f", x))[0])
 
 
 def _shortest_single_decimal(x: float) -> str:
@@ -83,13 +88,14 @@ def auto_increment(span: float, min_frames: int = AUTO_MIN_FRAMES) -> float:
         return 1.0
     for exponent in range(0, 16):
         for mantissa in _AUTO_MANTISSAS:
-            step = mantissa / 10**exponent
+            step: float = mantissa / 10**exponent
             if math.floor(span / step + 1e-9) + 1 >= min_frames:
                 return step
     return 1e-15
 
 
-def frame_count(anim, time_initial: float, time_increment: float, requested: int = 0) -> int:
+def frame_count(anim: CompiledScene, time_initial: float, time_increment: float,
+                requested: int = 0) -> int:
     """The frames of an import or a run (semantics §22): ``requested`` if it is
     positive; else, for a scene that moves, ⌊extent/increment + 1e-9⌋ + 1, the extent running
     from ``time_initial`` to the end of the last motion (0 for a scene that does not move).
@@ -98,6 +104,7 @@ def frame_count(anim, time_initial: float, time_increment: float, requested: int
     times what is sampled once per frame (the camera's motions and each matrix motion, which
     have no F-curve form) would be too many."""
     limits = anim.limits
+    where: tuple[str, int | None, int | None]  # for the error
     if not (math.isfinite(time_initial) and math.isfinite(time_increment)
             and time_increment > 0):
         raise ValueError("time_initial and time_increment must be finite numbers, the "
@@ -125,17 +132,17 @@ def frame_count(anim, time_initial: float, time_increment: float, requested: int
     return count
 
 
-def sampled_per_frame(anim) -> int:
+def sampled_per_frame(anim: CompiledScene) -> int:
     """How many things are sampled once per frame: the camera, if it moves, and each matrix
     motion track of each moving instance (repetitions and array copies counted)."""
     total = 1 if anim.camera_uses else 0
     for inst, uses in anim.uses.items():
-        copies = inst.count if inst.is_array else 1
+        copies = cast(int, inst.count) if inst.is_array else 1
         total += copies * sum(_matrix_tracks(u) for u in uses)
     return total
 
 
-def _matrix_tracks(use) -> int:
+def _matrix_tracks(use: Use | Visibility) -> int:
     if not isinstance(use, Use):
         return 0
     inner = 0
@@ -147,7 +154,7 @@ def _matrix_tracks(use) -> int:
     return inner * use.repetitions
 
 
-def _last_motion(anim) -> tuple[str, int | None, int | None]:
+def _last_motion(anim: CompiledScene) -> tuple[str, int | None, int | None]:
     """Where the motion that ends last was written (for a message about the frame count)."""
     best, node = -math.inf, None
     for uses in (*anim.uses.values(), *anim.camera_uses.values()):

@@ -18,7 +18,9 @@ real Blender against :mod:`.flatten`.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -28,6 +30,9 @@ from ..engine.transforms import compose
 from ..engine.transforms import matrix as transform_matrix
 from ..ufo import model as m
 from .matrices import decompose, split_matrix
+
+if TYPE_CHECKING:
+    from ..engine.compiled_scene import CompiledScene
 
 _AXIS = {"x": 0, "y": 1, "z": 2}
 CHANNEL_OPS = frozenset("-sx -sy -sz -sa -mx -my -mz -ma -rx -ry -rz -ra -tx -ty -tz -ta".split())
@@ -220,7 +225,7 @@ class ObjectPlan:
             return self.segment.channels_at(t)
         return decompose(self.local_matrix(t))
 
-    def walk(self):
+    def walk(self) -> Iterator[ObjectPlan]:
         yield self
         for c in self.children:
             yield from c.walk()
@@ -305,6 +310,7 @@ def segments(slots: list[Slot]) -> list[Segment]:
             need, ph = {("t", i) for i in idx}, 2
         if ph < phase or need & used:
             close()
+        assert cur is not None  # close() leaves a new segment
         cur.slots.append(s)
         used |= need
         phase = max(phase, ph)
@@ -323,7 +329,7 @@ def _euler_mode(axes: list[int]) -> str:
 class PlanBuilder:
     """Walks the resolved scene (``CompiledScene``) and plans its objects."""
 
-    def __init__(self, anim, name: str) -> None:
+    def __init__(self, anim: CompiledScene, name: str) -> None:
         self.anim = anim
         self.root = ObjectPlan(name, None, scope=anim.root, label="file", node=None)
 
@@ -336,8 +342,8 @@ class PlanBuilder:
         self._place(sc, self.root, None, (), ())
         return self.root
 
-    def _chain(self, parent: ObjectPlan, slots: list[Slot], name: str, node, path, copies,
-               label: str) -> ObjectPlan:
+    def _chain(self, parent: ObjectPlan, slots: list[Slot], name: str, node: m.Node | None,
+               path: tuple[m.Instance, ...], copies: tuple[int, ...], label: str) -> ObjectPlan:
         """Objects for a list of slots under ``parent``; returns the innermost one."""
         segs = segments(slots)
         current = parent
@@ -386,7 +392,7 @@ class PlanBuilder:
                 continue
             inc = [*static_slots(inst.increment, f"{label} increment", inst), *moving]
             step_parent = parent
-            for k in range(inst.count):
+            for k in range(cast(int, inst.count)):  # an array's
                 if k:
                     step_parent = self._chain(step_parent, inc, f"{name} step {k}", inst, p,
                                               (*copies, k), f"{label} increment")
@@ -395,14 +401,15 @@ class PlanBuilder:
                 self._fill(obj, child, d, inner_color, p, (*copies, k))
 
     def _flat_array(self, inst: m.Instance, parent: ObjectPlan, base: list[Slot], child: Scope,
-                    d: m.Definition, color, name: str, path, copies, label: str) -> None:
+                    d: m.Definition, color: m.Color | None, name: str,
+                    path: tuple[m.Instance, ...], copies: tuple[int, ...], label: str) -> None:
         """Copy k of an array whose increment never moves: the instance list, then the
         increment's matrix to the power k as one constant slot, so a long array is a flat list
         of siblings instead of a parent chain as deep as the array (which Blender evaluates
         slowly). A pure translation stays a ``-ta`` that shares the copy's channels."""
         inc, _flips = compose(inst.increment)  # the faces' side is the importer's business
         power = np.eye(4)
-        for k in range(inst.count):
+        for k in range(cast(int, inst.count)):  # an array's
             if k:
                 power = inc @ power
             slots = list(base)
@@ -418,7 +425,8 @@ class PlanBuilder:
             obj = self._chain(parent, slots, f"{name} [{k}]", inst, path, (*copies, k), label)
             self._fill(obj, child, d, color, path, (*copies, k))
 
-    def _fill(self, obj: ObjectPlan, sc: Scope, d: m.Definition, color, path, copies) -> None:
+    def _fill(self, obj: ObjectPlan, sc: Scope, d: m.Definition, color: m.Color | None,
+              path: tuple[m.Instance, ...], copies: tuple[int, ...]) -> None:
         obj.scope, obj.definition, obj.inherited = sc, d, color
         obj.lights.extend(sc.lights)
         if sc.is_dynamic:
@@ -427,7 +435,7 @@ class PlanBuilder:
         self._place(sc, obj, color, path, copies)
 
 
-def plan(anim, name: str) -> ObjectPlan:
+def plan(anim: CompiledScene, name: str) -> ObjectPlan:
     """The object tree for a compiled scene; ``name`` names the root (the file)."""
     return PlanBuilder(anim, name).build()
 
@@ -437,7 +445,7 @@ def visibility_chain(obj: ObjectPlan) -> tuple[m.Instance, ...]:
     return obj.path
 
 
-def visibility_times(anim, instances: tuple[m.Instance, ...]) -> list[float]:
+def visibility_times(anim: CompiledScene, instances: tuple[m.Instance, ...]) -> list[float]:
     """Every global time at which the visibility of any of ``instances`` may change."""
     times: set[float] = set()
     for inst in instances:
@@ -446,7 +454,8 @@ def visibility_times(anim, instances: tuple[m.Instance, ...]) -> list[float]:
     return sorted(t for t in times if math.isfinite(t))
 
 
-def _vis_times(entries, timing: Timing, out: set[float], depth: int) -> None:
+def _vis_times(entries: Sequence[Use | Visibility], timing: Timing, out: set[float],
+               depth: int) -> None:
     for e in entries:
         if isinstance(e, Visibility):
             for edge in (e.start, e.start + e.duration * e.repetitions):
