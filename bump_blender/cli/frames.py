@@ -23,6 +23,7 @@ import struct
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, BinaryIO
 
 __all__ = ["MANIFEST_NAME", "FrameWriteError", "Manifest", "commit", "discard", "is_whole",
            "scene_digest", "unwritable", "why"]
@@ -44,7 +45,7 @@ class FrameWriteError(Exception):
 
 
 # --- whole files -------------------------------------------------------------------------------
-def is_whole(path: str | os.PathLike, fmt: str) -> bool:
+def is_whole(path: str | os.PathLike[str], fmt: str) -> bool:
     """Whether the frame file at ``path`` is complete (``fmt`` is "png" or "exr")."""
     try:
         with open(path, "rb") as f:
@@ -56,14 +57,14 @@ def is_whole(path: str | os.PathLike, fmt: str) -> bool:
         return False  # a damaged header: not whole
 
 
-def _png_whole(f, size: int) -> bool:
+def _png_whole(f: BinaryIO, size: int) -> bool:
     if size < len(PNG_SIGNATURE) + len(PNG_IEND) or f.read(8) != PNG_SIGNATURE:
         return False
     f.seek(size - len(PNG_IEND))
     return f.read(len(PNG_IEND)) == PNG_IEND
 
 
-def _exr_whole(f, size: int) -> bool:
+def _exr_whole(f: BinaryIO, size: int) -> bool:
     """A single-part scanline OpenEXR (what Blender writes): its last chunk, found through the
     offset table, ends at the end of the file."""
     head = f.read(EXR_MAX_HEADER)
@@ -84,6 +85,7 @@ def _exr_whole(f, size: int) -> bool:
     chunk = f.read(8)
     if len(chunk) != 8:
         return False
+    length: int
     _y, length = struct.unpack("<ii", chunk)
     return length >= 0 and last + 8 + length == size
 
@@ -194,11 +196,11 @@ class Manifest:
     """What a run renders with (``settings``) and the frames written under it (``frames``)."""
 
     folder: Path
-    settings: dict
+    settings: dict[str, Any]
     frames: set[int] = field(default_factory=set)
 
     @classmethod
-    def resume(cls, folder: Path, settings: dict) -> Manifest:
+    def resume(cls, folder: Path, settings: dict[str, Any]) -> Manifest:
         """The manifest for a run with ``settings``: the folder's frames listed when its
         manifest has the same settings, none otherwise."""
         try:
