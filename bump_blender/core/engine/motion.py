@@ -229,6 +229,8 @@ class MotionTable:
             duration = end - start
         assert duration is not None  # the grammar gives a window both numbers or neither
         mo = Motion(f"move {mv.target}", start, duration, node=mv)
+        # a move counts toward the depth but is never in a chain that is printed (a move is
+        # not nested: it sits below every mdef of the stack); hence not in _active's type
         self._active.append(mv)  # type: ignore[arg-type]
         try:
             mo.components = [self.component(c, scope) for c in mv.components]

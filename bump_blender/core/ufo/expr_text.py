@@ -66,6 +66,7 @@ def format_number(x: float | int) -> str:
 def show_number(x: object) -> str:
     """A number for a message (never raises)."""
     try:
+        # format_number turns what float() refuses into a UfoError: any object will do
         return format_number(x)  # type: ignore[arg-type]
     except UfoError:
         return repr(x)
