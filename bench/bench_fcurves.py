@@ -69,7 +69,7 @@ def ours(bpy, importer, motion_to_fcurves, path: Path) -> tuple[float, float, in
 
 def _fcurves(root):
     """The location curves of every object below root, through its own action slot."""
-    from bump_blender import action_api
+    from bump_blender.blender import action_api
 
     for obj in root.children_recursive:
         yield from (fc for fc in action_api.fcurves_of(obj) if fc.data_path == "location")
@@ -130,7 +130,8 @@ def main() -> int:
 
     import bpy
 
-    from bump_blender import importer, motion_to_fcurves
+    from bump_blender.blender import fcurves as motion_to_fcurves
+    from bump_blender.blender import importer
 
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "keys.ufo"

@@ -33,8 +33,9 @@ sys.path.insert(0, str(HERE))
 import bpy  # noqa: E402
 from bench_parse import generate, mesh, profile  # noqa: E402
 
-from bump_blender import importer  # noqa: E402
+from bump_blender.blender import importer  # noqa: E402
 from bump_blender.core.engine.compiled_scene import CompiledScene  # noqa: E402
+from bump_blender.core.engine.execute import ExecPolicy  # noqa: E402
 from bump_blender.core.ufo.parser import parse_file  # noqa: E402
 
 FLOOR_RATIO = 8.0
@@ -79,7 +80,7 @@ def prepare_only(path: Path) -> None:
 def core_only(path: Path) -> None:
     """What the core alone costs: parse and resolve (``CompiledScene``), as the importer calls
     it."""
-    CompiledScene(parse_file(path), allow_exec=False, skip_exec=True)
+    CompiledScene(parse_file(path), exec_policy=ExecPolicy.SKIP)
 
 
 def best_of_all(k: int, ug: Path, obj: Path) -> dict[str, list[float]]:

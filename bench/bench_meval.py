@@ -3,7 +3,7 @@
 
 The scene (generated): a 100 × 100 grid of vertices, every one with a ``$…$`` height (a wave
 that moves with T), and its 99 × 99 quads, all in one meval def instanced once. It is imported
-through ``bump_blender.importer`` in real bpy, and the same frames are stepped with
+through ``bump_blender.blender.importer`` in real bpy, and the same frames are stepped with
 ``scene.frame_set`` twice in the same process:
 
 * **with the handler**: the persistent frame-change handler re-evaluates the def from its
@@ -63,9 +63,9 @@ def main() -> int:
 
     import bpy
 
-    from bump_blender import importer, mexecute
+    from bump_blender.blender import handlers, importer, live
 
-    mexecute.register_handlers()
+    handlers.add()
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "wave.ufo"
         path.write_text(grid_scene(args.side))
@@ -81,15 +81,15 @@ def main() -> int:
 
     with_handler = statistics.median(step(bpy, frames) for _ in range(args.passes))
     z_moves = obj.data.vertices[5].co.z
-    mexecute.unregister_handlers()
+    handlers.remove()
     baseline = statistics.median(step(bpy, frames) for _ in range(args.passes))
-    mexecute.register_handlers()
+    handlers.add()
     direct = []
     scene = bpy.context.scene
     for _ in range(args.passes):  # the update alone, without Blender's frame change
         t = time.perf_counter()
         for f in frames:
-            mexecute.update_root(root, f)
+            live.update_root(root, f)
         direct.append((time.perf_counter() - t) / len(frames))
     update = statistics.median(direct)
     scene.frame_set(1)

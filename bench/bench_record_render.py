@@ -10,7 +10,7 @@ The scene is tests/fixtures/render/moving_square.ufo (a red square sliding acros
 ``--frames`` frames at each size of ``--sizes`` with the given engine, two ways:
 
 * ``F12``: ``bpy.ops.render.render(animation=True)`` with the Output Properties ▸ Frame
-  Recorder options (bump_blender.record_panel) off, then on;
+  Recorder options (bump_blender.blender.record_panel) off, then on;
 * ``bump-render``: ``bump_blender/cli/render.py``'s ``main`` without, then with ``--record``
   (it includes the import of the scene, as a run of the command does).
 
@@ -55,7 +55,8 @@ except ImportError:
 
 import bench_record  # noqa: E402
 
-from bump_blender import importer, record, record_panel  # noqa: E402
+from bump_blender import record  # noqa: E402
+from bump_blender.blender import importer, record_panel  # noqa: E402
 from bump_blender.cli import render  # noqa: E402
 
 SQUARE = ROOT / "tests" / "fixtures" / "render" / "moving_square.ufo"

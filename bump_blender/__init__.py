@@ -25,12 +25,12 @@ _exit_hook_armed = False
 
 def _steps() -> list[tuple[Callable[[], None], Callable[[], None]]]:
     """(register, unregister) of each Blender-side part, in registration order."""
-    from . import mexecute, operators, record_panel
+    from .blender import handlers, operators, record_panel
 
     return [
         (operators.register, operators.unregister),
         (record_panel.register, record_panel.unregister),
-        (mexecute.register_handlers, mexecute.unregister_handlers),
+        (handlers.add, handlers.remove),
     ]
 
 
@@ -39,7 +39,7 @@ def register() -> None:
     global _registered
     if _registered:
         return
-    from . import trust
+    from .blender import trust
 
     trust.reset()  # a trust marker left by loads made while it was off must not count
     done: list[Callable[[], None]] = []

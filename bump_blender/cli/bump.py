@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 
 from ..core.engine.compiled_scene import CompiledScene
+from ..core.engine.execute import ExecPolicy
 from ..core.engine.frame_writer import tforms, write_frame, write_unflattened
 from ..core.engine.launchers import bootstrap_code
 from ..core.errors import LimitError, UfoError
@@ -89,7 +90,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         t0 = time.perf_counter()
         scene = parse_file(args.infile, limits=limits)
-        anim = CompiledScene(scene, limits=limits, allow_exec=args.allow_exec)
+        policy = ExecPolicy.allowing(args.allow_exec)
+        anim = CompiledScene(scene, limits=limits, exec_policy=policy)
         say(1, f"parsed {args.infile} in {time.perf_counter() - t0:.3f} s: "
                f"{len(anim.uses)} moving instances")
         progress = _Progress(args.number, enabled=not args.no_progress and not args.debug

@@ -192,7 +192,7 @@ def _bad_arguments(args: argparse.Namespace) -> str | None:
 
 
 def _run(bpy, args: argparse.Namespace) -> int:
-    from .. import importer
+    from ..blender import importer
     from ..core.errors import UfoError
     from . import frames as frame_files
 

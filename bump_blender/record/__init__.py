@@ -33,7 +33,7 @@ Typical use by a renderer::
 
 Nothing here imports ``bpy`` (and ``serial`` only when a port is opened), so the package is
 importable and testable without Blender; the Blender side (the Output Properties panel and
-``attach_to_blender``, a ``render_write`` hook) is :mod:`bump_blender.record_panel`.
+``attach_to_blender``, a ``render_write`` hook) is :mod:`bump_blender.blender.record_panel`.
 
 The package, one small module a job (one exception family, :mod:`.errors`):
 

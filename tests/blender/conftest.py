@@ -142,8 +142,9 @@ def bump_render(installed_run):
 
 @pytest.fixture(scope="session")
 def action_api(extension: InstalledExtension) -> ModuleType:
-    """bump_blender.action_api as installed from the zip (exercises the relative imports)."""
-    return extension.module("action_api")
+    """bump_blender.blender.action_api as installed from the zip (exercises the relative
+    imports)."""
+    return extension.module("blender.action_api")
 
 
 def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:

@@ -55,7 +55,7 @@ def test_free_handles_over_all_examples(extension):
     for name in CASES:
         bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
         t0, dt, n, allow = frames_of(name)
-        extension.module("importer").import_ug(
+        extension.module("blender.importer").import_ug(
             EXAMPLES / name, time_initial=t0, time_increment=dt, frame_count=n, frame_start=1,
             allow_exec=allow)
         total += handle_counts()
@@ -77,7 +77,7 @@ def test_free_handles_over_all_examples(extension):
 def import_text(extension, tmp_path: Path, text: str, frames: int):
     path = tmp_path / "edit.ufo"
     path.write_text(text)
-    return extension.module("importer").import_ug(path, time_initial=0, time_increment=1,
+    return extension.module("blender.importer").import_ug(path, time_initial=0, time_increment=1,
                                                   frame_count=frames, frame_start=1)
 
 

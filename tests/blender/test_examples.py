@@ -69,14 +69,15 @@ def test_every_example_is_covered():
 def test_example_imports_matches_the_engine_and_renders(name, extension, core, tmp_path):
     t0, dt, n, allow = frames_of(name)
     times, shown = CASES[name]
-    root = extension.module("importer").import_ug(
+    root = extension.module("blender.importer").import_ug(
         EXAMPLES / name, time_initial=t0, time_increment=dt, frame_count=n, frame_start=1,
         allow_exec=allow)
     scene = bpy.context.scene
     assert (scene.frame_start, scene.frame_end) == (1, n)
     assert scene.camera is not None, "the example's cam statement gives the scene a camera"
     parser, animation = core
-    anim = animation.CompiledScene(parser.parse_file(EXAMPLES / name), allow_exec=allow)
+    policy = extension.module("core.engine.execute").ExecPolicy.allowing(allow)
+    anim = animation.CompiledScene(parser.parse_file(EXAMPLES / name), exec_policy=policy)
     cores = {T: anim.frame(T) for T in times}
     size = scene_size(cores.values())
     for T in times:

@@ -94,8 +94,10 @@ def test_zip_layout(extension):
         "__init__.py",
         "blender_manifest.toml",
         "core/__init__.py",
-        "action_api.py",
-        "operators.py",
+        "blender/action_api.py",
+        "blender/operators.py",
+        "core/ufo/ufo.lark",
+        "record/__init__.py",
         "wheels/lark-1.3.1-py3-none-any.whl",
         "wheels/pyserial-3.5-py2.py3-none-any.whl",
     } <= set(names)

@@ -48,7 +48,7 @@ def core(extension) -> SimpleNamespace:
 
 @pytest.fixture(scope="module")
 def importer(extension):
-    return extension.module("importer")
+    return extension.module("blender.importer")
 
 
 def core_anim(core, path: Path):
@@ -365,7 +365,7 @@ class _Layout:
 
 
 def test_operator_menu_entry_and_file_handler(extension):
-    ops_mod = extension.module_name + ".operators"
+    ops_mod = extension.module_name + ".blender.operators"
     cls = bpy.types.IMPORT_SCENE_OT_unigrafix
     assert cls.__module__ == ops_mod  # the installed zip's, not the source tree's
     assert {"REGISTER", "UNDO"} <= set(cls.bl_options)
@@ -468,14 +468,15 @@ def test_the_checks_can_fail(extension, importer, core, monkeypatch):
     hole filled in, a wrong colour."""
     path = FIXTURES / "hierarchy.ufo"
     frame = core_anim(core, path).frame(0.0)
-    monkeypatch.setattr(importer, "_mirror_parity", lambda plan, state: False)
+    monkeypatch.setattr(extension.module("core.plan.import_plan"), "mirror_parity",
+                        lambda state_of, path, copies: False)
     root = importer.import_ug(path)
     with pytest.raises(AssertionError, match="turned the same way"):
         check_scene(core, root, frame)
     monkeypatch.undo()
 
     holes = FIXTURES / "holes.ufo"
-    meshes = extension.module("meshes")
+    meshes = extension.module("blender.meshes")
     real = meshes.tessellate_polygon
     monkeypatch.setattr(meshes, "tessellate_polygon", lambda conts: real(conts[:1]))
     root = importer.import_ug(holes)
@@ -483,7 +484,7 @@ def test_the_checks_can_fail(extension, importer, core, monkeypatch):
         check_scene(core, root, core_anim(core, holes).frame(0.0), expect_holes=True)
     monkeypatch.undo()
 
-    materials = extension.module("materials")
+    materials = extension.module("blender.materials")
     real_get = materials.MaterialCache.get
     monkeypatch.setattr(materials.MaterialCache, "get", lambda self, c: real_get(self, None))
     root = importer.import_ug(path)
@@ -721,22 +722,23 @@ def _fail_after(real, calls: int):
 
 
 FAILURES = {
-    # (installed module, attribute, which call fails)
-    "second mesh": ("meshes", "new_mesh", 2),
-    "an object's channels": ("importer", "_set_channels", 7),
-    "a sun": ("lights_camera", "new_sun", 2),
-    "the camera": ("lights_camera", "new_camera", 2),
-    "the motions": ("motion_to_fcurves", "animate", 2),
-    "after the world": ("importer._Builder", "timing", 1),
+    # (installed module[:class], attribute, which call fails)
+    "second mesh": ("blender.meshes", "new_mesh", 2),
+    "an object's channels": ("blender.objects", "set_channels", 7),
+    "a sun": ("blender.lights_camera", "new_sun", 2),
+    "the camera": ("blender.lights_camera", "new_camera", 2),
+    "the motions": ("blender.fcurves", "animate", 2),
+    "after the world": ("blender.scene_settings", "set_timing", 1),
 }
 
 
 @pytest.mark.parametrize("case", list(FAILURES))
 def test_failure_in_the_blender_phase_rolls_everything_back(case, extension, monkeypatch):
     modname, attr, calls = FAILURES[case]
-    owner = extension.module(modname.split(".")[0])
-    if "." in modname:
-        owner = getattr(owner, modname.split(".")[1])
+    module, _, cls = modname.partition(":")
+    owner = extension.module(module)
+    if cls:
+        owner = getattr(owner, cls)
     monkeypatch.setattr(owner, attr, _fail_after(getattr(owner, attr), calls))
     populate()
     before = data_snapshot()

@@ -27,8 +27,8 @@ LOCATED = re.compile(r"^.+:\d+:\d+: ")
 def _live_quad(extension, tmp_path):
     path = tmp_path / "quad.ufo"
     path.write_text(QUAD)
-    root = extension.module("importer").import_ug(path, time_initial=0.0, time_increment=0.1,
-                                                  frame_count=11)
+    root = extension.module("blender.importer").import_ug(
+        path, time_initial=0.0, time_increment=0.1, frame_count=11)
     obj = next(o for o in root.children_recursive if o.get("bump_def"))
     return path, root, obj
 

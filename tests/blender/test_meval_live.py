@@ -71,11 +71,12 @@ def _check_frames(bpy, anim, root, t0: float, dt: float, frames, subframes=(0.0,
 def _import(extension, path: Path, **opts):
     opts = {"time_initial": 0.0, "time_increment": 0.1, "frame_count": 11, "frame_start": 1,
             **opts}
-    root = extension.module("importer").import_ug(path, **opts)
+    root = extension.module("blender.importer").import_ug(path, **opts)
     parser = extension.module("core.ufo.parser")
     animation = extension.module("core.engine.compiled_scene")
     allow = opts.get("allow_exec", False)
-    anim = animation.CompiledScene(parser.parse_file(path), allow_exec=allow)
+    policy = extension.module("core.engine.execute").ExecPolicy.allowing(allow)
+    anim = animation.CompiledScene(parser.parse_file(path), exec_policy=policy)
     return root, anim
 
 
@@ -102,8 +103,8 @@ def test_live_mexecute_with_changing_topology(extension, tmp_path):
 def test_mexecute_is_skipped_and_reported_without_allow_exec(extension, tmp_path):
     path = _mexecute_scene(tmp_path)
     (tmp_path / "gen.ufo").write_text(path.read_text() + TRI_TAIL)
-    root = extension.module("importer").import_ug(path, time_initial=0.0, time_increment=0.1,
-                                                  frame_count=3)
+    root = extension.module("blender.importer").import_ug(
+        path, time_initial=0.0, time_increment=0.1, frame_count=3)
     skipped = root.get("bump_skipped_exec", "")
     assert f"{path}:2" in skipped  # the statement's file and line
     bpy.context.scene.frame_set(2)
@@ -147,7 +148,7 @@ def test_bake_plays_without_the_extension(scene, extension, tmp_path):
     else:
         path = _mexecute_scene(tmp_path)
         root, anim = _import(extension, path, allow_exec=True)
-    baked = extension.module("mexecute").bake(root, 1, 11)
+    baked = extension.module("blender.bake").bake(root, 1, 11)
     assert baked and all(("shape keys" in v) == (scene == "quad") for v in baked.values())
     _check_frames(bpy, anim, root, 0.0, 0.1, range(1, 12))  # baked, extension on
     blend = tmp_path / "baked.blend"
@@ -190,7 +191,7 @@ def test_live_path_compiles_the_scene_once(extension, tmp_path):
     path = tmp_path / "quad.ufo"
     path.write_text(QUAD)
     root, _ = _import(extension, path)
-    mod = extension.module("mexecute")
+    mod = extension.module("blender.live")
     mod.update_scene(bpy.context.scene)
     anim_before = mod.animation_for(root)[0]
     bpy.context.scene.frame_set(5)

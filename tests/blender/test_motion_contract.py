@@ -109,7 +109,7 @@ def test_blender_matches_the_engine_at_every_frame_and_subframe(name, extension,
     text, t0, dt, frames = CASES[name]
     path = tmp_path / "case.ufo"
     path.write_text(text)
-    importer = extension.module("importer")
+    importer = extension.module("blender.importer")
     root = importer.import_ug(path, time_initial=t0, time_increment=dt, frame_count=frames,
                               frame_start=1)
     parser, animation = core
@@ -135,7 +135,7 @@ def test_keys_are_the_source_keys(extension, tmp_path):
     path.write_text(TRI + """i x (tri);
 (move x 0 30 (linear -tx (0 0) (10 5) (30 -5)) (step -ty (0 1) (15 2))
   (cspline -rz (0 0) (10 90) (20 45) (30 0)))""")
-    root = extension.module("importer").import_ug(path, time_initial=0, time_increment=1,
+    root = extension.module("blender.importer").import_ug(path, time_initial=0, time_increment=1,
                                                   frame_count=31, frame_start=1)
     curves = {}
     for obj in [root, *root.children_recursive]:
@@ -167,7 +167,7 @@ def test_keys_are_the_source_keys(extension, tmp_path):
 def test_moving_a_key_changes_the_animation(extension, tmp_path):
     path = tmp_path / "edit.ufo"
     path.write_text(TRI + "i x (tri);\n(move x 0 10 (linear -tx (0 0) (10 10)))\n")
-    root = extension.module("importer").import_ug(path, time_initial=0, time_increment=1,
+    root = extension.module("blender.importer").import_ug(path, time_initial=0, time_increment=1,
                                                   frame_count=11, frame_start=1)
     obj = next(o for o in [root, *root.children_recursive] if _fcurves(o))
     fc = next(f for f in _fcurves(obj) if f.data_path == "location")
@@ -181,7 +181,7 @@ def test_moving_a_key_changes_the_animation(extension, tmp_path):
     after = obj.matrix_world.translation
     assert (after - before).length == pytest.approx(5.0, abs=1e-4)
     assert not bpy.app.handlers.frame_change_pre or all(
-        "bump" not in getattr(h, "__module__", "") or "mexecute" in h.__module__
+        "bump" not in getattr(h, "__module__", "") or h.__module__.endswith(".blender.live")
         for h in bpy.app.handlers.frame_change_pre)
 
 
@@ -195,7 +195,7 @@ i z (tri -tx 6);
 (mapply y (spin 0 10))
 (mapply z (disappear 2 3))
 """)
-    root = extension.module("importer").import_ug(path, frame_count=11)
+    root = extension.module("blender.importer").import_ug(path, frame_count=11)
     animated = [o for o in root.children_recursive if o.animation_data
                 and o.animation_data.action is not None]
     # y turns after its -tx: the turn is a parent empty of its own (rotate after translate)

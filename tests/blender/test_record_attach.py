@@ -13,7 +13,7 @@ bpy = pytest.importorskip("bpy")
 
 
 def test_attach_to_blender(extension, tmp_path: Path) -> None:
-    panel = extension.module("record_panel")
+    panel = extension.module("blender.record_panel")
     record = extension.module("record")
     scene = bpy.context.scene
     scene.render.filepath = str(tmp_path / "frame_")

@@ -259,7 +259,7 @@ def test_record_fault_stops_the_render(tmp_path, sim, bump_render):
 
 
 def test_panel_registers_with_the_extension(extension):
-    panel_module = extension.module("record_panel")
+    panel_module = extension.module("blender.record_panel")
     assert isinstance(bpy.context.scene.bump_record, panel_module.BUMP_PG_record)
     panel = bpy.types.RENDER_PT_bump_record
     assert panel.is_registered and panel.__module__ == panel_module.__name__
@@ -270,11 +270,11 @@ def test_panel_registers_with_the_extension(extension):
         False, "", 9600, "'\\n", "", 6.0, 0)
     assert s.timeout == pytest.approx(30.0)
     names = {h.__name__ for h in bpy.app.handlers.render_write}
-    assert "_on_render_write" in names
+    assert "on_render_write" in names
 
 
 def f12_scene(extension, out: Path, frames: int = 3) -> bpy.types.Scene:
-    extension.module("importer").import_ug(str(SQUARE), time_initial=0.0,
+    extension.module("blender.importer").import_ug(str(SQUARE), time_initial=0.0,
                                            time_increment=1.0, frame_count=frames)
     scene = bpy.context.scene
     scene.frame_start, scene.frame_end = 1, frames
@@ -298,7 +298,7 @@ def test_panel_records_an_f12_animation(extension, sim, tmp_path):
     check_moving(out, frame_files(out))
     assert journal_frames(out) == [1, 2, 3]
     assert [e["command"] for e in recorder.entries()] == ["REC 1\n", "REC 2\n", "REC 3\n"]
-    panel_module = extension.module("record_panel")
+    panel_module = extension.module("blender.record_panel")
     assert panel_module.status(scene) == "frame 3 recorded"
     assert panel_module._active["recorder"] is None  # the port is closed after the render
 
@@ -341,7 +341,7 @@ def test_panel_loop_url_and_a_wrong_answer(extension, tmp_path):
     assert bpy.ops.render.render(animation=True) == {"FINISHED"}
     assert len(frame_files(out2)) == 3  # the render itself goes on
     assert journal_frames(out2) == []
-    message = extension.module("record_panel").status(scene)
+    message = extension.module("blender.record_panel").status(scene)
     assert "frame 1" in message and "answered" in message, message
 
 
@@ -353,7 +353,7 @@ def test_panel_bad_port_records_nothing(extension, tmp_path):
     assert bpy.ops.render.render(animation=True) == {"FINISHED"}
     assert len(frame_files(out)) == 2
     assert not (out / "bump-record.journal").exists()
-    message = extension.module("record_panel").status(scene)
+    message = extension.module("blender.record_panel").status(scene)
     assert message.startswith("not recording: cannot open the recorder port"), message
     with pytest.raises(RuntimeError, match="cannot open the recorder port"):
         bpy.ops.render.bump_record_check()  # an operator's ERROR report raises in scripts

@@ -135,3 +135,15 @@ def test_an_explicit_increment_keeps_the_exact_mapping(extension, increment, fra
     bpy.ops.import_scene.unigrafix(filepath=str(PLANETS), time_increment=increment)
     scene = bpy.context.scene
     assert scene.frame_end - scene.frame_start + 1 == frames
+
+
+def test_the_operator_properties_are_the_import_options(extension):
+    """One options object: the operator's properties (less the file browser's) are exactly
+    ImportOptions' fields, which `as_keywords` hands to the import."""
+    import dataclasses
+
+    ops = extension.module("blender.operators")
+    rna = bpy.ops.import_scene.unigrafix.get_rna_type()
+    names = {p.identifier for p in rna.properties} - {"rna_type"} - set(ops.NOT_OPTIONS)
+    options = extension.module("core.plan.options").ImportOptions
+    assert names == {f.name for f in dataclasses.fields(options)}

@@ -52,7 +52,7 @@ def blend(extension, tmp_path) -> Path:
     (tmp_path / "tri.ug").write_text(TRI)
     path = tmp_path / "exec.ufo"
     path.write_text(SCENE)
-    extension.module("importer").import_ug(path, time_initial=0.0, time_increment=1.0,
+    extension.module("blender.importer").import_ug(path, time_initial=0.0, time_increment=1.0,
                                            frame_count=5, allow_exec=True)
     assert len(ran(tmp_path)) == 1  # T = 0, at import
     bpy.context.scene.frame_set(3)

@@ -85,7 +85,7 @@ def test_live_scene_keeps_the_double_increment(extension, increment):
 
 
 def test_operator_and_import_ug_agree_on_the_frame_range(extension):
-    importer = extension.module("importer")
+    importer = extension.module("blender.importer")
     importer.import_ug(str(EXAMPLES / "planets.ufo"), time_increment=0.05)
     by_script = (bpy.context.scene.frame_start, bpy.context.scene.frame_end)
     bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
@@ -164,7 +164,7 @@ def test_register_twice_and_after_a_failed_step_leaves_nothing_half_done(extensi
 import json
 pkg.unregister()
 from importlib import import_module
-record_panel = import_module(pkg.__name__ + ".record_panel")
+record_panel = import_module(pkg.__name__ + ".blender.record_panel")
 real = record_panel.register
 def broken():
     raise ValueError("injected")

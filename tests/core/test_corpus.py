@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from bump_blender.core.engine.compiled_scene import CompiledScene
+from bump_blender.core.engine.execute import ExecPolicy
 from bump_blender.core.engine.frame_writer import write_block, write_frame
 from bump_blender.core.ufo import lexer, patterns
 from bump_blender.core.ufo import model as m
@@ -304,7 +305,7 @@ def test_fixture_round_trip(fixture_scene):
 def test_fixture_animates(fixture_scene):
     """The fixture is a valid scene, not only valid syntax: it resolves and flattens, its
     motions act, and its flattened frame parses back."""
-    anim = CompiledScene(fixture_scene, allow_exec=True)
+    anim = CompiledScene(fixture_scene, exec_policy=ExecPolicy.RUN)
     f0 = anim.frame(0, 0)
     assert f0.camera.eye == (0.0, 0.0, 10.0)
     assert anim.frame(10, 1).camera.eye == (0.0, 0.0, 15.0)

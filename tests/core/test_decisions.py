@@ -20,11 +20,14 @@ import pytest
 from bump_blender.cli.bump import main as bump
 from bump_blender.core.engine.colors import DEFAULT_RGBA, rgba
 from bump_blender.core.engine.compiled_scene import CompiledScene, ExecNotAllowed
+from bump_blender.core.engine.execute import ExecPolicy
 from bump_blender.core.errors import UfoError
 from bump_blender.core.limits import Limits
 from bump_blender.core.ufo.model import Definition, Instance, MApply, MotionDef, Move, Template
 from bump_blender.core.ufo.parser import parse_file, parse_text
 from bump_blender.core.ufo.template import render, render_mapped
+
+RUN = ExecPolicy.RUN  # mexecute allowed
 
 CUBE = [(x, y, z) for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]  # the library cube
 TRI = "def tri;\n  v a 0 0 0;\n  v b 1 0 0;\n  v c 0 1 0;\n  f (a b c);\nend;\n"
@@ -600,7 +603,7 @@ def test_d17_mexecute_needs_allow_exec(tmp_path):
     with pytest.raises(ExecNotAllowed) as e:
         anim_of(text, tmp_path).frame(0)
     assert (e.value.filename, e.value.line) == (str(tmp_path / "scene.ug"), 2)
-    assert len(anim_of(text, tmp_path, allow_exec=True).frame(0).pieces) == 1
+    assert len(anim_of(text, tmp_path, exec_policy=RUN).frame(0).pieces) == 1
 
 
 def test_d17_bump_without_allow_exec_exits_2(tmp_path, capsys):
@@ -622,7 +625,7 @@ def test_d17_shell_expands_tilde_and_home(tmp_path, monkeypatch):
     (home / "gen.ug").write_text("v A 0 0 0; v B 1 0 0; v C 0 1 0; f (A B C);\n")
     monkeypatch.setenv("HOME", str(home))
     for cmd in ("cat ~/gen.ug", "cat $HOME/gen.ug"):
-        fr = anim_of(GEN.format(cmd=cmd), tmp_path, allow_exec=True).frame(0)
+        fr = anim_of(GEN.format(cmd=cmd), tmp_path, exec_policy=RUN).frame(0)
         assert fr.face_count() == 1, cmd
 
 
@@ -630,12 +633,12 @@ def test_d17_command_runs_in_the_files_folder_with_time_fields(tmp_path):
     (tmp_path / "tri.ug").write_text("v A 0 0 0; v B 1 0 0; v C 0 1 0; f (A B C);\n")
     # sed puts the field's value (T·2 = 3 at T = 1.5) in place of B's x
     text = GEN.format(cmd="sed 's/B 1/B $T*2$/' tri.ug")
-    fr = anim_of(text, tmp_path, allow_exec=True).frame(1.5)
+    fr = anim_of(text, tmp_path, exec_policy=RUN).frame(1.5)
     assert_close(vertex(piece(fr, "gi"), "B"), (3, 0, 0))
 
 
 def exec_error(tmp_path, cmd, T=1.5, frame=3, **limits) -> UfoError:
-    anim = anim_of(GEN.format(cmd=cmd), tmp_path, allow_exec=True, limits=Limits(**limits))
+    anim = anim_of(GEN.format(cmd=cmd), tmp_path, exec_policy=RUN, limits=Limits(**limits))
     with pytest.raises(UfoError) as e:
         anim.frame(T, frame)
     return e.value
@@ -861,7 +864,7 @@ def test_d19_double_dollar_reaches_the_shell_as_one_dollar(tmp_path, monkeypatch
     tpl = template_of(text)
     assert render(tpl.parts, 1.5) == (" echo v $HOME 3 0 0\\; v B 1 0 0\\; v C 0 1 0\\; "
                                       "f \\($HOME B C\\)\\;")
-    fr = anim_of(text, tmp_path, allow_exec=True).frame(1.5)
+    fr = anim_of(text, tmp_path, exec_policy=RUN).frame(1.5)
     assert_close(vertex(piece(fr, "gi"), "corner"), (3, 0, 0))
 
 

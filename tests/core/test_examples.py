@@ -26,6 +26,7 @@ from rotations import ry, rz
 
 from bump_blender.cli.bump import main as bump
 from bump_blender.core.engine.compiled_scene import CompiledScene
+from bump_blender.core.engine.execute import ExecPolicy
 from bump_blender.core.ufo.files import SHAPES_DIR
 from bump_blender.core.ufo.parser import parse_file
 
@@ -98,7 +99,7 @@ def read_frame(path: Path) -> list[tuple[str | None, np.ndarray]]:
 
 @cache
 def animation(name: str) -> CompiledScene:
-    return CompiledScene(parse_file(EXAMPLES / name), allow_exec=name in EXEC)
+    return CompiledScene(parse_file(EXAMPLES / name), exec_policy=ExecPolicy.allowing(name in EXEC))
 
 
 def piece_faces(name: str, T: float, instance: str) -> list[np.ndarray]:

@@ -23,6 +23,7 @@ import numpy as np
 import pytest
 
 from bump_blender.core.engine.compiled_scene import CompiledScene
+from bump_blender.core.engine.execute import ExecPolicy
 from bump_blender.core.engine.scope import declare, resolve
 from bump_blender.core.errors import UfoError
 from bump_blender.core.ufo.files import SHAPES_DIR
@@ -539,7 +540,7 @@ def animate(tmp_path: Path, text: str, monkeypatch) -> CompiledScene:
     (tmp_path / "octa").write_text(shape_text("octa"))
     path = tmp_path / "scene.ug"
     path.write_text(text)
-    return CompiledScene(parse_file(path), allow_exec=True)
+    return CompiledScene(parse_file(path), exec_policy=ExecPolicy.RUN)
 
 
 def face_count(frame) -> int:

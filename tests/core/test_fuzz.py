@@ -107,7 +107,7 @@ def _exercise(text: str, base_dir: Path) -> str:
         again = parse_text(written, "again.ufo", base_dir=base_dir, search_path=[], limits=SMALL)
         assert dump(again.block) == dump(scene.block)
         try:
-            anim = CompiledScene(scene, limits=SMALL, allow_exec=False)
+            anim = CompiledScene(scene, limits=SMALL)
             for k, T in enumerate((0.0, 1.5)):
                 write_frame(anim.frame(T, k))
         except UfoError:

@@ -1,6 +1,6 @@
 """The package's import graph, computed from its sources (tools/import_graph.py): no cycle, the
 core in stages (base → ufo → engine → plan, each importing only the ones before it), no Blender
-module under the bpy-free parts; and the checker does
+module under the bpy-free parts, and every module short enough to read; and the checker does
 find each kind of breach in a package made to have it."""
 
 from __future__ import annotations
@@ -15,6 +15,8 @@ PACKAGE = ROOT / "bump_blender"
 _spec = importlib.util.spec_from_file_location("import_graph", ROOT / "tools" / "import_graph.py")
 import_graph = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(import_graph)
+
+MAX_MODULE_LINES = 500
 
 
 def test_the_package_keeps_every_rule():
@@ -32,12 +34,18 @@ def test_the_graph_sees_the_stages():
     assert "core.engine.motion" in g["core.plan.framemap"]
     assert {s for s in g if s.startswith("core.")} >= {"core.ufo.parser", "core.engine.flatten",
                                                         "core.plan.object_plan"}
-    assert "ext:bpy" in g["importer"]
+    assert "ext:bpy" in g["blender.importer"]
 
 
 @pytest.mark.parametrize("stage", ["ufo", "engine", "plan"])
 def test_each_stage_exists_and_holds_modules(stage):
     assert len(list((PACKAGE / "core" / stage).glob("*.py"))) >= 3
+
+
+def test_no_module_is_over_the_length_limit():
+    long = {str(p.relative_to(ROOT)): n for p in PACKAGE.rglob("*.py")
+            if (n := len(p.read_text(encoding="utf-8").splitlines())) >= MAX_MODULE_LINES}
+    assert long == {}
 
 
 def _package(tmp_path: Path, files: dict[str, str]) -> Path:

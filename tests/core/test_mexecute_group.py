@@ -14,9 +14,12 @@ from pathlib import Path
 import pytest
 
 from bump_blender.core.engine.compiled_scene import CompiledScene
+from bump_blender.core.engine.execute import ExecPolicy
 from bump_blender.core.errors import UfoError
 from bump_blender.core.limits import Limits
 from bump_blender.core.ufo.parser import parse_file
+
+RUN = ExecPolicy.RUN  # mexecute allowed
 
 BUMP = [sys.executable, "-m", "bump_blender.cli.bump"]
 
@@ -46,7 +49,7 @@ def test_a_background_child_does_not_outlive_mexecute(tmp_path):
     path = exec_scene(tmp_path, f"(sleep {marker}) & cat cube.ug")
     assert processes_with(marker) == 0
     t0 = time.perf_counter()
-    anim = CompiledScene(parse_file(path), allow_exec=True, limits=Limits(exec_timeout=2))
+    anim = CompiledScene(parse_file(path), exec_policy=RUN, limits=Limits(exec_timeout=2))
     frame = anim.frame(0.0)
     assert time.perf_counter() - t0 < 10  # it was 60 s: the sleep held the pipes open
     assert frame.face_count() == 1
@@ -57,7 +60,7 @@ def test_a_background_child_does_not_outlive_mexecute(tmp_path):
 def test_the_timeout_holds_when_a_background_child_keeps_the_pipes(tmp_path):
     marker = f"62.{os.getpid()}2"
     path = exec_scene(tmp_path, f"sleep {marker} & sleep {marker}; cat cube.ug")
-    anim = CompiledScene(parse_file(path), allow_exec=True, limits=Limits(exec_timeout=2))
+    anim = CompiledScene(parse_file(path), exec_policy=RUN, limits=Limits(exec_timeout=2))
     t0 = time.perf_counter()
     with pytest.raises(UfoError, match=r"s\.ug:2:1: mexecute \(T=0\) timed out after 2 s"):
         anim.frame(0.0)

@@ -32,10 +32,13 @@ from rotations import rx, ry, rz
 from bump_blender.cli.bump import main as bump
 from bump_blender.core.engine import execute
 from bump_blender.core.engine.compiled_scene import CompiledScene, ExecNotAllowed
+from bump_blender.core.engine.execute import ExecPolicy
 from bump_blender.core.errors import UfoError
 from bump_blender.core.ufo.model import Template
 from bump_blender.core.ufo.parser import parse_file, parse_text
 from bump_blender.core.ufo.template import render
+
+RUN = ExecPolicy.RUN  # mexecute allowed
 
 FIXTURES = Path(__file__).resolve().parent.parent / "fixtures" / "report"
 SCRIPTS = ("ugtrunc", "ugrunc", "ugstar", "mkrobot", "ugplot")
@@ -487,7 +490,7 @@ def trunc_point(v, w, t):
 
 def test_s3_4_2_ugtrunc_cube_to_cube_octahedron_and_back(tmp_path, on_path):
     text = S3_4_UGTRUNC + "i shape (shape);\n"  # completed with an instance
-    anim = animate(tmp_path, text, "cube", "ugtrunc", allow_exec=True)
+    anim = animate(tmp_path, text, "cube", "ugtrunc", exec_policy=RUN)
     # t = T/50 before 50, 2 - T/50 after: T=25 → 0.5, T=50 → 2-1 = 1, T=75 → 2-1.5 = 0.5
     for T, t in [(25, 0.5), (50, 1.0), (75, 0.5)]:
         p = piece(anim.frame(T), "shape")
@@ -720,7 +723,7 @@ def test_appA_ugstar_transcribed_blanks_break_the_shell_line(tmp_path, on_path):
     run the field's value as a command of its own: the run stops with a message naming the
     mexecute, the frame and the shell's complaint (semantics §17)."""
     text = (FIXTURES / "ugstar.ug").read_text().replace("-sa 3 -ty);", "-sa 3);")
-    anim = animate(tmp_path, text, "filter", "octa", "ugstar", allow_exec=True)
+    anim = animate(tmp_path, text, "filter", "octa", "ugstar", exec_policy=RUN)
     row = text.splitlines().index("def larger;  ") + 2  # the (mexecute line
     with pytest.raises(UfoError) as e:
         anim.frame(25, 7)
@@ -741,7 +744,7 @@ def star_h_smaller(T):
 
 
 def test_appA_ugstar_visibility_windows(tmp_path, on_path):
-    anim = animate(tmp_path, ugstar_corrected(), "filter", "octa", "ugstar", allow_exec=True)
+    anim = animate(tmp_path, ugstar_corrected(), "filter", "octa", "ugstar", exec_policy=RUN)
     # octa: (disappear 12.5 75): hidden 12.5 ≤ T < 87.5
     # larger: (disappear 0 12.5) (disappear 50 1000): visible 12.5 ≤ T < 50
     # smaller: (disappear 0 50) (disappear 87.5 1000): visible 50 ≤ T < 87.5
@@ -758,7 +761,7 @@ def test_appA_ugstar_visibility_windows(tmp_path, on_path):
 
 
 def test_appA_ugstar_stellation_heights(tmp_path, on_path):
-    anim = animate(tmp_path, ugstar_corrected(), "filter", "octa", "ugstar", allow_exec=True)
+    anim = animate(tmp_path, ugstar_corrected(), "filter", "octa", "ugstar", exec_policy=RUN)
     # hand values of the two -h fields
     assert star_h_larger(25) == 1.25 and star_h_larger(37.5) == 2.5
     assert star_h_smaller(75) == 1.25 and star_h_smaller(55) == 2.5
@@ -817,7 +820,7 @@ def robot_params(T):
 
 
 def test_appA_robot_corrected_runs(tmp_path, on_path):
-    anim = animate(tmp_path, robot_corrected(), "plane.shrunk", "mkrobot", allow_exec=True)
+    anim = animate(tmp_path, robot_corrected(), "plane.shrunk", "mkrobot", exec_policy=RUN)
     # the hand table, for a few times: T=0.5: h 65+7.5, d 35-35; T=1.5: h 87.5, r 30, d -17.5,
     # e 32.5, t 45; T=3: h 95, r 120; T=4.5: a 5+12.5; T=7.5: h 105, r 180-135 = 45, a 17.5
     assert robot_params(0.5) == {"h": 72.5, "r": 0, "d": 0, "e": 5, "t": 0, "a": 30}
@@ -832,7 +835,7 @@ def test_appA_robot_corrected_runs(tmp_path, on_path):
 
 
 def test_appA_robot_plane_flight(tmp_path, on_path):
-    anim = animate(tmp_path, robot_corrected(), "plane.shrunk", "mkrobot", allow_exec=True)
+    anim = animate(tmp_path, robot_corrected(), "plane.shrunk", "mkrobot", exec_policy=RUN)
     plane = named(anim, "plane")
     # at T=8: ry holds its last key 90 (from 7 on), tx on (7 0) (9 392): 196, ty holds 10
     assert_ops(anim.instance_state(plane, 8).transforms,
@@ -1238,7 +1241,7 @@ end;
 def test_c6_truncation_grows_with_time(tmp_path, on_path):
     # "ugrunc" is the tutorial's spelling; the fixture passes it on to ugtrunc
     anim = animate(tmp_path, C6_SHAPE + "i shape (shape);\n", "cube", "ugtrunc", "ugrunc",
-                   allow_exec=True)
+                   exec_policy=RUN)
     for T in (0, 50, 100):
         t = T / 100
         p = piece(anim.frame(T), "shape")

@@ -20,7 +20,7 @@ from ..errors import LimitError, UfoError
 from ..limits import DEFAULT_LIMITS, Limits
 from ..ufo import model as m
 from ..ufo.template import render, render_mapped
-from .execute import ExecNotAllowed, run_command
+from .execute import ExecNotAllowed, ExecPolicy, run_command
 from .motion import MotionTable, Use, Visibility, evaluate_uses
 from .scope import Scope, check_names, declare, resolve
 from .states import CameraState, InstanceState, State
@@ -39,18 +39,16 @@ class CompiledScene:
         scene: m.Scene,
         *,
         limits: Limits = DEFAULT_LIMITS,
-        allow_exec: bool = False,
-        skip_exec: bool = False,
+        exec_policy: ExecPolicy = ExecPolicy.REFUSE,
         cwd: str | None = None,
         search_path=None,
     ) -> None:
-        """``allow_exec``: run mexecute commands. Otherwise a mexecute raises
-        :class:`ExecNotAllowed`, or with ``skip_exec`` contributes nothing (and is listed in
-        :attr:`skipped_exec`)."""
+        """``exec_policy``: what a mexecute reached does (:class:`.execute.ExecPolicy`): run,
+        contribute nothing and be listed in :attr:`skipped_exec`, or raise
+        :class:`ExecNotAllowed`."""
         self.scene = scene
         self.limits = limits
-        self.allow_exec = allow_exec
-        self.skip_exec = skip_exec
+        self.exec_policy = exec_policy
         self.search_path = search_path
         here = os.path.dirname(os.path.abspath(scene.source.filename))
         self.cwd = cwd if cwd is not None else here
@@ -232,11 +230,11 @@ class CompiledScene:
                            f"'{live.name or 'the file'}'")
 
     def _execute(self, tpl: m.Template, command: str, T: float) -> tuple[str, str]:
-        if not self.allow_exec:
-            if self.skip_exec:
-                if tpl not in self.skipped_exec:
-                    self.skipped_exec.append(tpl)
-                return "", ""
+        if self.exec_policy is ExecPolicy.SKIP:
+            if tpl not in self.skipped_exec:
+                self.skipped_exec.append(tpl)
+            return "", ""
+        if self.exec_policy is not ExecPolicy.RUN:
             raise ExecNotAllowed(
                 "mexecute runs a shell command; allow it with --allow-exec "
                 "(or the 'Allow mexecute' import option)", *tpl.source.where(tpl.offset))

@@ -8,6 +8,7 @@ the statement, the frame and the command's stderr.
 
 from __future__ import annotations
 
+import enum
 import os
 import selectors
 import signal
@@ -21,6 +22,19 @@ from .launchers import command_env
 
 class ExecNotAllowed(UfoError):
     """A mexecute was reached but running commands was not allowed."""
+
+
+class ExecPolicy(enum.Enum):
+    """What a mexecute does when the scene reaches it (semantics §21)."""
+
+    RUN = "run"  # run its command (the user allowed it, and Blender trusts the file)
+    SKIP = "skip"  # contribute nothing, listed in skipped_exec (the import did not allow it)
+    REFUSE = "refuse"  # ExecNotAllowed, a located error (not allowed, or the file not trusted)
+
+    @classmethod
+    def allowing(cls, allowed: bool) -> ExecPolicy:
+        """RUN if the user allowed commands, else REFUSE (the command line's choice)."""
+        return cls.RUN if allowed else cls.REFUSE
 
 
 def run_command(

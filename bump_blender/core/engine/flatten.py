@@ -10,6 +10,7 @@ so nothing is copied until a consumer asks for world coordinates.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -145,7 +146,7 @@ def flatten(anim: TimedScene, T: float, definition: m.Definition | None = None) 
             d = sc.lookup("defs", inst.def_name)
             child = anim.scope_at(anim.def_scope(d), d, T)
             inner_color = sc.lookup("colors", inst.color) if inst.color else color
-            base, base_flip = compose(st.transforms)
+            base, base_flip = compose(st.transforms)  # the flips as mirror_parity counts them
             if not inst.is_array:
                 _count(counts, 1, limits, inst)
                 walk(child, mtx @ base, flip ^ base_flip, inner_color, (*path, inst),
@@ -167,6 +168,19 @@ def flatten(anim: TimedScene, T: float, definition: m.Definition | None = None) 
     with np.errstate(all="ignore"):  # an overflow is reported where it shows (_check_finite)
         walk(root, np.eye(4), False, None, (), ())
     return frame
+
+
+def mirror_parity(state_of: Callable[[m.Instance], InstanceState],
+                  path: tuple[m.Instance, ...], copies: tuple[int, ...]) -> bool:
+    """Whether UG reverses the faces placed along ``path`` (copy ``copies[k]`` of each array):
+    an odd number of ``-m*`` (semantics §2), counted as :func:`flatten`'s walk counts them."""
+    flip = False
+    for inst, k in zip(path, copies, strict=False):
+        st = state_of(inst)
+        flip ^= compose(st.transforms)[1]
+        if inst.is_array and k % 2 == 1:
+            flip ^= compose(st.increment)[1]
+    return flip
 
 
 _NOT_FINITE = ("the transformations here make a vertex that is not finite (inf or NaN): a "

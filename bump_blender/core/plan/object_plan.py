@@ -220,10 +220,16 @@ class ObjectPlan:
             return self.segment.channels_at(t)
         return decompose(self.local_matrix(t))
 
-    def walk(self):
-        yield self
-        for c in self.children:
-            yield from c.walk()
+    def walk(self) -> list[ObjectPlan]:
+        """This plan and every plan below it, parents first, without recursion: an array's
+        copies hang in a chain as deep as the array is long."""
+        out: list[ObjectPlan] = []
+        stack = [self]
+        while stack:
+            plan = stack.pop()
+            out.append(plan)
+            stack.extend(reversed(plan.children))
+        return out
 
 
 # --- slots from an instance's list ---

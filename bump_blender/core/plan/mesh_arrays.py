@@ -1,31 +1,33 @@
-"""UNIGRAFIX face and wire arrays → Blender mesh datablocks, in bulk.
+"""UNIGRAFIX face and wire arrays → the flat arrays of one mesh, bpy-free.
 
-:func:`mesh_arrays` turns a def's :class:`~.core.engine.scope.Geometry` into the flat arrays Blender
+:func:`mesh_arrays` turns a def's :class:`~..engine.scope.Geometry` into the arrays Blender
 wants (vertex coordinates, corner vertices, face starts, a material slot and the UG face index per
 polygon, loose edges), with numpy and no Python loop per face; only faces with holes (or with a
-vertex repeated) go through ``mathutils.geometry.tessellate_polygon`` one by one.
-:func:`new_mesh` writes those arrays into a new mesh with ``foreach_set``.
+vertex repeated) go one by one through the ``tessellate`` function the caller passes (the
+Blender layer's is ``mathutils.geometry.tessellate_polygon``).
 
 Rules: a face with one contour stays one polygon (n-gons stay n-gons); consecutive repeated
 vertices are dropped and faces left with fewer than three are skipped; a face with holes (or a
 repeated vertex) becomes triangles that cover the outline minus the holes, turned like the
 outline; a wire contour is an open polyline of loose edges. ``flip`` reverses every face (the
 mesh a mirrored instance needs when Blender's own negative-scale flip does not apply, see
-importer). The polygon attribute ``ug_face`` holds each polygon's face index in the def.
+:mod:`.import_plan`). ``ug_face`` holds each polygon's face index in the def.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-import bpy
 import numpy as np
-from mathutils import Vector
-from mathutils.geometry import tessellate_polygon
 
-from .core.engine.scope import Geometry
+from ..engine.scope import Geometry
 
-__all__ = ["MeshArrays", "concat", "mesh_arrays", "new_mesh"]
+__all__ = ["MeshArrays", "Tessellate", "concat", "mesh_arrays"]
+
+Tessellate = Callable[[list[np.ndarray]], Sequence[Sequence[int]]]
+"""Triangles covering an outline minus its holes: given each contour's (n, 3) points, the
+corner indices (into the contours' points, concatenated) of each triangle."""
 
 
 @dataclass
@@ -64,8 +66,11 @@ def mesh_arrays(
     wires: Geometry | None,
     face_slots: np.ndarray | None = None,
     flip: bool = False,
+    tessellate: Tessellate | None = None,
 ) -> MeshArrays:
-    """The mesh of one def's faces and wires (``face_slots``: material slot per UG face)."""
+    """The mesh of one def's faces and wires (``face_slots``: material slot per UG face).
+    ``tessellate`` triangulates the faces with holes (or a repeated vertex); without it such
+    a face is a ValueError (the Blender layer passes ``mathutils``' own)."""
     coords = np.asarray(coords, dtype=np.float64).reshape(-1, 3)
     corner_parts: list[np.ndarray] = []
     length_parts: list[np.ndarray] = []
@@ -120,7 +125,7 @@ def mesh_arrays(
             slot_parts.append(slots[simple_faces])
             face_parts.append(simple_faces)
         for k in np.flatnonzero(~simple):
-            tris = _tessellate(coords, faces.contours(int(k)), flip)
+            tris = _tessellate(coords, faces.contours(int(k)), flip, tessellate)
             if not len(tris):
                 skipped += 1
                 continue
@@ -176,7 +181,8 @@ def _newell(points: np.ndarray) -> np.ndarray:
     ))
 
 
-def _tessellate(coords: np.ndarray, contours: list[np.ndarray], flip: bool) -> np.ndarray:
+def _tessellate(coords: np.ndarray, contours: list[np.ndarray], flip: bool,
+                tessellate: Tessellate | None) -> np.ndarray:
     """Triangles (vertex indices, (t, 3)) covering the outline minus the holes, turned like
     the outline (reversed with ``flip``)."""
     conts = []
@@ -189,7 +195,9 @@ def _tessellate(coords: np.ndarray, contours: list[np.ndarray], flip: bool) -> n
         elif j == 0:  # no outline, no face
             return np.zeros((0, 3), dtype=np.int64)
     ids = np.concatenate(conts)
-    tris = tessellate_polygon([[Vector(coords[v]) for v in c] for c in conts])
+    if tessellate is None:
+        raise ValueError("a face with holes (or a repeated vertex) needs a tessellator")
+    tris = tessellate([coords[c] for c in conts])
     if not tris:
         return np.zeros((0, 3), dtype=np.int64)
     t = ids[np.array(tris, dtype=np.int64).reshape(-1, 3)]
@@ -220,49 +228,3 @@ def concat(parts: list[MeshArrays]) -> MeshArrays:
         edges=np.concatenate([p.edges + v for p, v, _ in pairs]),
         skipped=sum(p.skipped for p in parts),
     )
-
-
-def new_mesh(name: str, arrays: MeshArrays, materials: list[bpy.types.Material | None]) -> (
-        bpy.types.Mesh):
-    """A new mesh datablock holding ``arrays``, flat-shaded, with ``materials`` as its slots.
-
-    Written through the generic attributes (``position``, ``.corner_vert``, ``sharp_face``,
-    ``material_index``): their ``foreach_set`` copies a buffer, where the legacy
-    ``vertices``/``loops``/``polygons`` properties go element by element."""
-    me = bpy.data.meshes.new(name)
-    a = arrays
-    if len(a.coords):
-        me.vertices.add(len(a.coords))
-        _set_attribute(me, "position", "vector",
-                       np.ascontiguousarray(a.coords, dtype=np.float32).ravel())
-    if len(a.edges):
-        me.edges.add(len(a.edges))
-        me.edges.foreach_set("vertices", np.ascontiguousarray(a.edges, dtype=np.int32).ravel())
-    if a.polygon_count:
-        n = a.polygon_count
-        me.loops.add(len(a.corner_verts))
-        _set_attribute(me, ".corner_vert", "value", a.corner_verts.astype(np.int32))
-        me.polygons.add(n)
-        me.polygons.foreach_set("loop_start", a.face_starts.astype(np.int32))
-        sharp = me.attributes.new("sharp_face", "BOOLEAN", "FACE")
-        sharp.data.foreach_set("value", np.ones(n, dtype=bool))
-        if len(materials) > 1:
-            mi = me.attributes.new("material_index", "INT", "FACE")
-            mi.data.foreach_set("value", a.face_slots.astype(np.int32))
-        attr = me.attributes.new("ug_face", "INT", "FACE")
-        attr.data.foreach_set("value", a.ug_face.astype(np.int32))
-    for mat in materials:
-        me.materials.append(mat)
-    me.update(calc_edges=True)
-    return me
-
-
-def _set_attribute(me: bpy.types.Mesh, name: str, prop: str, values: np.ndarray) -> None:
-    """``foreach_set`` on a built-in attribute, falling back to the legacy property."""
-    attr = me.attributes.get(name)
-    if attr is not None:
-        attr.data.foreach_set(prop, values)
-    elif name == "position":
-        me.vertices.foreach_set("co", values)
-    else:
-        me.loops.foreach_set("vertex_index", values)

@@ -24,14 +24,20 @@ import bpy
 import numpy as np
 from mathutils import Matrix, Quaternion, Vector
 
-from .core.engine.colors import rgba
-from .core.engine.compiled_scene import CameraState
-from .core.engine.flatten import PlacedLight
-from .core.ufo import model as m
+from ..core.engine.colors import rgba
+from ..core.engine.compiled_scene import CameraState
+from ..core.engine.flatten import PlacedLight
+from ..core.plan.import_plan import FilePlan
+from ..core.plan.object_plan import ObjectPlan
+from ..core.plan.options import ImportOptions
+from ..core.ufo import model as m
+from .objects import axis_matrix, tag
 
 __all__ = [
     "FIT_DIRECTION_BLENDER",
     "ambient_rgb",
+    "build_camera",
+    "build_lights",
     "camera_matrix",
     "new_camera",
     "new_sun",
@@ -171,3 +177,49 @@ def new_camera(
             data.clip_end = far
             data.clip_start = max(min(data.clip_start, far * 1e-4), far * 1e-6)
     return data, camera_matrix(eye, center, up)
+
+
+# --- the builders: objects from the plan -------------------------------------------------------
+def build_lights(fp: FilePlan, objects: dict[ObjectPlan, bpy.types.Object],
+                 collection: bpy.types.Collection) -> None:
+    """A Sun object for every directed light, below the object of the scope that holds it
+    (one light datablock per statement, shared by its instances)."""
+    datas: dict[int, bpy.types.Light] = {}
+    for plan, obj in objects.items():
+        for light in plan.lights:
+            if len(light.values) < 4:
+                continue  # ambient: the world colour
+            sc = plan.scope or fp.anim.root
+            color = sc.lookup("colors", light.color) if light.color else None
+            data = datas.get(id(light))
+            if data is None:
+                data = datas[id(light)] = new_sun(light, color)
+                tag(data, light, str(fp.path), "")
+            lo = bpy.data.objects.new(light.name or "light", data)
+            collection.objects.link(lo)
+            lo.parent = obj
+            lo.rotation_mode = "QUATERNION"
+            lo.rotation_quaternion = sun_rotation(light.values[1:4])
+            if not fp.objects[plan].visible:
+                lo.hide_viewport = lo.hide_render = True
+            tag(lo, light, str(fp.path), f"l {light.name or ''}".strip())
+
+
+def build_camera(fp: FilePlan, root: bpy.types.Object, options: ImportOptions,
+                 scene: bpy.types.Scene, collection: bpy.types.Collection
+                 ) -> bpy.types.Object | None:
+    """The file's ``cam``, or a camera fitted to the scene; none of the latter when the
+    import is not to set the scene's camera (it would only be clutter)."""
+    state = fp.frame.camera
+    if state is None and not options.set_camera:
+        return None
+    fit = axis_matrix(options).to_3x3().inverted() @ Vector(FIT_DIRECTION_BLENDER)
+    name = (state.name if state is not None and state.name else fp.name + " camera")
+    data, mtx = new_camera(state, fp.bounds, options.up, fit, scene, abs(options.scale), name)
+    cam = bpy.data.objects.new(name, data)
+    collection.objects.link(cam)
+    cam.parent = root
+    cam.matrix_basis = mtx
+    tag(cam, state.node if state is not None else None, str(fp.path),
+        "cam" if state is not None else "fitted camera")
+    return cam

@@ -39,7 +39,7 @@ from bpy.props import (
     StringProperty,
 )
 
-from . import record
+from .. import record
 
 __all__ = ["BUMP_OT_record_check", "BUMP_PG_record", "RENDER_PT_bump_record",
            "attach_to_blender", "recorder_for_scene", "register", "status", "unregister"]
@@ -157,7 +157,7 @@ def _close() -> None:
 
 
 @persistent
-def _on_render_init(scene: Any, *_args: Any) -> None:
+def on_render_init(scene: Any, *_args: Any) -> None:
     _close()  # a render that ended without render_complete/render_cancel
     settings = getattr(scene, PROP, None)
     if settings is None or not settings.enabled:
@@ -172,7 +172,7 @@ def _on_render_init(scene: Any, *_args: Any) -> None:
 
 
 @persistent
-def _on_render_write(scene: Any, *_args: Any) -> None:
+def on_render_write(scene: Any, *_args: Any) -> None:
     recorder = _active["recorder"]
     if recorder is None or recorder.error is not None or _active["scene"] != scene.name:
         return
@@ -182,7 +182,7 @@ def _on_render_write(scene: Any, *_args: Any) -> None:
 
 
 @persistent
-def _on_render_complete(scene: Any, *_args: Any) -> None:
+def on_render_complete(scene: Any, *_args: Any) -> None:
     recorder = _active["recorder"]
     if recorder is not None and recorder.error is None and _active["scene"] == scene.name:
         _catch_up(recorder, scene)
@@ -190,7 +190,7 @@ def _on_render_complete(scene: Any, *_args: Any) -> None:
 
 
 @persistent
-def _on_render_cancel(scene: Any, *_args: Any) -> None:
+def on_render_cancel(scene: Any, *_args: Any) -> None:
     _close()
 
 
@@ -291,31 +291,18 @@ def attach_to_blender(recorder: record.Recorder,
 
 
 _CLASSES = (BUMP_PG_record, BUMP_OT_record_check, RENDER_PT_bump_record)
-_HANDLERS = (("render_init", _on_render_init), ("render_write", _on_render_write),
-             ("render_complete", _on_render_complete), ("render_cancel", _on_render_cancel))
 _registered = False
 
 
-def _remove_handlers() -> None:
-    for name, fn in _HANDLERS:
-        handlers = getattr(bpy.app.handlers, name)
-        for h in [h for h in handlers if getattr(h, "__name__", "") == fn.__name__
-                  and getattr(h, "__module__", "").endswith("record_panel")]:
-            handlers.remove(h)
-    _close()
-
-
 def register() -> None:
-    """Register the options, the panel and the render handlers (once)."""
+    """Register the options and the panel (once); the render handlers are in the package's
+    one handler table (:mod:`.handlers`)."""
     global _registered
     if _registered:
         return
     for cls in _CLASSES:
         bpy.utils.register_class(cls)
     bpy.types.Scene.bump_record = PointerProperty(type=BUMP_PG_record)
-    _remove_handlers()  # a stale copy (reload, another install of the package)
-    for name, fn in _HANDLERS:
-        getattr(bpy.app.handlers, name).append(fn)
     _registered = True
 
 
@@ -324,7 +311,7 @@ def unregister() -> None:
     global _registered
     if not _registered:
         return
-    _remove_handlers()
+    _close()
     del bpy.types.Scene.bump_record
     for cls in reversed(_CLASSES):
         if getattr(cls, "is_registered", True):

@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import bpy
 
-from .core.engine.colors import DEFAULT_RGBA, rgba
-from .core.ufo import model as m
+from ..core.engine.colors import DEFAULT_RGBA, rgba
+from ..core.ufo import model as m
 
 __all__ = ["DEFAULT_NAME", "PROPERTY", "MaterialCache"]
 

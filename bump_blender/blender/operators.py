@@ -27,6 +27,7 @@ __all__ = ["IMPORT_SCENE_OT_unigrafix", "IO_FH_unigrafix", "OBJECT_OT_bump_bake"
 
 EXTENSIONS = (".ug", ".ufo")
 SINGLE_PRECISION_TIMES = ("time_initial", "time_increment", "fps")
+NOT_OPTIONS = ("filepath", "filter_glob", "files", "directory")  # the file browser's
 
 
 class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
@@ -115,14 +116,11 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
         return [self.filepath]
 
     def execute(self, context):
+        from ..core.errors import UfoError
+        from ..core.plan.framemap import intended_double
         from . import importer
-        from .core.errors import UfoError
-        from .core.plan.framemap import intended_double
 
-        options = {name: getattr(self, name) for name in (
-            "time_initial", "time_increment", "frame_count", "frame_start", "fps",
-            "up_axis", "scale", "allow_exec", "bake_geometry", "set_frame_range",
-            "set_camera", "set_world")}
+        options = self.as_keywords(ignore=NOT_OPTIONS)  # the fields of ImportOptions
         for name in SINGLE_PRECISION_TIMES:  # FloatProperty is 32-bit (semantics §22)
             options[name] = intended_double(options[name])
         paths = self.filepaths()
@@ -148,7 +146,7 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
 
 def _bump_root(obj):
     """The imported root an object belongs to (the one holding the scene text), or None."""
-    from .mexecute import TEXT_PROP
+    from .live import TEXT_PROP
 
     while obj is not None:
         if obj.get(TEXT_PROP):
@@ -199,8 +197,8 @@ class OBJECT_OT_bump_bake(bpy.types.Operator):
         return self.frame_start, self.frame_end
 
     def execute(self, context):
-        from . import mexecute
-        from .core.errors import UfoError
+        from ..core.errors import UfoError
+        from . import bake
 
         root = _bump_root(context.active_object)
         first, last = self.frame_range(context.scene)
@@ -208,7 +206,7 @@ class OBJECT_OT_bump_bake(bpy.types.Operator):
             self.report({"ERROR"}, f"End ({last}) is before Start ({first})")
             return {"CANCELLED"}
         try:
-            done = mexecute.bake(root, first, last)
+            done = bake.bake(root, first, last)
         except UfoError as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}

@@ -16,9 +16,9 @@ from __future__ import annotations
 import bpy
 import numpy as np
 
+from ..core.plan import object_plan as rig
+from ..core.plan.fcurves import FrameMap, handle_types, slot_keys
 from . import action_api
-from .core.plan import object_plan as rig
-from .core.plan.fcurves import FrameMap, handle_types, slot_keys
 
 SAMPLED_PATHS = ("location", "rotation_quaternion", "scale")
 
