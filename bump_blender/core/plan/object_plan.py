@@ -18,7 +18,7 @@ real Blender against :mod:`.flatten`.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, cast
 
@@ -225,10 +225,16 @@ class ObjectPlan:
             return self.segment.channels_at(t)
         return decompose(self.local_matrix(t))
 
-    def walk(self) -> Iterator[ObjectPlan]:
-        yield self
-        for c in self.children:
-            yield from c.walk()
+    def walk(self) -> list[ObjectPlan]:
+        """This plan and every plan below it, parents first, without recursion: an array's
+        copies hang in a chain as deep as the array is long."""
+        out: list[ObjectPlan] = []
+        stack = [self]
+        while stack:
+            plan = stack.pop()
+            out.append(plan)
+            stack.extend(reversed(plan.children))
+        return out
 
 
 # --- slots from an instance's list ---
