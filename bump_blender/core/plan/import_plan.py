@@ -15,7 +15,7 @@ object gets a reversed copy of the def's mesh, so every face keeps the side the 
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -24,6 +24,7 @@ import numpy as np
 from ..engine import frame_writer
 from ..engine.compiled_scene import CompiledScene
 from ..engine.flatten import Frame, mirror_parity
+from ..engine.scope import Scope
 from ..engine.states import InstanceState
 from ..errors import UfoError
 from ..ufo import model as m
@@ -158,7 +159,7 @@ def prepare(path: str | os.PathLike[str], options: ImportOptions,
     return fp
 
 
-def _state_cache(fp: FilePlan, t0: float):  # -> Callable[[m.Instance], InstanceState]
+def _state_cache(fp: FilePlan, t0: float) -> Callable[[m.Instance], InstanceState]:
     """Each instance's state at T0: the flattened frame's (it holds those it reached), else
     asked of the compiled scene once (a hidden instance's, say)."""
     states = fp.frame.states
@@ -172,7 +173,8 @@ def _state_cache(fp: FilePlan, t0: float):  # -> Callable[[m.Instance], Instance
     return state_of
 
 
-def _object_info(fp: FilePlan, plan: ObjectPlan, t0: float, state_of) -> ObjectInfo:
+def _object_info(fp: FilePlan, plan: ObjectPlan, t0: float,
+                 state_of: Callable[[m.Instance], InstanceState]) -> ObjectInfo:
     parent = fp.objects[plan.parent].world if plan.parent is not None else np.eye(4)
     world = parent @ plan.local_matrix(t0)
     info = ObjectInfo(world)
@@ -252,12 +254,13 @@ def bounds(frame: Frame, known: Mapping[int, np.ndarray] | None = None,
     return np.min(los, axis=0), np.max(his, axis=0)
 
 
-def _used_coords(sc) -> np.ndarray:
+def _used_coords(sc: Scope) -> np.ndarray:
     in_use = np.zeros(len(sc.coords), dtype=bool)
     for g in (sc.faces, sc.wires):
         if g is not None and len(g.loops):
             in_use[g.loops] = True
-    return sc.coords[in_use]
+    used: np.ndarray = sc.coords[in_use]
+    return used
 
 
 def _resolve_increment(opts: ImportOptions, plans: Sequence[FilePlan]) -> ImportOptions:

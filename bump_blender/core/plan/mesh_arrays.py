@@ -164,7 +164,7 @@ def _wire_edges(wires: Geometry | None) -> np.ndarray:
     last = np.zeros(len(loops), dtype=bool)
     last[cs[1:][np.diff(cs) > 0] - 1] = True
     a = np.flatnonzero(~last)
-    pairs = np.stack((loops[a], loops[a + 1]), axis=1)
+    pairs: np.ndarray = np.stack((loops[a], loops[a + 1]), axis=1)
     pairs = pairs[pairs[:, 0] != pairs[:, 1]]
     if not len(pairs):
         return np.zeros((0, 2), dtype=np.int64)
@@ -200,7 +200,7 @@ def _tessellate(coords: np.ndarray, contours: list[np.ndarray], flip: bool,
     tris = tessellate([coords[c] for c in conts])
     if not tris:
         return np.zeros((0, 3), dtype=np.int64)
-    t = ids[np.array(tris, dtype=np.int64).reshape(-1, 3)]
+    t: np.ndarray = ids[np.array(tris, dtype=np.int64).reshape(-1, 3)]
     t = t[(t[:, 0] != t[:, 1]) & (t[:, 1] != t[:, 2]) & (t[:, 0] != t[:, 2])]
     normal = _newell(coords[conts[0]])
     if flip:
