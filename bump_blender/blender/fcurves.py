@@ -147,7 +147,9 @@ def animate_camera(anim, cam: bpy.types.Object, fmap: FrameMap,
 
     start, end = frame_range
     frames = np.arange(start, end + 1, dtype=float)
-    locs, quats, angles = [], [], []
+    locs: list[tuple[float, ...]] = []
+    quats: list[np.ndarray] = []
+    angles: list[float | None] = []
     for f in frames:
         cs = anim.camera_state(fmap.time(f))
         eye = cs.eye or (0.0, 0.0, 0.0)

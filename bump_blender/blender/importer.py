@@ -81,7 +81,7 @@ class _Transaction:
         setattr(owner, attr, value)
 
     def new_ids(self) -> list[bpy.types.ID]:
-        out = []
+        out: list[bpy.types.ID] = []
         for name in self._collections:
             before = self._before[name]
             out.extend(idb for idb in getattr(bpy.data, name) if idb.as_pointer() not in before)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import cast
 
 import bpy
 import numpy as np
@@ -75,7 +76,7 @@ def ambient_rgb(lights: Sequence[PlacedLight]) -> tuple[float, float, float] | N
         found = True
         rgb = rgba(pl.color)[:3] if pl.color is not None else (1.0, 1.0, 1.0)
         total += pl.intensity * np.asarray(rgb)
-    return tuple(float(v) for v in total) if found else None  # type: ignore[return-value]
+    return cast(tuple[float, float, float], tuple(float(v) for v in total)) if found else None
 
 
 def camera_matrix(eye: Sequence[float], center: Sequence[float],

@@ -25,6 +25,7 @@ import hashlib
 import sys
 import traceback
 from collections.abc import Iterator
+from typing import Literal
 
 import bpy
 from bpy.app.handlers import persistent
@@ -79,7 +80,7 @@ def def_path(anim: CompiledScene, definition: m.Definition) -> str:
     return "/".join(reversed(names))
 
 
-def _find_def(anim: CompiledScene, path: str) -> m.Definition | bool | None:
+def _find_def(anim: CompiledScene, path: str) -> m.Definition | Literal[False] | None:
     """The def a ``bump_def`` names; None for the whole file; False if there is none."""
     if path == FILE_DEF:
         return None

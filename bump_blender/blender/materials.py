@@ -37,7 +37,7 @@ def _matches(mat: bpy.types.Material, values: tuple[float, ...]) -> bool:
                                                                              strict=True))
 
 
-def _setup(mat: bpy.types.Material, values: tuple[float, float, float, float]) -> None:
+def _setup(mat: bpy.types.Material, values: tuple[float, ...]) -> None:  # r, g, b, a
     mat[PROPERTY] = list(values)
     mat.diffuse_color = values
     if mat.node_tree is None:  # Blender 4.x; 5.x materials always have nodes
@@ -85,6 +85,6 @@ class MaterialCache:
                         and _matches(x, values)), None)
         if mat is None:
             mat = bpy.data.materials.new(name)
-            _setup(mat, values)  # type: ignore[arg-type]
+            _setup(mat, values)
         self._by_values[(name, values)] = mat
         return mat

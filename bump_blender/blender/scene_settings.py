@@ -20,7 +20,7 @@ class Setter(Protocol):
 
 def set_world(tx: Setter, scene: bpy.types.Scene, plans: Sequence[FilePlan]) -> None:
     """The World colour: the sum of every file's ambient lights (none: left alone)."""
-    total = None
+    total: tuple[float, ...] | None = None
     for fp in plans:
         rgb = ambient_rgb(fp.frame.lights)
         if rgb is not None:
