@@ -8,9 +8,10 @@
 * ``.venv-bpy45``: CPython 3.11 + ``bpy==4.5.*`` (the lowest supported LTS)
 * ``.venv-bpy52``: CPython 3.13 + ``bpy==5.2.*`` (the newest LTS; slotted actions only)
 
-Both also get numpy, pytest and hypothesis, and nothing of this repository: the Blender tests
-test the extension zip as a user installs it (``bl_ext.<repo>.bump_blender``, with its own
-lark and pyserial wheels), so ``import bump_blender`` must fail in these venvs (a venv where it
+Both also get numpy, pytest, hypothesis and distributed (the farm tests' real ``dask``
+scheduler and workers), and nothing of this repository: the Blender tests test the extension
+zip as a user installs it (``bl_ext.<repo>.bump_blender``, with its own lark and pyserial
+wheels), so ``import bump_blender`` must fail in these venvs (a venv where it
 works, e.g. an editable install of an earlier layout, is repaired).  Only the standard library
 is used, so this runs on a fresh machine where just ``python3`` and pip exist.  A venv whose
 interpreter cannot be found is skipped with a message (exit status stays 0); a failed
@@ -31,8 +32,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-COMMON = ["numpy", "pytest", "hypothesis"]
-IMPORTS = ["bpy", "numpy", "pytest", "hypothesis"]
+# distributed: the farm tests start real `dask scheduler` / `dask worker` processes from here
+COMMON = ["numpy", "pytest", "hypothesis", "distributed==2026.8.0"]
+IMPORTS = ["bpy", "numpy", "pytest", "hypothesis", "distributed"]
 # must NOT be importable there: the checkout, and what the zip's wheels are to provide
 ABSENT = ["bump_blender", "lark", "serial"]
 
