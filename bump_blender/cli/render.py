@@ -73,6 +73,21 @@ def build_parser() -> argparse.ArgumentParser:
                    help="frames per second of the scene and the video (default 30)")
     p.add_argument("--quiet", action="store_true",
                    help="no progress lines, and none of Blender's own output")
+    farm = p.add_argument_group("farm (Dask: pip install 'bump-blender[farm]')")
+    farm.add_argument("--workers", type=int, default=None, metavar="N",
+                      help="render on a local Dask cluster of N worker processes")
+    farm.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+                      help="render on the Dask cluster of this scheduler (dask scheduler / "
+                           "dask worker, each worker with the project and bpy)")
+    farm.add_argument("--task-frames", type=int, default=4, metavar="K",
+                      help="frames per task; each task imports the scene once (default 4)")
+    farm.add_argument("--task-retries", type=int, default=2, metavar="N",
+                      help="run a failed task again up to N times (default 2; a lost "
+                           "worker's tasks always run again elsewhere)")
+    farm.add_argument("--save-blend", default=None, metavar="FILE.blend",
+                      help="render nothing: write the scene baked, with its output, frame "
+                           "range, engine and resolution set, for `blender -b FILE.blend -a` "
+                           "on any farm (no extension, no shell command runs from it)")
     rec = p.add_argument_group("recording (a frame recorder on a serial line)")
     rec.add_argument("--record", metavar="URL", default=None,
                      help="pyserial URL: /dev/ttyUSB0, loop://, socket://host:port, rfc2217://…")
@@ -159,6 +174,10 @@ def main(argv: list[str] | None = None) -> int:
     if problem:
         print(f"bump-render: {problem}", file=sys.stderr)
         return 2
+    if args.workers or args.scheduler:
+        from .farm import run_farm
+
+        return run_farm(args)
     try:
         import bpy
     except ImportError:
@@ -188,13 +207,17 @@ def _bad_arguments(args: argparse.Namespace) -> str | None:
         return "--video needs at least one frame"
     if args.video and Path(args.video).is_dir():
         return f"--video {args.video}: is a folder"
-    return None
+    from .farm import bad_farm_arguments
+
+    return bad_farm_arguments(args)
 
 
 def _run(bpy, args: argparse.Namespace) -> int:
     from .. import importer
     from ..core.errors import UfoError
+    from ..record import JOURNAL_NAME, RecordError
     from . import frames as frame_files
+    from .record import InOrder, recorder_for_render
 
     width, height = (int(x) for x in str(args.resolution).lower().split("x"))
     _register_extension()
@@ -204,7 +227,8 @@ def _run(bpy, args: argparse.Namespace) -> int:
         root = importer.import_ug(args.infile, time_initial=args.initial,
                                   time_increment=args.increment, frame_count=args.number,
                                   frame_start=args.frame_start, fps=args.fps,
-                                  allow_exec=args.allow_exec)
+                                  allow_exec=args.allow_exec,
+                                  bake_geometry=bool(args.save_blend))
     except (UfoError, OSError, ValueError) as e:
         print(str(e), file=sys.stderr)
         return 2
@@ -217,29 +241,19 @@ def _run(bpy, args: argparse.Namespace) -> int:
         print(f"bump-render: warning: {where}: mexecute not run (no --allow-exec): its "
               "geometry stays empty", file=sys.stderr)
     _setup(scene, bpy, args, width, height)
-    recorder = None
-    if args.record:
-        from .. import record as rec
+    if args.save_blend:
+        from .farm_blend import save_farm_blend
 
-        def given(value, default):
-            return default if value is None else value
-
-        try:
-            recorder = rec.Recorder(
-                args.record, baud=given(args.record_baud, rec.DEFAULT_BAUD),
-                send=rec.parse_bytes(args.record_send) if args.record_send else rec.DEFAULT_SEND,
-                ack=rec.parse_bytes(args.record_ack) if args.record_ack else None,
-                wait=given(args.record_wait, rec.DEFAULT_WAIT),
-                timeout=given(args.record_timeout, rec.DEFAULT_TIMEOUT),
-                retries=given(args.record_retries, rec.DEFAULT_RETRIES),
-                resume=given(args.record_resume, rec.DEFAULT_RESUME),
-                journal=output / rec.JOURNAL_NAME)
-        except (rec.RecordError, ValueError) as e:
-            print(f"bump-render: {e}", file=sys.stderr)
-            return 1
+        return save_farm_blend(bpy, root, args, output, pattern)
+    try:
+        recorder = recorder_for_render(args, output / JOURNAL_NAME)
+    except (RecordError, ValueError) as e:
+        print(f"bump-render: {e}", file=sys.stderr)
+        return 1
     frames = [args.frame_start + k for k in range(args.number)]
     paths = {f: frame_path(output, f, args.format, pattern) for f in frames}
-    done_before = recorder.confirmed() if recorder else set()
+    written: set[int] = set()
+    order = InOrder(recorder, frames, paths.__getitem__, written.__contains__)
     start = time.monotonic()
     rendered = 0
     try:
@@ -252,8 +266,9 @@ def _run(bpy, args: argparse.Namespace) -> int:
                     rendered += 1
                 if interrupted():
                     raise KeyboardInterrupt
-                if recorder is not None and frame not in done_before:
-                    recorder.record(frame, path)
+                written.add(frame)
+                if recorder is not None:
+                    order.advance()
                 if not args.quiet:
                     elapsed = time.monotonic() - start
                     left = elapsed / max(rendered, 1) * (len(frames) - n) if rendered else 0.0
@@ -265,11 +280,9 @@ def _run(bpy, args: argparse.Namespace) -> int:
     except frame_files.FrameWriteError as e:
         print(f"bump-render: {e}", file=sys.stderr)
         return 1
-    except Exception as e:
-        if type(e).__name__ == "RecordError":
-            print(f"bump-render: {e}", file=sys.stderr)
-            return 1
-        raise
+    except RecordError as e:
+        print(f"bump-render: {e}", file=sys.stderr)
+        return 1
     finally:
         if recorder is not None:
             recorder.close()
@@ -377,15 +390,20 @@ def _start_manifest(output: Path, args: argparse.Namespace, width: int, height: 
 
 
 def _render_frame(bpy, scene, frame: int, path: Path, fmt: str, manifest,
-                  interrupted=lambda: False) -> None:
+                  interrupted=lambda: False, tmp: Path | None = None) -> bool:
     """Render one frame to ``path`` through a temporary name, checked whole and fsync'd; the
     manifest lists it before it takes its name, and an earlier file of that name goes first,
     so a kill at any point leaves either no listed frame or a whole one. Interrupted while it
-    rendered, the frame is discarded (KeyboardInterrupt)."""
+    rendered, the frame is discarded (KeyboardInterrupt).
+
+    A farm task (``manifest`` None, the client keeps the manifest) writes through a
+    temporary name of its own (``tmp``) and renames it over ``path`` in one atomic step,
+    unless another attempt of its task made ``path`` whole meanwhile: then nothing is
+    replaced and the result is False (True: the frame was written)."""
     from . import frames as frame_files
 
     scene.frame_set(frame)
-    tmp = _part_path(path)
+    tmp = tmp or _part_path(path)
     scene.render.filepath = str(tmp)
     try:
         bpy.ops.render.render(write_still=True)
@@ -403,14 +421,20 @@ def _render_frame(bpy, scene, frame: int, path: Path, fmt: str, manifest,
             f"is kept")
     try:
         frame_files.fsync_file(tmp)
-        frame_files.discard(path)
-        manifest.add(frame)
+        if manifest is None:
+            if frame_files.is_whole(path, fmt):
+                frame_files.discard(tmp)
+                return False
+        else:
+            frame_files.discard(path)
+            manifest.add(frame)
         frame_files.rename(tmp, path)
     except OSError as e:
         frame_files.discard(tmp)
         why = frame_files.why(path.parent, e)
         raise frame_files.FrameWriteError(
             f"frame {frame}: writing {path.name} failed: {why}") from None
+    return True
 
 
 def encode_video(bpy, paths: list[Path], video: Path, fps: float, width: int,

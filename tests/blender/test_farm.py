@@ -1,0 +1,247 @@
+"""The farm (issue 15) with real Dask processes and real bpy: ``bump-render --scheduler``
+against a ``dask scheduler`` and two ``dask worker`` processes on 127.0.0.1 (TCP), started
+here from this venv's bin as their own process groups and killed at the end of each test.
+
+* 24 frames through the scheduler are pixel-identical to a local bump-render of them, and
+  both workers rendered some;
+* killing one worker (its whole process group: nanny, worker and the renderer it started)
+  once its renderer has written a frame of its task still finishes with every frame whole;
+  no frame file is written again after it was first whole (a poller notes each file's inode
+  and mtime the moment it is whole), and the task run again elsewhere renders none of the
+  frames the lost one had finished (the client's summary counts them);
+* ``--workers 2`` (a LocalCluster) renders the same frames as a local run.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+bpy = pytest.importorskip("bpy")
+distributed = pytest.importorskip("distributed")
+
+ROOT = Path(__file__).resolve().parents[2]
+FIXTURES = ROOT / "tests" / "fixtures"
+SQUARE = FIXTURES / "render" / "moving_square.ufo"
+SLOW_SQUARE = FIXTURES / "render" / "slow_square.ufo"
+import run_installed  # noqa: E402  (tools/, put on sys.path by conftest.py)
+
+DASK = Path(sys.executable).parent / "dask"
+TINY = ("--resolution", "64x48", "--samples", "2")
+TIMEOUT = 300  # seconds for one run on a loaded 2-core machine
+N = 24
+
+pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"),
+                                reason="process groups and /proc")
+
+
+def names(n: int = N) -> list[str]:
+    return [f"frame_{f:04d}.png" for f in range(1, n + 1)]
+
+
+def pixels(path: Path) -> np.ndarray:
+    img = bpy.data.images.load(str(path), check_existing=False)
+    try:
+        data = np.empty(img.size[0] * img.size[1] * img.channels, dtype=np.float32)
+        img.pixels.foreach_get(data)
+        return data
+    finally:
+        bpy.data.images.remove(img)
+
+
+def assert_same_frames(a: Path, b: Path, files: list[str]) -> None:
+    for name in files:
+        assert np.array_equal(pixels(a / name), pixels(b / name)), f"{name} differs"
+    # not trivially equal: the square moves
+    assert not np.array_equal(pixels(a / files[0]), pixels(a / files[-1]))
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def group_commands(pgid: int) -> list[str]:
+    """The command lines of the processes in a process group (from /proc)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+            if int(stat.rsplit(")", 1)[1].split()[2]) == pgid:
+                found.append((entry / "cmdline").read_bytes().replace(b"\0", b" ").decode())
+        except (OSError, ValueError, IndexError):
+            continue
+    return found
+
+
+@dataclass
+class Farm:
+    address: str
+    workers: list[subprocess.Popen]
+    started: list[subprocess.Popen] = field(default_factory=list)
+
+
+def _start(cmd: list, log: Path, env: dict) -> subprocess.Popen:
+    with open(log, "w") as out:
+        return subprocess.Popen([str(c) for c in cmd], stdout=out, stderr=subprocess.STDOUT,
+                                env=env, cwd=log.parent, start_new_session=True)
+
+
+def _kill(proc: subprocess.Popen) -> None:
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+    try:
+        proc.wait(30)
+    except subprocess.TimeoutExpired:
+        pass
+
+
+@pytest.fixture
+def farm(tmp_path: Path, extension) -> Iterator[Farm]:
+    """A dask scheduler and two dask workers on 127.0.0.1, all killed afterwards."""
+    assert DASK.exists(), f"{DASK}: tools/bpy_env.py installs distributed into the bpy venvs"
+    env = run_installed.child_env(tmp_path / "config")
+    port = free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    started: list[subprocess.Popen] = []
+    try:
+        started.append(_start([DASK, "scheduler", "--host", "127.0.0.1", "--port", port,
+                               "--no-dashboard"], tmp_path / "scheduler.log", env))
+        workers = [_start([DASK, "worker", address, "--host", "127.0.0.1", "--nworkers", "1",
+                           "--nthreads", "1", "--no-dashboard", "--name", f"w{i}"],
+                          tmp_path / f"worker{i}.log", env) for i in (1, 2)]
+        started += workers
+        with distributed.Client(address, timeout=60) as client:
+            client.wait_for_workers(2, timeout=120)
+        yield Farm(address, workers, started)
+    finally:
+        for proc in started:
+            _kill(proc)
+
+
+def farm_command(extension, *args) -> list[str]:
+    return run_installed.command(extension.repo_dir, run="cli.render",
+                                 args=tuple(map(str, args)))
+
+
+def test_scheduler_frames_equal_a_local_render(tmp_path, farm, bump_render, extension):
+    local, farmed = tmp_path / "local", tmp_path / "farm"
+    bump_render(tmp_path, SQUARE, 0, 0.125, N, "-o", local, *TINY, timeout=TIMEOUT)
+    run = bump_render(tmp_path, SQUARE, 0, 0.125, N, "-o", farmed, *TINY, "--scheduler",
+                      farm.address, "--task-frames", 3, timeout=TIMEOUT)
+    assert sorted(p.name for p in farmed.glob("frame_*.png")) == names()
+    assert not list(farmed.glob(".*part*")), "temporary files left"
+    assert_same_frames(local, farmed, names())
+    pids = {line.split("worker pid ")[1].split(")")[0]
+            for line in run.stderr.splitlines() if "worker pid" in line}
+    assert len(pids) == 2, f"not both workers rendered:\n{run.stderr}"
+    # a second run keeps every frame: nothing is submitted
+    again = bump_render(tmp_path, SQUARE, 0, 0.125, N, "-o", farmed, *TINY, "--scheduler",
+                        farm.address, timeout=TIMEOUT)
+    assert f"all {N} frames are there already" in again.stderr
+
+
+def test_killing_a_worker_mid_run(tmp_path, farm, extension):
+    out = tmp_path / "out"
+    out.mkdir()
+    first_whole: dict[str, tuple[int, int]] = {}
+    rewritten: list[str] = []
+    stop = threading.Event()
+
+    def watch() -> None:  # note each frame when it is first whole, and any later rewrite
+        from_png = b"\x00\x00\x00\x00IEND\xaeB`\x82"
+        while not stop.is_set():
+            for path in out.glob("frame_*.png"):
+                try:
+                    st = path.stat()
+                    with open(path, "rb") as f:
+                        f.seek(max(st.st_size - 12, 0))
+                        whole = f.read() == from_png
+                except OSError:
+                    continue
+                if not whole:
+                    continue
+                stamp = (st.st_ino, st.st_mtime_ns)
+                if path.name not in first_whole:
+                    first_whole[path.name] = stamp
+                elif first_whole[path.name] != stamp and path.name not in rewritten:
+                    rewritten.append(path.name)
+            time.sleep(0.02)
+
+    watcher = threading.Thread(target=watch, daemon=True)
+    watcher.start()
+    log = tmp_path / "client.log"
+    with open(log, "w") as err:
+        proc = subprocess.Popen(
+            farm_command(extension, SLOW_SQUARE, 0, 0.125, N, "-o", out, "--allow-exec", *TINY,
+                         "--scheduler", farm.address, "--task-frames", 4),
+            stdout=subprocess.DEVNULL, stderr=err, cwd=tmp_path,
+            env=run_installed.child_env(tmp_path / "config"))
+    try:
+        deadline = time.monotonic() + TIMEOUT
+        victim = None
+        while victim is None:  # a worker whose renderer has written a frame of its task
+            assert proc.poll() is None, f"the run ended before the kill:\n{log.read_text()}"
+            assert time.monotonic() < deadline, "no worker was ever caught mid-task"
+            for worker in farm.workers:
+                for command in group_commands(worker.pid):
+                    label = re.search(r"frames=(\d+)-(\d+)", command)
+                    if label and any(f"frame_{f:04d}.png" in first_whole for f in
+                                     range(int(label[1]), int(label[2]) + 1)):
+                        victim = worker
+            time.sleep(0.02)
+        whole_at_kill = len(first_whole)
+        os.killpg(victim.pid, signal.SIGKILL)
+        victim.wait(30)
+        proc.wait(TIMEOUT)
+    finally:
+        stop.set()
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(30)
+        watcher.join(10)
+    assert proc.returncode == 0, log.read_text()
+    assert whole_at_kill < N, "the kill came after the last frame"
+    assert sorted(p.name for p in out.glob("frame_*.png")) == names()
+    assert sorted(first_whole) == names()
+    assert rewritten == [], f"rewritten after they were whole: {rewritten}"
+    for name in names():  # every frame whole, with the stamp it had when first whole
+        st = (out / name).stat()
+        assert (st.st_ino, st.st_mtime_ns) == first_whole[name], name
+        assert pixels(out / name).size == 64 * 48 * 4
+    assert not list(out.glob(".*part*")), "temporary files left"
+    assert not any("farm_worker" in c for c in group_commands(victim.pid))
+    # the lost task ran again elsewhere: it found the frames it had written whole and left
+    # them, and rendered no frame that was whole by then
+    summary = re.search(r"(\d+) rendered, (\d+) already whole \(a lost worker's\), "
+                        r"(\d+) rendered again", log.read_text())
+    assert summary, log.read_text()
+    rendered, kept, again = map(int, summary.groups())
+    assert (rendered + kept, again) == (N, 0), summary[0]
+    assert kept >= 1, summary[0]
+
+
+def test_local_workers_equal_a_local_render(tmp_path, bump_render):
+    local, farmed = tmp_path / "local", tmp_path / "farm"
+    n = 6
+    bump_render(tmp_path, SQUARE, 0, 0.5, n, "-o", local, *TINY, timeout=TIMEOUT)
+    bump_render(tmp_path, SQUARE, 0, 0.5, n, "-o", farmed, *TINY, "--workers", 2,
+                "--task-frames", 2, timeout=TIMEOUT)
+    assert_same_frames(local, farmed, names(n))
