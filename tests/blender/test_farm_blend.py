@@ -1,0 +1,156 @@
+"""``bump-render --save-blend`` (issue 15.3): a baked .blend that stock Blender renders with
+``blender -b FILE.blend -a`` and no extension, with the same frames as bump-render.
+
+The scenes: the report's quadrilateral (meval: baked to shape keys) and a square whose
+geometry comes from an mexecute command that also appends a line to a log, so the test sees
+every time a shell command of the scene runs. The saved file is opened in a child bpy with a
+fresh user folder, so the extension is not installed there; it renders the animation as a
+farm node would (``render(animation=True)``: the file's own output path, frame range, engine,
+resolution and format), and its frames must equal bump-render's pixel for pixel. Then the
+file is opened where the extension *is* enabled and Blender trusts every file (Auto Run
+Python Scripts on): scrubbing and rendering it still runs no shell command (semantics §21).
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+bpy = pytest.importorskip("bpy")
+
+ROOT = Path(__file__).resolve().parents[2]
+FIXTURES = ROOT / "tests" / "fixtures"
+import run_installed  # noqa: E402  (tools/, put on sys.path by conftest.py)
+
+TINY = ("--resolution", "64x48", "--samples", "2")
+TIMEOUT = 300
+
+LOGGED_SQUARE = """c red 1 0 1;
+l sun 1 0 0 1;
+l fill 0.4;
+def square;
+  (mexecute echo ran >> ran.log && cat square.ug # $T$)
+end;
+i sq (square red);
+(move sq 0 3 (linear -tx (0 -3) (3 3)))
+cam -ep 0 0 10 -vc 0 0 0 -ud 0 1 0 -va 60;
+"""
+
+STOCK_RENDER = """
+import sys
+import bpy
+bpy.ops.wm.open_mainfile(filepath=sys.argv[-1])
+assert not [m for m in sys.modules if "bump_blender" in m], "the extension is loaded"
+assert not bpy.data.texts, [t.name for t in bpy.data.texts]
+scene = bpy.context.scene
+print("SETTINGS", scene.frame_start, scene.frame_end, scene.render.engine,
+      scene.render.resolution_x, scene.render.resolution_y,
+      scene.render.image_settings.file_format, flush=True)
+bpy.ops.render.render(animation=True)
+"""
+
+
+def pixels(path: Path) -> np.ndarray:
+    img = bpy.data.images.load(str(path), check_existing=False)
+    try:
+        data = np.empty(img.size[0] * img.size[1] * img.channels, dtype=np.float32)
+        img.pixels.foreach_get(data)
+        return data
+    finally:
+        bpy.data.images.remove(img)
+
+
+def frames(out: Path) -> list[str]:
+    return sorted(p.name for p in out.glob("frame_*.png"))
+
+
+def stock_blender(tmp_path: Path, blend: Path) -> subprocess.CompletedProcess[str]:
+    """``blender -b FILE.blend -a`` with the bpy module and no extension anywhere."""
+    stock = tmp_path / "stock-user"
+    stock.mkdir()
+    env = run_installed.child_env(tmp_path / "config", BLENDER_USER_RESOURCES=str(stock))
+    proc = subprocess.run([sys.executable, "-P", "-c", STOCK_RENDER, str(blend)], env=env,
+                          cwd=tmp_path, capture_output=True, text=True, timeout=TIMEOUT)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return proc
+
+
+@pytest.mark.parametrize("scene", ["quadrilateral", "logged_square"])
+def test_saved_blend_renders_like_bump_render_without_the_extension(tmp_path, bump_render,
+                                                                    scene):
+    if scene == "quadrilateral":
+        src = shutil.copy(ROOT / "examples" / "quadrilateral.ufo", tmp_path / "scene.ufo")
+        times, extra = ("0", "0.25", "4"), ()
+    else:
+        shutil.copy(FIXTURES / "render" / "square.ug", tmp_path / "square.ug")
+        src = tmp_path / "scene.ufo"
+        src.write_text(LOGGED_SQUARE)
+        times, extra = ("0", "1", "3"), ("--allow-exec",)
+    ref, out, blend = tmp_path / "ref", tmp_path / "farm-out", tmp_path / "shot.blend"
+    bump_render(tmp_path, src, *times, "-o", ref, *TINY, *extra)
+    saved = bump_render(tmp_path, src, *times, "-o", out, *TINY, *extra, "--save-blend", blend)
+    assert blend.is_file() and f"blender -b {blend} -a" in saved.stderr
+    assert frames(out) == [], "--save-blend renders nothing"
+    log = tmp_path / "ran.log"
+    runs = log.read_text().count("ran") if log.exists() else 0
+
+    stock = stock_blender(tmp_path, blend)
+    n = int(times[2])
+    assert f"SETTINGS 1 {n} BLENDER_WORKBENCH 64 48 PNG" in stock.stdout
+    assert frames(out) == frames(ref) == [f"frame_{f:04d}.png" for f in range(1, n + 1)]
+    for name in frames(ref):
+        assert np.array_equal(pixels(out / name), pixels(ref / name)), f"{name} differs"
+    assert not np.array_equal(pixels(ref / frames(ref)[0]), pixels(ref / frames(ref)[-1]))
+    if scene == "logged_square":
+        assert runs > 0  # the bake ran the command (the scene allowed it)
+        assert log.read_text().count("ran") == runs, "stock Blender ran a shell command"
+
+
+def test_saved_blend_runs_no_command_where_the_extension_is_trusted(tmp_path, bump_render,
+                                                                   extension):
+    shutil.copy(FIXTURES / "render" / "square.ug", tmp_path / "square.ug")
+    src = tmp_path / "scene.ufo"
+    src.write_text(LOGGED_SQUARE)
+    blend = tmp_path / "shot.blend"
+    bump_render(tmp_path, src, 0, 1, 3, "-o", tmp_path / "out", *TINY, "--allow-exec",
+                "--save-blend", blend)
+    log = tmp_path / "ran.log"
+    runs = log.read_text().count("ran")
+    code = (f"bpy.context.preferences.filepaths.use_scripts_auto_execute = True\n"
+            f"bpy.ops.wm.open_mainfile(filepath={str(blend)!r})\n"
+            f"scene = bpy.context.scene\n"
+            f"for f in (1, 2, 3, 2):\n"
+            f"    scene.frame_set(f)\n"
+            f"scene.render.filepath = {str(tmp_path / 'trusted' / 'f_')!r}\n"
+            f"bpy.ops.render.render(animation=True)\n"
+            f"print('TEXTS', len(bpy.data.texts))\n")
+    proc = subprocess.run(run_installed.command(extension.repo_dir, code=code),
+                          env=run_installed.child_env(tmp_path / "config"), cwd=tmp_path,
+                          capture_output=True, text=True, timeout=TIMEOUT)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "TEXTS 0" in proc.stdout
+    assert len(list((tmp_path / "trusted").glob("f_*.png"))) == 3
+    assert log.read_text().count("ran") == runs, "a shell command ran from the .blend"
+
+    # the control: a .blend saved straight after an import that allowed mexecute (live, not
+    # baked) does run the command when opened like that, so the check above can fail
+    live = tmp_path / "live.blend"
+    save = (f"import importlib\n"
+            f"importer = importlib.import_module(pkg.__name__ + '.importer')\n"
+            f"importer.import_ug({str(src)!r}, time_increment=1, frame_count=3, "
+            f"allow_exec=True)\n"
+            f"bpy.ops.wm.save_as_mainfile(filepath={str(live)!r})\n")
+    counts = []
+    scrub = code.replace(str(blend), str(live)).split("scene.render.filepath")[0]
+    for script in (save, scrub):
+        proc = subprocess.run(run_installed.command(extension.repo_dir, code=script),
+                              env=run_installed.child_env(tmp_path / "config"), cwd=tmp_path,
+                              capture_output=True, text=True, timeout=TIMEOUT)
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        counts.append(log.read_text().count("ran"))
+    assert runs < counts[0] < counts[1], f"the live .blend ran no command: {runs}, {counts}"
