@@ -169,6 +169,7 @@ def run_farm(args: argparse.Namespace) -> int:
         start = time.monotonic()
         finished = 0
         counts = {"frames": 0, "kept": 0, "again": 0}
+        overhead: list[float] = []  # per task: its wall time less the time spent rendering
         for future in distributed.as_completed(futures):
             try:
                 result = future.result()
@@ -178,6 +179,7 @@ def run_farm(args: argparse.Namespace) -> int:
                 raise _TaskFailed(str(e).splitlines()[0] if str(e) else repr(e)) from None
             for key in counts:
                 counts[key] += len(result.get(key, ()))
+            overhead.append(result["wall"] - (result["seconds"] - result["startup"]))
             done = result["frames"] + result["kept"] + result.get("again", [])
             broken = [f for f in done if not frame_files.is_whole(paths[f], args.format)]
             if broken:
@@ -195,7 +197,10 @@ def run_farm(args: argparse.Namespace) -> int:
                        f"{result['pid']}) ({finished}/{len(todo)}), {math.ceil(left):.0f} s "
                        f"left")
         _say(args, f"{len(todo)} frames: {counts['frames']} rendered, {counts['kept']} "
-                   f"already whole (a lost worker's), {counts['again']} rendered again")
+                   f"already whole (a lost worker's), {counts['again']} rendered again; "
+                   f"{len(overhead)} tasks, {sum(overhead) / len(overhead):.2f} s overhead "
+                   f"a task (a renderer's start and the scene's import), "
+                   f"{time.monotonic() - start:.1f} s in all")
     except _TaskFailed as e:
         print(f"bump-render: {e}", file=sys.stderr)
         return 1
@@ -236,7 +241,7 @@ def _connect(distributed, args: argparse.Namespace):
     """(cluster or None, client)."""
     if args.scheduler:
         try:
-            return None, distributed.Client(args.scheduler, timeout=30)
+            return None, distributed.Client(args.scheduler, timeout=15)
         except (OSError, TimeoutError, ValueError) as e:
             raise _BadScheduler(f"--scheduler {args.scheduler}: cannot connect ({e})") from None
     cluster = distributed.LocalCluster(
@@ -261,7 +266,7 @@ def _video(args: argparse.Namespace, paths: list[Path], width: int, height: int)
         print("bump-render: --video needs Blender (the bpy module) on this machine; the "
               "frames are done", file=sys.stderr)
         return 1
-    from .render import encode_video
+    from .video import encode_video
 
     encode_video(bpy, paths, Path(args.video), args.fps, width, height)
     return 0

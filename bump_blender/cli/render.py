@@ -13,7 +13,10 @@ A re-run keeps a frame only if the run manifest in OUTPUT (:mod:`.frames`) has t
 and settings and lists it, and its file is whole; the rest is rendered again (all of it with
 ``--overwrite``). An OUTPUT that is a file or cannot be written into is an error (status 2).
 ``--video`` encodes the frames as an MP4 with Blender's FFmpeg; ``--record``
-hands each finished frame to a recorder on a serial line (``bump_blender.record``).
+hands each finished frame to a recorder on a serial line (``bump_blender.record``), in frame
+order (:class:`.record.InOrder`, shared with ``bump-record``). ``--workers N`` and
+``--scheduler`` render the frames on Dask (:mod:`.farm`); ``--save-blend`` writes a baked
+.blend for any farm instead of rendering (:mod:`.farm_blend`).
 Defaults can come from ``~/.config/bump/bumprc.toml`` (section ``[render]``); the command line
 wins.
 """
@@ -287,6 +290,8 @@ def _run(bpy, args: argparse.Namespace) -> int:
         if recorder is not None:
             recorder.close()
     if args.video:
+        from .video import encode_video
+
         encode_video(bpy, list(paths.values()), Path(args.video), args.fps, width, height)
     return 0
 
@@ -435,35 +440,6 @@ def _render_frame(bpy, scene, frame: int, path: Path, fmt: str, manifest,
         raise frame_files.FrameWriteError(
             f"frame {frame}: writing {path.name} failed: {why}") from None
     return True
-
-
-def encode_video(bpy, paths: list[Path], video: Path, fps: float, width: int,
-                 height: int) -> None:
-    """Encode frames as an H.264 MP4 with Blender's own FFmpeg (a sequencer scene)."""
-    video.parent.mkdir(parents=True, exist_ok=True)
-    seq = bpy.data.scenes.new("bump video")
-    seq.render.resolution_x, seq.render.resolution_y = width, height
-    seq.render.resolution_percentage = 100
-    seq.render.fps = max(1, round(fps))
-    ed = seq.sequence_editor_create()
-    # an empty collection is falsy, so no `getattr(...) or ...` here (5.x has no .sequences)
-    strips = ed.strips if hasattr(ed, "strips") else ed.sequences
-    first = strips.new_image("frames", str(paths[0]), 1, 1)
-    for p in paths[1:]:
-        first.elements.append(p.name)
-    seq.frame_start, seq.frame_end = 1, len(paths)
-    r = seq.render
-    if hasattr(r.image_settings, "media_type"):  # Blender 5.0+: FFMPEG is a video media type
-        r.image_settings.media_type = "VIDEO"
-    r.image_settings.file_format = "FFMPEG"
-    r.ffmpeg.format = "MPEG4"
-    r.ffmpeg.codec = "H264"
-    r.ffmpeg.constant_rate_factor = "HIGH"
-    r.filepath = str(video)
-    r.use_file_extension = False
-    with bpy.context.temp_override(scene=seq):
-        bpy.ops.render.render(animation=True, scene=seq.name)
-    bpy.data.scenes.remove(seq)
 
 
 def _script_main() -> int:

@@ -245,3 +245,44 @@ def test_local_workers_equal_a_local_render(tmp_path, bump_render):
     bump_render(tmp_path, SQUARE, 0, 0.5, n, "-o", farmed, *TINY, "--workers", 2,
                 "--task-frames", 2, timeout=TIMEOUT)
     assert_same_frames(local, farmed, names(n))
+
+
+def test_local_workers_record_in_frame_order(tmp_path, bump_render):
+    """--record on a farm run: the tasks finish in any order, the recorder gets the frames in
+    frame order, each once, journalled; a re-run sends nothing."""
+    sys.path.insert(0, str(FIXTURES))
+    from simulators import Simulators
+
+    sims = Simulators(tmp_path)
+    try:
+        recorder = sims.start("--then", "ack")
+        out = tmp_path / "out"
+        args = (SQUARE, 0, 0.5, 6, "-o", out, *TINY, "--workers", 2, "--task-frames", 1,
+                "--record", recorder.tty, "--record-send", "REC {frame}\\n", "--record-ack",
+                "OK\\n", "--record-timeout", "20")
+        bump_render(tmp_path, *args, timeout=TIMEOUT)
+        assert recorder.recorded() == [f"REC {f}\n" for f in range(1, 7)]
+        journal = (out / "bump-record.journal").read_text().splitlines()
+        assert [int(x.split("\t")[0]) for x in journal if x and not x.startswith("#")] == [
+            1, 2, 3, 4, 5, 6]
+        bump_render(tmp_path, *args, timeout=TIMEOUT)
+        assert len(recorder.entries()) == 6
+    finally:
+        sims.stop()
+
+
+def test_farm_bad_input_is_one_line_and_status_2(tmp_path, bump_render):
+    """A scheduler nobody listens on, and a bad scene: one line each, status 2."""
+    port = free_port()  # nothing listens there
+    proc = bump_render(tmp_path, SQUARE, 0, 1, 3, "-o", tmp_path / "a", "--scheduler",
+                       f"tcp://127.0.0.1:{port}", check=False, timeout=TIMEOUT)
+    assert proc.returncode == 2, proc.stderr
+    lines = [ln for ln in proc.stderr.splitlines() if ln.startswith("bump-render:")]
+    assert len(lines) == 1 and "cannot connect" in lines[0], proc.stderr
+    assert "Traceback" not in proc.stderr
+    bad = tmp_path / "bad.ufo"
+    bad.write_text("def x;\n  v a 1 2;\n")
+    proc = bump_render(tmp_path, bad, 0, 1, 3, "-o", tmp_path / "b", "--workers", 1,
+                       check=False, timeout=TIMEOUT)
+    assert proc.returncode == 2, proc.stderr
+    assert "bad.ufo:" in proc.stderr and "Traceback" not in proc.stderr
