@@ -22,18 +22,19 @@ from pathlib import Path
 
 __all__ = ["make_farm_ready", "save_farm_blend"]
 
-# what the importer keeps on a root for the live handler (mexecute.TEXT_PROP, OPTIONS_PROP)
-# and on objects whose geometry it rebuilds (DEF_PROP, INHERIT_PROP, FLIP_PROP)
-_LIVE_PROPS = ("bump_scene_text", "bump_options", "bump_def", "bump_inherited", "bump_flip")
-
-
 def make_farm_ready(bpy, scene, output: Path, pattern: str, frame_start: int,
                     number: int) -> list[str]:
     """Strip what could run code and set the output and frame range; returns what was left
     live (objects whose geometry could not be baked: they keep the geometry they have)."""
-    left = [obj.name for obj in bpy.data.objects if "bump_def" in obj]
+    from .. import mexecute
+
+    # what the importer keeps on a root for the live handler, and on the objects whose
+    # geometry that handler rebuilds
+    live_props = (mexecute.TEXT_PROP, mexecute.OPTIONS_PROP, mexecute.DEF_PROP,
+                  mexecute.INHERIT_PROP, mexecute.FLIP_PROP)
+    left = [obj.name for obj in bpy.data.objects if mexecute.DEF_PROP in obj]
     for obj in bpy.data.objects:
-        for prop in _LIVE_PROPS:
+        for prop in live_props:
             if prop in obj:
                 del obj[prop]
     for text in list(bpy.data.texts):
