@@ -13,7 +13,10 @@ A re-run keeps a frame only if the run manifest in OUTPUT (:mod:`.frames`) has t
 and settings and lists it, and its file is whole; the rest is rendered again (all of it with
 ``--overwrite``). An OUTPUT that is a file or cannot be written into is an error (status 2).
 ``--video`` encodes the frames as an MP4 with Blender's FFmpeg; ``--record``
-hands each finished frame to a recorder on a serial line (``bump_blender.record``).
+hands each finished frame to a recorder on a serial line (``bump_blender.record``), in frame
+order (:class:`.record.InOrder`, shared with ``bump-record``). ``--workers N`` and
+``--scheduler`` render the frames on Dask (:mod:`.farm`); ``--save-blend`` writes a baked
+.blend for any farm instead of rendering (:mod:`.farm_blend`).
 Defaults can come from ``~/.config/bump/bumprc.toml`` (section ``[render]``); the command line
 wins.
 """
@@ -29,6 +32,8 @@ import sys
 import threading
 import time
 from pathlib import Path
+
+from .output import frame_path, run_settings, split_output
 
 ENGINES = {"eevee": None, "cycles": "CYCLES", "workbench": "BLENDER_WORKBENCH"}
 
@@ -73,6 +78,21 @@ def build_parser() -> argparse.ArgumentParser:
                    help="frames per second of the scene and the video (default 30)")
     p.add_argument("--quiet", action="store_true",
                    help="no progress lines, and none of Blender's own output")
+    farm = p.add_argument_group("farm (Dask: pip install 'bump-blender[farm]')")
+    farm.add_argument("--workers", type=int, default=None, metavar="N",
+                      help="render on a local Dask cluster of N worker processes")
+    farm.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+                      help="render on the Dask cluster of this scheduler (dask scheduler / "
+                           "dask worker, each worker with the project and bpy)")
+    farm.add_argument("--task-frames", type=int, default=4, metavar="K",
+                      help="frames per task; each task imports the scene once (default 4)")
+    farm.add_argument("--task-retries", type=int, default=2, metavar="N",
+                      help="run a failed task again up to N times (default 2; a lost "
+                           "worker's tasks always run again elsewhere)")
+    farm.add_argument("--save-blend", default=None, metavar="FILE.blend",
+                      help="render nothing: write the scene baked, with its output, frame "
+                           "range, engine and resolution set, for `blender -b FILE.blend -a` "
+                           "on any farm (no extension, no shell command runs from it)")
     rec = p.add_argument_group("recording (a frame recorder on a serial line)")
     rec.add_argument("--record", metavar="URL", default=None,
                      help="pyserial URL: /dev/ttyUSB0, loop://, socket://host:port, rfc2217://…")
@@ -115,34 +135,6 @@ def _defaults(args: argparse.Namespace) -> argparse.Namespace:
     return args
 
 
-DEFAULT_PATTERN = "frame_####"
-
-
-def split_output(output: str) -> tuple[Path, str]:
-    """-o as (folder, name pattern): a folder takes ``frame_####``; a path with a run of ``#``
-    in its last part is Blender's frame pattern (``out/shot_###`` → folder out, shot_###)."""
-    path = Path(output)
-    if "#" in path.name:
-        return path.parent, path.name
-    return path, DEFAULT_PATTERN
-
-
-def frame_path(output: Path, frame: int, fmt: str, pattern: str = DEFAULT_PATTERN) -> Path:
-    """The file of a frame: the last run of ``#`` in the pattern is the frame number, padded
-    to its length (Blender's rule); the format's extension follows unless the pattern has it."""
-    head, hashes, tail = _hash_run(pattern)
-    name = f"{head}{frame:0{len(hashes)}d}{tail}"
-    if not name.lower().endswith(f".{fmt}"):
-        name += f".{fmt}"
-    return output / name
-
-
-def _hash_run(pattern: str) -> tuple[str, str, str]:
-    end = pattern.rindex("#") + 1
-    start = end
-    while start > 0 and pattern[start - 1] == "#":
-        start -= 1
-    return pattern[:start], pattern[start:end], pattern[end:]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -159,6 +151,10 @@ def main(argv: list[str] | None = None) -> int:
     if problem:
         print(f"bump-render: {problem}", file=sys.stderr)
         return 2
+    if args.workers or args.scheduler:
+        from .farm import run_farm
+
+        return run_farm(args)
     try:
         import bpy
     except ImportError:
@@ -188,13 +184,17 @@ def _bad_arguments(args: argparse.Namespace) -> str | None:
         return "--video needs at least one frame"
     if args.video and Path(args.video).is_dir():
         return f"--video {args.video}: is a folder"
-    return None
+    from .farm import bad_farm_arguments
+
+    return bad_farm_arguments(args)
 
 
 def _run(bpy, args: argparse.Namespace) -> int:
     from ..blender import importer
     from ..core.errors import UfoError
+    from ..record import JOURNAL_NAME, RecordError
     from . import frames as frame_files
+    from .record import InOrder, recorder_for_render
 
     width, height = (int(x) for x in str(args.resolution).lower().split("x"))
     _register_extension()
@@ -204,7 +204,8 @@ def _run(bpy, args: argparse.Namespace) -> int:
         root = importer.import_ug(args.infile, time_initial=args.initial,
                                   time_increment=args.increment, frame_count=args.number,
                                   frame_start=args.frame_start, fps=args.fps,
-                                  allow_exec=args.allow_exec)
+                                  allow_exec=args.allow_exec,
+                                  bake_geometry=bool(args.save_blend))
     except (UfoError, OSError, ValueError) as e:
         print(str(e), file=sys.stderr)
         return 2
@@ -217,29 +218,19 @@ def _run(bpy, args: argparse.Namespace) -> int:
         print(f"bump-render: warning: {where}: mexecute not run (no --allow-exec): its "
               "geometry stays empty", file=sys.stderr)
     _setup(scene, bpy, args, width, height)
-    recorder = None
-    if args.record:
-        from .. import record as rec
+    if args.save_blend:
+        from .farm_blend import save_farm_blend
 
-        def given(value, default):
-            return default if value is None else value
-
-        try:
-            recorder = rec.Recorder(
-                args.record, baud=given(args.record_baud, rec.DEFAULT_BAUD),
-                send=rec.parse_bytes(args.record_send) if args.record_send else rec.DEFAULT_SEND,
-                ack=rec.parse_bytes(args.record_ack) if args.record_ack else None,
-                wait=given(args.record_wait, rec.DEFAULT_WAIT),
-                timeout=given(args.record_timeout, rec.DEFAULT_TIMEOUT),
-                retries=given(args.record_retries, rec.DEFAULT_RETRIES),
-                resume=given(args.record_resume, rec.DEFAULT_RESUME),
-                journal=output / rec.JOURNAL_NAME)
-        except (rec.RecordError, ValueError) as e:
-            print(f"bump-render: {e}", file=sys.stderr)
-            return 1
+        return save_farm_blend(bpy, root, args, output, pattern)
+    try:
+        recorder = recorder_for_render(args, output / JOURNAL_NAME)
+    except (RecordError, ValueError) as e:
+        print(f"bump-render: {e}", file=sys.stderr)
+        return 1
     frames = [args.frame_start + k for k in range(args.number)]
     paths = {f: frame_path(output, f, args.format, pattern) for f in frames}
-    done_before = recorder.confirmed() if recorder else set()
+    written: set[int] = set()
+    order = InOrder(recorder, frames, paths.__getitem__, written.__contains__)
     start = time.monotonic()
     rendered = 0
     try:
@@ -252,8 +243,9 @@ def _run(bpy, args: argparse.Namespace) -> int:
                     rendered += 1
                 if interrupted():
                     raise KeyboardInterrupt
-                if recorder is not None and frame not in done_before:
-                    recorder.record(frame, path)
+                written.add(frame)
+                if recorder is not None:
+                    order.advance()
                 if not args.quiet:
                     elapsed = time.monotonic() - start
                     left = elapsed / max(rendered, 1) * (len(frames) - n) if rendered else 0.0
@@ -265,15 +257,15 @@ def _run(bpy, args: argparse.Namespace) -> int:
     except frame_files.FrameWriteError as e:
         print(f"bump-render: {e}", file=sys.stderr)
         return 1
-    except Exception as e:
-        if type(e).__name__ == "RecordError":
-            print(f"bump-render: {e}", file=sys.stderr)
-            return 1
-        raise
+    except RecordError as e:
+        print(f"bump-render: {e}", file=sys.stderr)
+        return 1
     finally:
         if recorder is not None:
             recorder.close()
     if args.video:
+        from .video import encode_video
+
         encode_video(bpy, list(paths.values()), Path(args.video), args.fps, width, height)
     return 0
 
@@ -342,20 +334,6 @@ def _part_path(path: Path) -> Path:
     return path.with_name(f".{path.stem}.part{path.suffix}")
 
 
-def run_settings(args: argparse.Namespace, width: int, height: int) -> dict:
-    """What the frames depend on, for the run manifest: the scene's text with its includes,
-    the times and the render settings."""
-    from ..core.ufo import parser
-    from . import frames as frame_files
-
-    scene = parser.parse_file(args.infile)
-    return {"scene": frame_files.scene_digest(s.text for s in scene.sources),
-            "initial": args.initial, "increment": args.increment, "number": args.number,
-            "frame_start": args.frame_start, "engine": args.engine,
-            "resolution": [width, height], "samples": args.samples, "format": args.format,
-            "allow_exec": bool(args.allow_exec)}
-
-
 def _start_manifest(output: Path, args: argparse.Namespace, width: int, height: int,
                     paths: dict[int, Path]):
     """The run's manifest, written before any frame: the frames it keeps from an earlier run
@@ -377,15 +355,20 @@ def _start_manifest(output: Path, args: argparse.Namespace, width: int, height: 
 
 
 def _render_frame(bpy, scene, frame: int, path: Path, fmt: str, manifest,
-                  interrupted=lambda: False) -> None:
+                  interrupted=lambda: False, tmp: Path | None = None) -> bool:
     """Render one frame to ``path`` through a temporary name, checked whole and fsync'd; the
     manifest lists it before it takes its name, and an earlier file of that name goes first,
     so a kill at any point leaves either no listed frame or a whole one. Interrupted while it
-    rendered, the frame is discarded (KeyboardInterrupt)."""
+    rendered, the frame is discarded (KeyboardInterrupt).
+
+    A farm task (``manifest`` None, the client keeps the manifest) writes through a
+    temporary name of its own (``tmp``) and renames it over ``path`` in one atomic step,
+    unless another attempt of its task made ``path`` whole meanwhile: then nothing is
+    replaced and the result is False (True: the frame was written)."""
     from . import frames as frame_files
 
     scene.frame_set(frame)
-    tmp = _part_path(path)
+    tmp = tmp or _part_path(path)
     scene.render.filepath = str(tmp)
     try:
         bpy.ops.render.render(write_still=True)
@@ -403,43 +386,20 @@ def _render_frame(bpy, scene, frame: int, path: Path, fmt: str, manifest,
             f"is kept")
     try:
         frame_files.fsync_file(tmp)
-        frame_files.discard(path)
-        manifest.add(frame)
+        if manifest is None:
+            if frame_files.is_whole(path, fmt):
+                frame_files.discard(tmp)
+                return False
+        else:
+            frame_files.discard(path)
+            manifest.add(frame)
         frame_files.rename(tmp, path)
     except OSError as e:
         frame_files.discard(tmp)
         why = frame_files.why(path.parent, e)
         raise frame_files.FrameWriteError(
             f"frame {frame}: writing {path.name} failed: {why}") from None
-
-
-def encode_video(bpy, paths: list[Path], video: Path, fps: float, width: int,
-                 height: int) -> None:
-    """Encode frames as an H.264 MP4 with Blender's own FFmpeg (a sequencer scene)."""
-    video.parent.mkdir(parents=True, exist_ok=True)
-    seq = bpy.data.scenes.new("bump video")
-    seq.render.resolution_x, seq.render.resolution_y = width, height
-    seq.render.resolution_percentage = 100
-    seq.render.fps = max(1, round(fps))
-    ed = seq.sequence_editor_create()
-    # an empty collection is falsy, so no `getattr(...) or ...` here (5.x has no .sequences)
-    strips = ed.strips if hasattr(ed, "strips") else ed.sequences
-    first = strips.new_image("frames", str(paths[0]), 1, 1)
-    for p in paths[1:]:
-        first.elements.append(p.name)
-    seq.frame_start, seq.frame_end = 1, len(paths)
-    r = seq.render
-    if hasattr(r.image_settings, "media_type"):  # Blender 5.0+: FFMPEG is a video media type
-        r.image_settings.media_type = "VIDEO"
-    r.image_settings.file_format = "FFMPEG"
-    r.ffmpeg.format = "MPEG4"
-    r.ffmpeg.codec = "H264"
-    r.ffmpeg.constant_rate_factor = "HIGH"
-    r.filepath = str(video)
-    r.use_file_extension = False
-    with bpy.context.temp_override(scene=seq):
-        bpy.ops.render.render(animation=True, scene=seq.name)
-    bpy.data.scenes.remove(seq)
+    return True
 
 
 def _script_main() -> int:

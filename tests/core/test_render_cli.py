@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from bump_blender.cli import render
+from bump_blender.cli.output import frame_path, split_output
 
 
 def test_every_argument_has_help():
@@ -58,8 +59,8 @@ def test_good_arguments_pass():
     ("out/#####", 42, "exr", "out/00042.exr"),
 ])
 def test_frame_names_folder_or_hash_pattern(output, frame, fmt, want):
-    folder, pattern = render.split_output(output)
-    assert render.frame_path(folder, frame, fmt, pattern) == Path(want)
+    folder, pattern = split_output(output)
+    assert frame_path(folder, frame, fmt, pattern) == Path(want)
 
 
 def test_bad_bumprc_value_is_an_error_naming_file_key_and_value(tmp_path, monkeypatch, capsys):

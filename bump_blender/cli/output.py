@@ -1,0 +1,51 @@
+"""Where a run's frames go and what they depend on: ``-o`` as a folder and a name pattern,
+the file of each frame (Blender's ``#`` rule), and the settings the run manifest records.
+Shared by bump-render, its farm and bump-record; no bpy."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+DEFAULT_PATTERN = "frame_####"
+
+
+def split_output(output: str) -> tuple[Path, str]:
+    """-o as (folder, name pattern): a folder takes ``frame_####``; a path with a run of ``#``
+    in its last part is Blender's frame pattern (``out/shot_###`` → folder out, shot_###)."""
+    path = Path(output)
+    if "#" in path.name:
+        return path.parent, path.name
+    return path, DEFAULT_PATTERN
+
+
+def frame_path(output: Path, frame: int, fmt: str, pattern: str = DEFAULT_PATTERN) -> Path:
+    """The file of a frame: the last run of ``#`` in the pattern is the frame number, padded
+    to its length (Blender's rule); the format's extension follows unless the pattern has it."""
+    head, hashes, tail = _hash_run(pattern)
+    name = f"{head}{frame:0{len(hashes)}d}{tail}"
+    if not name.lower().endswith(f".{fmt}"):
+        name += f".{fmt}"
+    return output / name
+
+
+def _hash_run(pattern: str) -> tuple[str, str, str]:
+    end = pattern.rindex("#") + 1
+    start = end
+    while start > 0 and pattern[start - 1] == "#":
+        start -= 1
+    return pattern[:start], pattern[start:end], pattern[end:]
+
+
+def run_settings(args: argparse.Namespace, width: int, height: int) -> dict:
+    """What the frames depend on, for the run manifest: the scene's text with its includes,
+    the times and the render settings."""
+    from ..core.ufo import parser
+    from . import frames as frame_files
+
+    scene = parser.parse_file(args.infile)
+    return {"scene": frame_files.scene_digest(s.text for s in scene.sources),
+            "initial": args.initial, "increment": args.increment, "number": args.number,
+            "frame_start": args.frame_start, "engine": args.engine,
+            "resolution": [width, height], "samples": args.samples, "format": args.format,
+            "allow_exec": bool(args.allow_exec)}
