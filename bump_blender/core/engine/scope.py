@@ -58,7 +58,10 @@ class Scope:
     name: str | None = None  # the def's name; None for the file
     vertex_names: list[str] = field(default_factory=list)
     coords: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    vertex_index: dict[str, int] = field(default_factory=dict)
+    _vertex_index: dict[str, int] | None = None  # (built from vertex_names when first asked)
+    # the vertex names as numbers, sorted, and where each was (all the scope's vertex chunks
+    # came from the bulk path with keys), for looking up a bulk chunk's contours in bulk
+    sorted_keys: tuple[np.ndarray, np.ndarray] | None = None
     faces: Geometry | None = None
     wires: Geometry | None = None
     colors: dict[str, m.Color] = field(default_factory=dict)
@@ -69,6 +72,13 @@ class Scope:
     cameras: list[m.Camera] = field(default_factory=list)
     templates: list[m.Template] = field(default_factory=list)
     moves: list[m.Move | m.MApply] = field(default_factory=list)
+
+    @property
+    def vertex_index(self) -> dict[str, int]:
+        if self._vertex_index is None:
+            names = self.vertex_names
+            self._vertex_index = dict(zip(names, range(len(names)), strict=True))
+        return self._vertex_index
 
     @property
     def is_dynamic(self) -> bool:
@@ -127,14 +137,23 @@ def declare(block: m.Block, parent: Scope | None, name: str | None = None) -> Sc
         elif isinstance(st, (m.Move, m.MApply)):
             sc.moves.append(st)
     if chunks:
-        sc.vertex_names = [n for c in chunks for n in c.names]
+        sc.vertex_names = ([n for c in chunks for n in c.names] if len(chunks) > 1
+                           else chunks[0].names)
         sc.coords = (np.concatenate([c.coords for c in chunks]) if len(chunks) > 1
                      else chunks[0].coords)
-        index = dict(zip(sc.vertex_names, range(len(sc.vertex_names)), strict=True))
-        if len(index) != len(sc.vertex_names):
+        if _KEYS and all(c.keys is not None for c in chunks):
+            keys = np.concatenate([c.keys for c in chunks])
+            order = np.argsort(keys, kind="stable")
+            keys = keys[order]
+            if (keys[1:] == keys[:-1]).any():
+                _duplicate_vertex(chunks)
+            sc.sorted_keys = (keys, order)
+        elif len(sc.vertex_index) != len(sc.vertex_names):
             _duplicate_vertex(chunks)
-        sc.vertex_index = index
     return sc
+
+
+_KEYS = True  # look bulk contours up by their keys (False: by name; the tests compare)
 
 
 def _duplicate_vertex(chunks: list[m.VertexChunk]) -> None:
@@ -248,6 +267,12 @@ def _bulk_indices(sc: Scope, ch: m.FaceChunk, index_of,
 
     ``bad_color`` is the first face with an unknown colour: the first error in text order is
     reported, that one or an unknown vertex of an earlier face."""
+    if ch.word_keys is not None and sc.sorted_keys is not None and bad_color is None:
+        keys, order = sc.sorted_keys
+        wk, lengths = ch.word_keys
+        at = np.minimum(np.searchsorted(keys, wk), len(keys) - 1)
+        if (keys[at] == wk).all():  # every word is one of the scope's own vertices
+            return order[at], lengths.astype(np.int64)
     joined = "\x00".join(ch.contours)
     words = joined.replace("\x00", " ").split()
     try:  # the usual case: every name is the scope's own (one C loop, no list of ints)

@@ -27,6 +27,7 @@ from lark import Token
 from lark.lexer import Lexer
 
 from ..errors import LimitError, UfoError
+from .bulk import Run, read_run
 from .model import FaceChunk, Instance, Source, Transform, VertexChunk
 from .patterns import (
     BULK_F_RE,
@@ -60,6 +61,7 @@ TEXT_KEYWORDS = frozenset(("meval", "mexecute"))
 # --- the bulk path (its patterns: patterns.py) -------------------------------------------------
 _BULK_STOPS = ("{", "}", "$", '"')  # what a run never holds: comments, fields, quoted names
 _BULK_MIN_STATEMENTS = 16  # below this the ordinary path is as fast and simpler
+_BULK_TOKENIZER = True  # numpy's reading of a run (bulk.py); False: the regexes' (tests compare)
 
 
 # --- the instance fast path ---------------------------------------------------------------------
@@ -326,43 +328,21 @@ class _Scanner:
         if end <= pos:
             self.no_bulk_before = pos + 1
             return 0
-        run = ";" + text[pos:end]
-        count = run.count(";") - 1
-        if count < _BULK_MIN_STATEMENTS:
+        run = text[pos:end]
+        if run.count(";") < _BULK_MIN_STATEMENTS:
             self.no_bulk_before = end
             return 0
-        vs = BULK_V_RE.findall(run)
-        fs = BULK_F_RE.findall(run)
-        ws = BULK_W_RE.findall(run) if "w" in run else []
-        if len(vs) + len(fs) + len(ws) != count:
-            self.no_bulk_before = end  # something unusual: let the ordinary path find it
+        got = read_run(run) if _BULK_TOKENIZER else _read_run_by_regex(run)
+        if got is None:  # something unusual: let the ordinary path find it
+            self.no_bulk_before = end
             return 0
         chunks: list[VertexChunk | FaceChunk] = []
-        if vs:
-            words = " ".join(vs).split()  # name x y z, name x y z, ...
-            names = words[0::4]
-            del words[0::4]
-            try:
-                coords = np.array(words, dtype=float).reshape(-1, 3)
-            except ValueError:  # a malformed number: the ordinary path names it
-                coords = None
-            if coords is None or not np.isfinite(coords).all():  # or 1e999
-                self.no_bulk_before = end
-                return 0
-            chunks.append(VertexChunk(self.src, pos, names, coords, None, (pos, end)))
-        for kind, found in (("f", fs), ("w", ws)):
-            if not found:
-                continue
-            fnames, contours, colors = zip(*found, strict=True)
-            if not _names_only(contours):
-                self.no_bulk_before = end
-                return 0
-            chunks.append(
-                FaceChunk(
-                    self.src, pos, kind, _none_for_empty(fnames), list(contours),
-                    _none_for_empty(colors), None, (pos, end),
-                )
-            )
+        if got.names:
+            chunks.append(VertexChunk(self.src, pos, got.names, got.coords, None, (pos, end),
+                                      got.keys))
+        for kind, (fnames, contours, colors) in got.faces.items():
+            chunks.append(FaceChunk(self.src, pos, kind, fnames, contours, colors, None,
+                                    (pos, end), got.word_keys.get(kind)))
         self.inp.bulk[pos] = chunks
         return end
 
@@ -407,6 +387,37 @@ def _transforms(text: str) -> list[Transform] | None:
             return None
         out.append(Transform(op, tuple(args)))
     return out
+
+
+def _read_run_by_regex(run: str) -> Run | None:
+    """The bulk regexes' reading of a run (the reference :func:`.bulk.read_run` is tested
+    against; the lexer used it before the bulk tokenizer)."""
+    run = ";" + run
+    count = run.count(";") - 1
+    vs = BULK_V_RE.findall(run)
+    fs = BULK_F_RE.findall(run)
+    ws = BULK_W_RE.findall(run) if "w" in run else []
+    if len(vs) + len(fs) + len(ws) != count:
+        return None
+    names, coords = [], None
+    if vs:
+        words = " ".join(vs).split()  # name x y z, name x y z, ...
+        names = words[0::4]
+        del words[0::4]
+        try:
+            coords = np.array(words, dtype=float).reshape(-1, 3)
+        except ValueError:  # a malformed number: the ordinary path names it
+            return None
+        if not np.isfinite(coords).all():  # or 1e999
+            return None
+    faces = {}
+    for kind, found in (("f", fs), ("w", ws)):
+        if found:
+            fnames, contours, colors = zip(*found, strict=True)
+            if not _names_only(contours):
+                return None
+            faces[kind] = (_none_for_empty(fnames), list(contours), _none_for_empty(colors))
+    return Run(names, coords, faces)
 
 
 def _names_only(contours: tuple[str, ...]) -> bool:

@@ -101,13 +101,15 @@ class VertexChunk(Node):
     """Consecutive ``v`` statements: names and an (n, 3) float array.
 
     ``offsets`` gives each statement's offset, or is None for a bulk chunk (its positions are
-    found again by scanning ``span`` only when an error needs one).
+    found again by scanning ``span`` only when an error needs one). A bulk chunk may carry its
+    names as numbers too (``keys``: :func:`.bulk.name_keys`), which resolution looks up in bulk.
     """
 
     names: list[str]
     coords: np.ndarray
     offsets: list[int] | None = None
     span: tuple[int, int] = (0, 0)
+    keys: np.ndarray | None = None
 
     def offset_of(self, k: int) -> int:
         if self.offsets is not None:
@@ -130,6 +132,8 @@ class FaceChunk(Node):
     colors: list[str | None]
     offsets: list[int] | None = None
     span: tuple[int, int] = (0, 0)
+    # a bulk chunk's contour words as numbers (.bulk.name_keys) and each face's count of them
+    word_keys: tuple[np.ndarray, np.ndarray] | None = None
 
     def contour_names(self, k: int) -> list[list[str]]:
         c = self.contours[k]

@@ -1,0 +1,143 @@
+"""The bulk tokenizer (numpy, bulk.py) against the bulk regexes it replaced and against the
+ordinary path: it accepts only runs the regexes accept (so an error's position is found by them
+again), reads them to the same names, numbers (bit for bit) and contours, and the whole parse
+gives what the ordinary path gives."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from test_fuzz import BULK_SEED, FAST, mutants, outcome
+
+from bump_blender.core.engine import scope
+from bump_blender.core.ufo import bulk, lexer
+
+
+def both(run: str):
+    return bulk.read_run(run), lexer._read_run_by_regex(run)
+
+
+def same(a: bulk.Run, b: bulk.Run) -> bool:
+    if a.names != b.names or (a.coords is None) != (b.coords is None):
+        return False
+    if a.coords is not None and a.coords.tobytes() != b.coords.tobytes():  # bit for bit, -0.0
+        return False
+    if a.faces.keys() != b.faces.keys():
+        return False
+    for kind, (names, contours, colors) in a.faces.items():
+        names2, contours2, colors2 = b.faces[kind]
+        if (names, colors) != (names2, colors2):
+            return False
+        if [c.split() for c in contours] != [c.split() for c in contours2]:
+            return False
+    return True
+
+
+def check(run: str) -> None:
+    ours, regex = both(run)
+    if regex is None:
+        assert ours is None, "the tokenizer took a run the regexes refuse"
+    elif ours is not None:
+        assert same(ours, regex)
+
+
+NUMBER_WORDS = st.one_of(
+    st.floats(allow_nan=False, allow_infinity=False).map(repr),
+    st.floats(allow_nan=False, allow_infinity=False).map(lambda x: f"{x:.17g}"),
+    st.integers(0, 20).flatmap(lambda p: st.decimals(allow_nan=False, allow_infinity=False,
+                                                    places=p)).map(str),
+    st.integers(-10**20, 10**20).map(str),
+    st.text("0123456789.+-eE_x", min_size=1, max_size=12),
+    st.sampled_from(["-0", "+0.", ".5", "5.", "-.5e-3", "1e400", "4.9e-325", "1_0", "inf",
+                     "-nan", "0x10", "1.2.3", "1e", "-", ".", "+-1", "00012", "9007199254740993",
+                     "123456789012345.6", "0.1234567890123456789"]),
+)
+
+
+@FAST
+@given(st.lists(st.tuples(NUMBER_WORDS, NUMBER_WORDS, NUMBER_WORDS), min_size=1, max_size=40))
+def test_numbers_read_as_float_reads_them(rows):
+    run = "".join(f"v p{k} {x} {y} {z};\n" for k, (x, y, z) in enumerate(rows)).rstrip()
+    check(run)
+    ours = bulk.read_run(run)
+    try:
+        want = np.array([[float(w) for w in r] for r in rows])
+    except ValueError:
+        assert ours is None
+        return
+    if not np.isfinite(want).all() or any("_" in w for r in rows for w in r):
+        assert ours is None
+    else:
+        assert ours is not None and ours.coords.tobytes() == want.tobytes()
+
+
+WORDS = st.sampled_from(["v", "f", "w", "p1", "p2", "a.b", "x-1", "#c", ":k", "1", "-2.5", "+3",
+                         "1e3", "(", ")", ";", " ", "\t", "\n", "red", "_u", "a+b", "\x1c",
+                         "\xa0", ",", "e5", "-tx"])
+
+
+@FAST
+@given(st.lists(WORDS, max_size=60))
+def test_soups_of_words(words):
+    run = " ".join(words).strip()
+    if run and not run.endswith(";"):
+        run += ";"
+    check(run)
+
+
+@FAST
+@given(text=mutants([BULK_SEED]))
+def test_mutants_agree(text):
+    end = text.rfind(";") + 1
+    check(text[:end])
+    saved = lexer._BULK_TOKENIZER, scope._KEYS
+    try:
+        lexer._BULK_TOKENIZER = False
+        by_regex = outcome(text, bulk=True)
+        lexer._BULK_TOKENIZER, scope._KEYS = True, False
+        by_names = outcome(text, bulk=True)
+    finally:
+        lexer._BULK_TOKENIZER, scope._KEYS = saved
+    assert outcome(text, bulk=True) == by_names == by_regex == outcome(text, bulk=False)
+
+
+def test_keys_resolve_as_names_do():
+    """Bulk contours looked up by their keys: the same indices as by name, with duplicate,
+    unknown and borrowed vertices and names of 8 bytes and more."""
+    verts = "".join(f"v {n} {k} 0 0;\n" for k, n in enumerate(
+        ["a", "abcdefgh", "b1", "zz.9", "#q", "p" * 7] + [f"p{k}" for k in range(20)]))
+    faces = "".join(f"f (p{k} abcdefgh a zz.9 #q {'p' * 7});\n" for k in range(20))
+    text = verts + faces
+    for variant in (text, text.replace("f (p3 ", "f (p99 "), text + "v a 1 1 1;\n" * 0 + verts,
+                    text.replace("abcdefgh", "abcdefghi"), "v outer 1 2 3;\ndef d;\n" + text
+                    .replace("f (p1 ", "f (outer ") + "end;\ni (d);\n"):
+        saved = scope._KEYS
+        try:
+            scope._KEYS = False
+            by_names = outcome(variant, bulk=True)
+        finally:
+            scope._KEYS = saved
+        assert outcome(variant, bulk=True) == by_names == outcome(variant, bulk=False)
+
+
+@pytest.mark.parametrize("run", [
+    BULK_SEED[: BULK_SEED.rfind("c c 1;")].rstrip(),
+    "v a 1 2 3;\nv b 4 5 6;\nf (a b) red;\nw n (a b);\nf m(a\tb)c;",
+    "f (a b c);" * 20,
+    "v a 1 2 3;" * 3,
+])
+def test_the_tokenizer_takes_plain_runs(run):
+    ours, regex = both(run)
+    assert ours is not None and regex is not None and same(ours, regex)
+
+
+@pytest.mark.parametrize("run", [
+    "v a 1 2 3;;v b 1 2 3;", "v a 1 2;", "v a 1 2 3 4;", "v 1 2 3 4;", "v a+b 1 2 3;",
+    "f ();", "f (1 a);", "f (a (b));", "f a b (c);", "f (a) b c;", "x (a);", "vv a 1 2 3;",
+    "v a 1 2 3", "v a 1e999 2 3;", "v a 1_0 2 3;", "v a inf 2 3;", "f (a\x1cb);", "f (a,b);",
+    "f (a b;", "f a) (b;", "v a 1 2 3; c x 1;",
+])
+def test_the_tokenizer_refuses_the_unusual(run):
+    assert bulk.read_run(run) is None
