@@ -109,3 +109,78 @@ def test_bulk_faces_with_borrowed_vertices():
     bad = text.replace("f (p3 q3", "f (p3 zz")
     assert outcome(bad, bulk=True) == outcome(bad, bulk=False)
     assert outcome(bad, bulk=True)[1].endswith("unknown vertex 'zz'")
+
+
+# --- the vectorised frame writer (bump -p) against the statement-at-a-time one -------------------
+def frame_texts(text: str, times=(0.0, 0.5, 1.0, 7.25)):
+    from bump_blender.core.engine import frame_writer
+
+    anim = CompiledScene(parse_text(text, "frame.ufo", search_path=[]))
+    out = []
+    for T in times:
+        frame = anim.frame(T)
+        for fast in (True, False):
+            frame_writer._FAST_WRITER = fast
+            try:
+                out.append(frame_writer.write_frame(frame, header=f"T = {T}"))
+            finally:
+                frame_writer._FAST_WRITER = True
+    return out
+
+
+WRITER_SCENE = CUBE + (
+    "c_rgb blue 0 0 1;\n"
+    "def holed;\nv a 0 0 0;\nv b 4 0 0;\nv c 4 4 0;\nv d 0 4 0;\nv e 1 1 0;\nv g 2 1 0;\n"
+    "v h 1 2 0;\nv odd 1e-300 3.14159265358979 -2.5e15;\nv zero -0.0 0 -0;\n"
+    "f (a b c d) (e g h) blue;\nf (odd a b zero);\nw (a c);\nw wn (b d e) blue;\n"
+    "end;\n"
+    "def bigdef;\nv a 0 0 0;\nv b 4 0 0;\nv big 1e10 -0.0 123456789;\n"
+    "f named (a b big) red;\nend;\n"
+    "i (bigdef);\n"
+    "i (cube -tx 3 -ty 4);\ni (holed red -mx);\ni (holed -sa 2 -ra 1 2 3);\n"
+    "a (cube blue -tx 1) 3 -ty 2 -mz;\n"
+    "(move unnamed (linear -tx (0 0) (1 10)))\n"
+    "i unnamed (holed -tz 1e9);\n"
+)
+
+
+def test_the_frame_writers_agree(monkeypatch):
+    from bump_blender.core.engine import frame_writer
+
+    taken = []
+    real = frame_writer._geometry_text
+    monkeypatch.setattr(frame_writer, "_geometry_text",
+                        lambda *a: taken.append(r := real(*a)) or r)
+    texts = frame_texts(WRITER_SCENE)
+    assert any(t is None for t in taken) and sum(t is not None for t in taken) > 10
+    assert " (V" in texts[0] and "V0 -0" not in texts[0]  # a hole; -0.0 written 0
+    assert texts[0].count("\nf ") > 10 and "(" in texts[0]
+    for fast, slow in zip(texts[0::2], texts[1::2], strict=True):
+        assert fast == slow
+
+
+@pytest.mark.parametrize("name", ["platonic.ufo", "planets.ufo", "leap_and_spin.ufo",
+                                  "quadrilateral.ufo"])
+def test_the_frame_writers_agree_on_the_examples(name):
+    from test_fuzz import EXAMPLES
+
+    texts = frame_texts((EXAMPLES / name).read_text(encoding="latin-1"), (0.0, 3.3, 20.0))
+    for fast, slow in zip(texts[0::2], texts[1::2], strict=True):
+        assert fast == slow
+
+
+@FAST
+@given(st.lists(st.floats(allow_nan=False, allow_infinity=False, min_value=-1e300,
+                          max_value=1e300), min_size=3, max_size=30),
+       st.sampled_from(["", "-mx", "-sa 1e-3", "-tx 1e12", "-rz 33"]))
+def test_the_frame_writers_agree_on_numbers(values, tform):
+    n = len(values) // 3
+    verts = "".join(f"v p{k} {values[3 * k]!r} {values[3 * k + 1]!r} {values[3 * k + 2]!r};\n"
+                    for k in range(n))
+    faces = "".join(f"f (p{k} p{(k + 1) % n} p{(k + 2) % n});\n" for k in range(n))
+    text = f"def d;\n{verts}{faces}end;\ni (d {tform});\n"
+    try:
+        texts = frame_texts(text, (0.0,))
+    except UfoError:  # a frame whose coordinates overflow
+        return
+    assert texts[0] == texts[1]

@@ -95,8 +95,8 @@ class Frame:
             for geo in (piece.scope.faces, piece.scope.wires):
                 if geo is None:
                     continue
-                for k in range(geo.face_count):
-                    c = piece.face_color(k, geo)
+                for name in dict.fromkeys(geo.colors):  # each name once, in first-use order
+                    c = piece.inherited if name is None else piece.scope.lookup("colors", name)
                     if c is not None:
                         seen.setdefault(id(c), c)
         for pl in self.lights:

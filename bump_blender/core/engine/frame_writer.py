@@ -139,20 +139,89 @@ def write_frame(frame: Frame, header: str | None = None) -> str:
         for geo, word in ((piece.scope.faces, "f"), (piece.scope.wires, "w")):
             if geo is None or geo.face_count == 0:
                 continue
-            used = np.unique(geo.loops)
-            names = {int(i): f"V{serial + j}" for j, i in enumerate(used.tolist())}
+            seen = np.zeros(len(world), dtype=bool)
+            seen[geo.loops] = True
+            used = np.flatnonzero(seen)  # (np.unique, without its sort)
+            text = (_geometry_text(piece, geo, word, world, serial, used, seen)
+                    if _FAST_WRITER else None)
+            if text is None:  # (or something the vectorised writer does not do)
+                text = _geometry_text_slowly(piece, geo, word, world, serial, used)
+            out.append(text)
             serial += len(used)
-            out.extend(f"v {names[i]} {num(x)} {num(y)} {num(z)};\n"
-                       for i, (x, y, z) in zip(used.tolist(), world[used].tolist(), strict=True))
-            for k in range(geo.face_count):
-                conts = []
-                for c in geo.contours(k):
-                    ids = c[::-1] if piece.flip else c
-                    conts.append("(" + " ".join(names[int(i)] for i in ids) + ")")
-                col = piece.face_color(k, geo)
-                cname = f" {col.name}" if col is not None and col.name else ""
-                out.append(f"{word} {' '.join(conts)}{cname};\n")
     return "".join(out)
+
+
+_FAST_WRITER = True  # (the tests compare the two)
+
+
+def _geometry_text_slowly(piece, geo, word: str, world: np.ndarray, serial: int,
+                          used: np.ndarray) -> str:
+    """A piece's faces (or wires) and the vertices they use (``used``, in their order), one
+    statement at a time."""
+    out = []
+    names = {int(i): f"V{serial + j}" for j, i in enumerate(used.tolist())}
+    out.extend(f"v {names[i]} {num(x)} {num(y)} {num(z)};\n"
+               for i, (x, y, z) in zip(used.tolist(), world[used].tolist(), strict=True))
+    for k in range(geo.face_count):
+        conts = []
+        for c in geo.contours(k):
+            ids = c[::-1] if piece.flip else c
+            conts.append("(" + " ".join(names[int(i)] for i in ids) + ")")
+        col = piece.face_color(k, geo)
+        cname = f" {col.name}" if col is not None and col.name else ""
+        out.append(f"{word} {' '.join(conts)}{cname};\n")
+    return "".join(out)
+
+
+def _geometry_text(piece, geo, word: str, world: np.ndarray, serial: int, used: np.ndarray,
+                   seen: np.ndarray) -> str | None:
+    """The same text with a few whole-array passes: the numbers in one %-format (``%.9g`` is
+    :func:`num` for every finite value but -0.0, made 0, and whole numbers of 10 digits and
+    more, left to the slow writer), the statements joined from an array of their pieces."""
+    cs, fs = geo.contour_start, geo.face_start
+    clen = np.diff(cs)
+    if not len(clen) or not clen.all():
+        return None
+    xyz = world[used] + 0.0  # (-0.0 + 0.0 is 0.0)
+    big = np.abs(xyz) >= 1e9
+    if big.any() and (xyz[big] == np.trunc(xyz[big])).any():
+        return None
+    n = len(used)
+    rows = np.empty((n, 4))
+    rows[:, 0] = np.arange(serial, serial + n)
+    rows[:, 1:] = xyz
+    verts = ("v V%d %.9g %.9g %.9g;\n" * n) % tuple(rows.ravel().tolist())
+    serials = tuple(range(serial, serial + n))
+    spaced = np.array(("V%d \0" * n % serials).split("\0")[:-1], dtype=object)
+    closed = np.array(("V%d)\0" * n % serials).split("\0")[:-1], dtype=object)
+    jloops = (np.cumsum(seen) - 1)[geo.loops]  # each corner's vertex among the used ones
+    # per face: its word, each contour's '(' and vertices (the last with its ')'), its tail
+    nf, nc, nl = len(fs) - 1, len(cs) - 1, len(jloops)
+    contours_of_face = np.diff(fs)
+    tokens_of_face = 2 + contours_of_face + (cs[fs[1:]] - cs[fs[:-1]])
+    face_at = np.cumsum(tokens_of_face) - tokens_of_face
+    face_of = np.repeat(np.arange(nf), contours_of_face)
+    c = np.arange(nc)
+    first = fs[face_of]
+    open_at = face_at[face_of] + 1 + (c - first) + (cs[:-1] - cs[first])
+    contour_of = np.repeat(c, clen)
+    k = np.arange(nl)
+    vert_at = open_at[contour_of] + 1 + (k - cs[contour_of])
+    src = cs[contour_of] + cs[contour_of + 1] - 1 - k if piece.flip else k
+    j = jloops[src]
+    last = k == cs[contour_of + 1] - 1
+    out = np.empty(int(tokens_of_face.sum()), dtype=object)
+    out[face_at] = word + " "
+    out[open_at] = "("
+    out[open_at[c != first]] = " ("
+    out[vert_at] = spaced[j]
+    out[vert_at[last]] = closed[j[last]]
+    tails = {}
+    for name in dict.fromkeys(geo.colors):
+        col = piece.inherited if name is None else piece.scope.lookup("colors", name)
+        tails[name] = f" {col.name};\n" if col is not None and col.name else ";\n"
+    out[face_at + tokens_of_face - 1] = list(map(tails.__getitem__, geo.colors))
+    return verts + "".join(out.tolist())
 
 
 def camera_options(cs) -> list[m.Transform]:
