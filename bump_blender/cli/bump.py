@@ -25,6 +25,7 @@ from ..core.errors import LimitError, UfoError
 from ..core.limits import DEFAULT_LIMITS
 from ..core.ufo.files import read_capped
 from ..core.ufo.parser import parse_file
+from ..filters import inprocess  # noqa: F401 - mexecute runs the project's filters in process
 
 EXIT_INPUT = 2  # bad input or arguments: file:line:col: message
 EXIT_RUN = 1  # a renderer or the file system failed

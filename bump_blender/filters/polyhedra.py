@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import contextvars
 import math
 import os
 import sys
@@ -430,12 +431,18 @@ def finite_float(text: str) -> float:
     return x
 
 
+# set while a filter runs inside the process that called it (filters/inprocess.py)
+IN_PROCESS: contextvars.ContextVar = contextvars.ContextVar("in_process", default=None)
+
+
 def read_input(path: str | None) -> tuple[str, str, str | None]:
     """(text, name for messages, folder for includes) of a file, or of standard input if
     ``path`` is None or ``-``."""
+    io = IN_PROCESS.get()
     if path is None or path == "-":
-        return sys.stdin.buffer.read().decode("latin-1"), "<stdin>", None
-    file = Path(path)
+        data = sys.stdin.buffer.read() if io is None else io.stdin
+        return data.decode("latin-1"), "<stdin>", None
+    file = Path(path) if io is None else Path(io.cwd, path)
     try:
         return file.read_bytes().decode("latin-1"), path, str(file.parent)
     except OSError as e:
@@ -444,7 +451,12 @@ def read_input(path: str | None) -> tuple[str, str, str | None]:
 
 def run(prog: str, body: Callable[[], str]) -> int:
     """Run a command's ``body`` (which returns the UFO text to print): errors become
-    ``prog: message`` on stderr and exit status 2, never a traceback (130 on an interrupt)."""
+    ``prog: message`` on stderr and exit status 2, never a traceback (130 on an interrupt).
+    Run in process, the text is handed over and any error goes to the caller."""
+    io = IN_PROCESS.get()
+    if io is not None:
+        io.out = body()
+        return 0
     try:
         text = body()
     except SystemExit as e:  # --help

@@ -9,10 +9,12 @@ the statement, the frame and the command's stderr.
 from __future__ import annotations
 
 import os
+import re
 import selectors
 import signal
 import subprocess
 import time
+from collections.abc import Callable
 
 from ..errors import UfoError
 from ..ufo.model import Template
@@ -21,6 +23,74 @@ from .launchers import command_env
 
 class ExecNotAllowed(UfoError):
     """A mexecute was reached but running commands was not allowed."""
+
+
+# --- the project's own filters, in process -----------------------------------------------------
+# name -> run(name, argv, stdin bytes, folder) -> its standard output, or None: not done here
+# (filters/inprocess.py registers ugtrunc, ugstar and mkrobot; the core knows none of them)
+_IN_PROCESS: dict[str, Callable[[str, list[str], bytes, str], str | None]] = {}
+IN_PROCESS_ON = True  # (the tests compare the two ways)
+_PLAIN_COMMAND = re.compile(r"[A-Za-z0-9_./+\-| \t]*")  # words, blanks and '|': nothing else
+_CAT_MAX_BYTES = 4 << 20  # what cat may read for a filter run here (a bigger one: the shell)
+
+
+def register_in_process(name: str, run: Callable[[str, list[str], bytes, str], str | None]
+                        ) -> None:
+    _IN_PROCESS[name] = run
+
+
+def _pipeline(command: str) -> list[list[str]] | None:
+    """The commands of ``command`` if it is exactly ``[cat FILE… |] filter args [| filter
+    args]…`` of registered filters, in ``( )`` or not, with backslash-newlines: what /bin/sh
+    would run the same way without quoting, expansion, redirection or globbing; else None."""
+    text = command.replace("\\\n", "").strip(" \t\n")
+    while text.startswith("(") and text.endswith(")"):  # a subshell: the same output
+        text = text[1:-1].strip(" \t\n")
+    if not text or not _PLAIN_COMMAND.fullmatch(text):
+        return None
+    stages = [seg.split() for seg in text.split("|")]
+    if not all(stages):  # '||', or '|' with nothing on a side
+        return None
+    for k, words in enumerate(stages):
+        if words[0] == "cat" and k == 0 and len(words) > 1 and len(stages) > 1:
+            if any(w.startswith("-") for w in words[1:]):
+                return None
+        elif words[0] not in _IN_PROCESS:
+            return None
+    return stages
+
+
+def _run_in_process(command: str, cwd: str | None, max_output: int) -> str | None:
+    """The output of a pipeline of the project's filters run here, or None to use the shell
+    (not such a pipeline, or a run that did not end cleanly: the shell says what happened)."""
+    stages = _pipeline(command) if IN_PROCESS_ON and _IN_PROCESS else None
+    if stages is None:
+        return None
+    folder = cwd or os.getcwd()
+    data = b""
+    if stages[0][0] == "cat":
+        parts = []
+        for name in stages.pop(0)[1:]:
+            path = os.path.join(folder, name)
+            try:
+                if not os.path.isfile(path) or os.path.getsize(path) > _CAT_MAX_BYTES:
+                    return None
+                with open(path, "rb") as f:
+                    parts.append(f.read(_CAT_MAX_BYTES + 1))
+            except OSError:
+                return None
+        data = b"".join(parts)
+        if len(data) > _CAT_MAX_BYTES:
+            return None
+    out = None
+    for words in stages:
+        out = _IN_PROCESS[words[0]](words[0], words[1:], data, folder)
+        if out is None or not out.isascii():  # (a filter prints UTF-8; run_command reads bytes)
+            return None
+        data = out.encode("latin-1")
+    if out is None or len(data) > max_output:
+        return None
+    return out
 
 
 def run_command(
@@ -34,6 +104,9 @@ def run_command(
     frame: int | None = None,
 ) -> tuple[str, str]:
     """Run ``command``; return its standard output and (the end of) its standard error."""
+    out = _run_in_process(command, cwd, max_output)
+    if out is not None:
+        return out, ""
     when = f"T={T:g}" if frame is None else f"frame {frame}, T={T:g}"
     shown = " ".join(command.split())
     if len(shown) > 200:
