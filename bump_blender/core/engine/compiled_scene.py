@@ -21,6 +21,7 @@ from ..limits import DEFAULT_LIMITS, Limits
 from ..ufo import model as m
 from ..ufo.template import render, render_mapped
 from .execute import ExecNotAllowed, run_command
+from .meval_fast import CoordinateFields, coordinate_fields
 from .motion import MotionTable, Use, Visibility, evaluate_uses
 from .scope import Scope, check_names, declare, resolve
 from .states import CameraState, InstanceState, State
@@ -62,6 +63,7 @@ class CompiledScene:
         self._scopes: dict[m.Definition, Scope] = {}
         self._dynamic_cache: dict[m.Definition | None, tuple[str, Scope]] = {}
         self._frame_cache: dict[m.Definition | None, tuple[float, Scope]] = {}
+        self._fast: dict[m.Definition | None, CoordinateFields | None] = {}  # meval_fast.py
         self.root = self._compile_scope(scene.block, None, None)
         self._check_cycles()
         self.camera_node = next(iter(self.root.cameras), None)
@@ -137,6 +139,13 @@ class CompiledScene:
         hit = self._frame_cache.get(defn)
         if hit is not None and hit[0] == T:
             return hit[1]
+        if defn not in self._fast:
+            self._fast[defn] = coordinate_fields(self, sc)
+        fast = self._fast[defn]
+        if fast is not None:
+            live = fast.scope_at(T)
+            self._frame_cache[defn] = (T, live)
+            return live
         texts: list[tuple[str, object, str]] = []  # (text, offset map, command stderr)
         for tpl in sc.templates:
             text, back = render(tpl.parts, T), _offset_map(tpl, T)
@@ -152,6 +161,14 @@ class CompiledScene:
         ):
             self._frame_cache[defn] = (T, cached[1])
             return cached[1]
+        live = self.live_scope(sc, texts, T)
+        self._dynamic_cache[defn] = (key, live)
+        self._frame_cache[defn] = (T, live)
+        return live
+
+    def live_scope(self, sc: Scope, texts: list[tuple[str, object, str]], T: float) -> Scope:
+        """A dynamic scope's contents made from its templates' texts (text, offset map, the
+        command's stderr), one per template: parsed, spliced in, resolved and compiled."""
         from ..ufo.parser import parse_text  # the parser imports nothing from here: no cycle
 
         blocks: list[list[m.Statement]] = []
@@ -197,8 +214,6 @@ class CompiledScene:
             self._compile_motions_live(live, {id(x) for b in blocks for x in b})
         except UfoError as e:
             raise _at_frame(e, T, self.frame_index) from None
-        self._dynamic_cache[defn] = (key, live)
-        self._frame_cache[defn] = (T, live)
         return live
 
     def realize_all(self, T: float) -> None:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import re
 import selectors
+import shutil
 import signal
 import subprocess
 import time
@@ -19,6 +20,7 @@ from collections.abc import Callable
 from ..errors import UfoError
 from ..ufo.model import Template
 from .launchers import command_env
+from .launchers import folder as launcher_folder
 
 
 class ExecNotAllowed(UfoError):
@@ -60,12 +62,25 @@ def _pipeline(command: str) -> list[list[str]] | None:
     return stages
 
 
-def _run_in_process(command: str, cwd: str | None, max_output: int) -> str | None:
+def _run_in_process(command: str, cwd: str | None, max_output: int, path: str
+                    ) -> str | None:
     """The output of a pipeline of the project's filters run here, or None to use the shell
-    (not such a pipeline, or a run that did not end cleanly: the shell says what happened)."""
+    (not such a pipeline, or a run that did not end cleanly: the shell says what happened).
+    Each name must be what the shell would run: on the command's ``path``, the project's
+    launcher of that filter (another program of the same name may come first), and the
+    system's cat."""
     stages = _pipeline(command) if IN_PROCESS_ON and _IN_PROCESS else None
     if stages is None:
         return None
+    for words in stages:
+        found = shutil.which(words[0], path=path)
+        if found is None:
+            return None
+        if words[0] == "cat":
+            if os.path.dirname(os.path.realpath(found)) not in ("/bin", "/usr/bin"):
+                return None
+        elif found != os.path.join(launcher_folder(), words[0]):
+            return None
     folder = cwd or os.getcwd()
     data = b""
     if stages[0][0] == "cat":
@@ -104,16 +119,16 @@ def run_command(
     frame: int | None = None,
 ) -> tuple[str, str]:
     """Run ``command``; return its standard output and (the end of) its standard error."""
-    out = _run_in_process(command, cwd, max_output)
+    # The project's own UG filters (ugtrunc, ugstar, mkrobot) are found first, with this
+    # interpreter and this copy of the package, inside Blender too (launchers.py).
+    env = command_env()
+    out = _run_in_process(command, cwd, max_output, env.get("PATH", ""))
     if out is not None:
         return out, ""
     when = f"T={T:g}" if frame is None else f"frame {frame}, T={T:g}"
     shown = " ".join(command.split())
     if len(shown) > 200:
         shown = shown[:197] + "..."
-    # The project's own UG filters (ugtrunc, ugstar, mkrobot) are found first, with this
-    # interpreter and this copy of the package, inside Blender too (launchers.py).
-    env = command_env()
     try:
         proc = subprocess.Popen(
             ["/bin/sh", "-c", command], cwd=cwd or None, stdin=subprocess.DEVNULL,

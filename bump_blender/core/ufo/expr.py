@@ -85,6 +85,9 @@ _UNARY_PREC = 7
 _OPERAND_START = frozenset("(-+!")
 
 
+_ARITHMETIC = frozenset("+-*/%")
+
+
 def _starts_operand(tok: ExprToken) -> bool:
     return tok.kind in ("num", "name") or (tok.kind == "op" and tok.value in "(!")
 
@@ -189,7 +192,8 @@ class _Parser:
         tok = self.advance()
         if tok.kind == "num":
             value = tok.value
-            return Node(const_fn(value), INT if isinstance(value, int) else DOUBLE, False)
+            typ = INT if isinstance(value, int) else DOUBLE
+            return Node(const_fn(value), typ, False, ("c", typ, value))
         if tok.kind == "name":
             lp = self.peek()
             if tok.value in FUNCTIONS and self.is_op(lp, "("):
@@ -241,9 +245,9 @@ class _Parser:
         name = tok.value
         if name == "T":
             self.uses_time = True
-            return Node(lambda T: T, DOUBLE, True)
+            return Node(lambda T: T, DOUBLE, True, ("T", DOUBLE))
         if name == "pi":
-            return Node(const_fn(math.pi), DOUBLE, False)
+            return Node(const_fn(math.pi), DOUBLE, False, ("c", DOUBLE, math.pi))
         if name in FUNCTIONS:
             raise self.error(f"'{name}' is a function: write {name}(…)", tok)
         if self.is_op(self.peek(), "("):
@@ -290,7 +294,7 @@ class _Parser:
                     return r
                 raise runtime_error("integer overflow in '-'", w, T)
 
-        return folded(Node(fn, a.typ, a.uses_t))
+        return folded(Node(fn, a.typ, a.uses_t, ("neg", a.typ, a.tree)))
 
     def ternary(self, cond: Node, a: Node, b: Node) -> Node:
         typ = common_type(a.typ, b.typ)
@@ -350,10 +354,13 @@ class _Parser:
             def fn(T: float) -> Any:
                 return step(f(T), g(T), T)
 
-            return folded(Node(fn, rtyp, uses_t))
+            tree = (("bin", typ, tok.value, first.tree, rhs.tree) if tok.value in _ARITHMETIC
+                    else None)
+            return folded(Node(fn, rtyp, uses_t, tree))
 
         acc = first.typ
         pairs: list[tuple[Step, Fn]] = []
+        tree: tuple | None = first.tree
         for tok, rhs in steps:
             typ = common_type(acc, rhs.typ)
             step, rtyp = make_step(tok.value, typ, self.where(tok))
@@ -361,7 +368,10 @@ class _Parser:
                 rhs = to_double(rhs)
                 if acc == INT:
                     step = acc_to_double(step)
+                    tree = tree and ("dbl", DOUBLE, tree)
             pairs.append((step, rhs.fn))
+            tree = ((tree and tok.value in _ARITHMETIC and ("bin", typ, tok.value, tree, rhs.tree))
+                    or None)
             acc = rtyp
         f0 = first.fn
         chain = tuple(pairs)
@@ -372,7 +382,7 @@ class _Parser:
                 value = step(value, g(T), T)
             return value
 
-        return folded(Node(fn, acc, uses_t))
+        return folded(Node(fn, acc, uses_t, tree))
 
 
 # --------------------------------------------------------------------------------------------
@@ -382,10 +392,12 @@ class _Parser:
 class Expr:
     """A compiled ``$…$`` expression: call it with the global time to get its value."""
 
-    __slots__ = ("_fn", "_where", "column", "filename", "line", "text", "uses_time")
+    __slots__ = ("_fn", "_where", "column", "filename", "line", "text", "tree", "uses_time")
 
-    def __init__(self, text: str, fn: Fn, uses_time: bool, where: Where) -> None:
+    def __init__(self, text: str, fn: Fn, uses_time: bool, where: Where,
+                 tree: tuple = ("?", "double")) -> None:
         self.text = text
+        self.tree = tree  # what it computes (expr_nodes.Node)
         self.uses_time = uses_time
         self.filename, self.line, self.column = where
         self._fn = fn
@@ -431,4 +443,4 @@ def compile_expr(
         node = parser.parse()
     except RecursionError:
         raise src.error("expression nested too deeply", 0, LimitError) from None
-    return Expr(text, node.fn, parser.uses_time, src.where(0))
+    return Expr(text, node.fn, parser.uses_time, src.where(0), node.tree)

@@ -15,12 +15,19 @@ from .expr_text import DOUBLE, INF, INT, INT_MAX, INT_MIN, Fn, Where, runtime_er
 
 
 class Node:
-    __slots__ = ("fn", "typ", "uses_t")
+    """``tree`` says what the closure computes, as nested tuples ``(kind, type, operands…)``:
+    ``("c", t, value)``, ``("T", double)``, ``("dbl", double, a)``, ``("neg", t, a)``,
+    ``("bin", t, op, a, b)`` (operands of type t), ``("call", double, name, a[, b])``,
+    ``("abs", t, a)``, ``("min"/"max", t, a, b)``; anything else ``("?", t)``. A vectorised
+    evaluator reads it (core/engine/vector_expr.py); the closure stays the reference."""
 
-    def __init__(self, fn: Fn, typ: str, uses_t: bool) -> None:
+    __slots__ = ("fn", "tree", "typ", "uses_t")
+
+    def __init__(self, fn: Fn, typ: str, uses_t: bool, tree: tuple | None = None) -> None:
         self.fn = fn
         self.typ = typ
         self.uses_t = uses_t
+        self.tree = tree if tree is not None else ("?", typ)
 
 
 def const_fn(value: Any) -> Fn:
@@ -39,6 +46,7 @@ def folded(node: Node) -> Node:
         except UfoError:
             return node
         node.fn = const_fn(value)
+        node.tree = ("c", node.typ, value)
     return node
 
 
@@ -50,7 +58,7 @@ def to_double(node: Node) -> Node:
     def fn(T: float) -> float:
         return float(f(T))
 
-    return folded(Node(fn, DOUBLE, node.uses_t))
+    return folded(Node(fn, DOUBLE, node.uses_t, ("dbl", DOUBLE, node.tree)))
 
 
 def common_type(a: str, b: str) -> str:
@@ -194,7 +202,9 @@ def call_node(name: str, args: list[Node], w: Where) -> Node:
     uses_t = any(a.uses_t for a in args)
     if name in _DOUBLE_FUNCS:
         mf = _DOUBLE_FUNCS[name]
-        fns = [to_double(a).fn for a in args]
+        dargs = [to_double(a) for a in args]
+        fns = [a.fn for a in dargs]
+        tree = ("call", DOUBLE, name, *(a.tree for a in dargs))
 
         def fail(exc: Exception, values: tuple[float, ...], T: float) -> UfoError:
             shown = f"{name}({', '.join(show_number(v) for v in values)})"
@@ -229,7 +239,7 @@ def call_node(name: str, args: list[Node], w: Where) -> Node:
                     return r
                 raise fail(OverflowError(), (x, y), T)
 
-        return folded(Node(fn, DOUBLE, uses_t))
+        return folded(Node(fn, DOUBLE, uses_t, tree))
 
     if name == "abs":
         (a,) = args
@@ -247,7 +257,7 @@ def call_node(name: str, args: list[Node], w: Where) -> Node:
                     return r
                 raise runtime_error("integer overflow in abs", w, T)
 
-        return folded(Node(fn, a.typ, uses_t))
+        return folded(Node(fn, a.typ, uses_t, ("abs", a.typ, a.tree)))
 
     # min, max
     typ = common_type(args[0].typ, args[1].typ)
@@ -268,4 +278,4 @@ def call_node(name: str, args: list[Node], w: Where) -> Node:
             y = g(T)
             return x if x >= y else y
 
-    return folded(Node(fn, typ, uses_t))
+    return folded(Node(fn, typ, uses_t, (name, typ, args[0].tree, args[1].tree)))
