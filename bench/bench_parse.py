@@ -1,15 +1,17 @@
 #!/usr/bin/env python3
 """Parse benchmark: a 10 MB file of 200,000 vertices and 200,000 triangles.
 
-Measures, in one run and on one file:
+Measures, in one run and on one file (each best of ``--repeat``, the runs alternating):
 - the baseline: read the file and ``str.split()`` it (what any Python reader must at least do);
-- ``parse_file`` (best of 3);
-- resolution: ``CompiledScene(scene)`` construction (names checked, face arrays built), best of 3;
-- for information, one flattened frame and ``write_frame``.
+- ``parse_file``, resolution (``CompiledScene(scene)``: names checked, face arrays built), and
+  the two together (issue 14: floor 80 MB/s, goal 150 MB/s; the baseline ran at 82 MB/s there);
+- one flattened frame written by ``write_frame`` (what ``bump -p`` writes: floor 50 MB/s of
+  output, goal 100), against the statement-at-a-time writer it replaced (its reference).
 
-Prints a table and writes ``bench/results/bench_parse.json``. Floor 15 MB/s, goal 40 MB/s for
-``parse_file``. Below the floor (or with ``--profile``) it runs cProfile on one parse and prints
-where the time goes.
+Prints a table and writes ``bench/results/bench_parse.json`` (with the load average: the machine
+is shared, so the ratios to the baseline measured beside them say more than the MB/s). With
+``--profile`` it runs cProfile on one parse + resolve and on one write and prints where the time
+goes.
 
     .venv/bin/python bench/bench_parse.py [--vertices N] [--faces N] [--repeat K] [--profile]
 
@@ -23,6 +25,7 @@ import argparse
 import cProfile
 import io
 import json
+import os
 import platform
 import pstats
 import sys
@@ -33,12 +36,15 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
+from bump_blender.core.engine import frame_writer  # noqa: E402
 from bump_blender.core.engine.compiled_scene import CompiledScene  # noqa: E402
 from bump_blender.core.engine.frame_writer import write_frame  # noqa: E402
 from bump_blender.core.ufo.parser import parse_file  # noqa: E402
 
-FLOOR_MBPS = 15.0
-GOAL_MBPS = 40.0
+FLOOR_MBPS = 80.0  # parse + resolve
+GOAL_MBPS = 150.0
+WRITE_FLOOR_MBPS = 50.0
+WRITE_GOAL_MBPS = 100.0
 
 
 def mesh(n_vertices: int, n_faces: int):
@@ -103,12 +109,26 @@ def profile(fn, top: int = 25) -> str:
     return out.getvalue()
 
 
+def slow_write(frame) -> str:
+    """The statement-at-a-time writer (the reference the vectorised one is tested against)."""
+    frame_writer._FAST_WRITER = False
+    try:
+        return write_frame(frame)
+    finally:
+        frame_writer._FAST_WRITER = True
+
+
+def verdict_of(rate: float, floor: float, goal: float) -> str:
+    return ("below the floor" if rate < floor else "at or above the goal" if rate >= goal
+            else "floor met, below the goal")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--vertices", type=int, default=200_000)
     ap.add_argument("--faces", type=int, default=200_000)
-    ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--profile", action="store_true", help="always print a cProfile of a parse")
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--profile", action="store_true", help="print cProfiles of a parse and a write")
     ap.add_argument("--keep", type=Path, help="write the data file into this folder and keep it")
     ap.add_argument("--results", type=Path, default=HERE / "results" / "bench_parse.json")
     args = ap.parse_args(argv)
@@ -121,72 +141,102 @@ def main(argv: list[str] | None = None) -> int:
         size = generate(path, args.vertices, args.faces)
         gen_s = time.perf_counter() - t0
         mb = size / 1e6
-
-        split_s, split_all, n_tokens = best_of(args.repeat, lambda: read_split(path))
-        parse_s, parse_all, scene = best_of(args.repeat, lambda: parse_file(path))
-        resolve_s, resolve_all, anim = best_of(args.repeat, lambda: CompiledScene(scene))
-        t0 = time.perf_counter()
+        runs: dict[str, list[float]] = {"split": [], "parse": [], "resolve": [], "both": []}
+        scene = anim = None
+        for _ in range(args.repeat):  # alternating, so a change of load hits them all
+            runs["split"].append(best_of(1, lambda: read_split(path))[0])
+            t0 = time.perf_counter()
+            scene = parse_file(path)
+            t1 = time.perf_counter()
+            anim = CompiledScene(scene)
+            t2 = time.perf_counter()
+            runs["parse"].append(t1 - t0)
+            runs["resolve"].append(t2 - t1)
+            runs["both"].append(t2 - t0)
+        n_tokens = read_split(path)
         frame = anim.frame(0)
-        flatten_s = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        frame_text = write_frame(frame)
-        write_s = time.perf_counter() - t0
+        write_s, write_all, frame_text = best_of(args.repeat, lambda: write_frame(frame))
+        slow_s, slow_all, slow_text = best_of(max(1, args.repeat // 2), lambda: slow_write(frame))
+        assert slow_text == frame_text, "the two writers disagree"
         faces = frame.face_count()
         vertices = len(anim.root.vertex_names)
-        profile = profile_parse(path) if args.profile or mb / parse_s < FLOOR_MBPS else None
+        profile_text = None
+        if args.profile:
+            profile_text = (profile(lambda: CompiledScene(parse_file(path)))
+                            + "\n=== write_frame ===\n" + profile(lambda: write_frame(frame)))
 
-    split_mbps, parse_mbps = mb / split_s, mb / parse_s
+    split_s, parse_s, resolve_s, both_s = (min(runs[k]) for k in ("split", "parse", "resolve",
+                                                                   "both"))
+    out_mb = len(frame_text) / 1e6
+    both_mbps, write_mbps = mb / both_s, out_mb / write_s
     rows = [
-        ("read + str.split()", split_s, split_mbps, f"{n_tokens:,} tokens"),
-        ("parse_file", parse_s, parse_mbps, f"{parse_s / split_s:.2f}× read+split"),
+        ("read + str.split()", split_s, mb / split_s, f"{n_tokens:,} tokens (baseline)"),
+        ("parse_file", parse_s, mb / parse_s, f"{parse_s / split_s:.2f}× read+split"),
         ("CompiledScene() (resolve)", resolve_s, mb / resolve_s, f"{vertices:,} v, {faces:,} f"),
-        ("parse + resolve", parse_s + resolve_s, mb / (parse_s + resolve_s), ""),
-        ("frame(0) (flatten)", flatten_s, mb / flatten_s, "1 run"),
-        ("write_frame", write_s, mb / write_s, f"{len(frame_text) / 1e6:.1f} MB out, 1 run"),
+        ("parse + resolve", both_s, both_mbps, f"{both_s / split_s:.2f}× read+split"),
+        ("write_frame", write_s, write_mbps, f"{out_mb:.1f} MB out"),
+        ("  statement-at-a-time", slow_s, out_mb / slow_s, f"{slow_s / write_s:.1f}× slower"),
     ]
+    load = os.getloadavg()[0]
     print(f"bench_parse: {mb:.2f} MB, {args.vertices:,} vertices, {args.faces:,} triangles "
-          f"(generated in {gen_s:.1f} s); best of {args.repeat}")
-    print(f"{'step':<24}{'seconds':>10}{'MB/s':>10}  note")
+          f"(generated in {gen_s:.1f} s); best of {args.repeat}; load average {load:.2f}")
+    print(f"{'step':<26}{'seconds':>10}{'MB/s':>10}  note")
     for name, secs, rate, note in rows:
-        print(f"{name:<24}{secs:>10.3f}{rate:>10.1f}  {note}")
-    verdict = ("below the floor" if parse_mbps < FLOOR_MBPS else
-               "at or above the goal" if parse_mbps >= GOAL_MBPS else "above the floor, "
-               "below the goal")
-    print(f"parse_file: {parse_mbps:.1f} MB/s; floor {FLOOR_MBPS:g}, goal {GOAL_MBPS:g}: "
-          f"{verdict}")
-    if profile:
-        print(profile)
+        print(f"{name:<26}{secs:>10.3f}{rate:>10.1f}  {note}")
+    verdict = verdict_of(both_mbps, FLOOR_MBPS, GOAL_MBPS)
+    write_verdict = verdict_of(write_mbps, WRITE_FLOOR_MBPS, WRITE_GOAL_MBPS)
+    print(f"parse + resolve: {both_mbps:.1f} MB/s (floor {FLOOR_MBPS:g}, goal {GOAL_MBPS:g}): "
+          f"{verdict}; write_frame: {write_mbps:.1f} MB/s (floor {WRITE_FLOOR_MBPS:g}, goal "
+          f"{WRITE_GOAL_MBPS:g}): {write_verdict}")
+    if profile_text:
+        print(profile_text)
+
+    def spread(xs: list[float]) -> float:
+        return max(xs) / min(xs)
 
     result = {
         "benchmark": "bench_parse",
         "when": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "python": platform.python_version(),
         "machine": platform.machine(),
+        "cpus": os.cpu_count(),
+        "load_average_1min": round(load, 2),
         "file_mb": round(mb, 3),
         "vertices": args.vertices,
         "faces": args.faces,
         "tokens": n_tokens,
         "repeat": args.repeat,
         "read_split_s": split_s,
-        "read_split_all_s": split_all,
-        "read_split_mbps": split_mbps,
+        "read_split_all_s": runs["split"],
+        "read_split_mbps": mb / split_s,
         "parse_s": parse_s,
-        "parse_all_s": parse_all,
-        "parse_mbps": parse_mbps,
-        "parse_over_split": parse_s / split_s,
+        "parse_all_s": runs["parse"],
+        "parse_mbps": mb / parse_s,
         "resolve_s": resolve_s,
-        "resolve_all_s": resolve_all,
-        "parse_resolve_mbps": mb / (parse_s + resolve_s),
-        "flatten_s": flatten_s,
+        "resolve_all_s": runs["resolve"],
+        "parse_resolve_s": both_s,
+        "parse_resolve_all_s": runs["both"],
+        "parse_resolve_spread": spread(runs["both"]),
+        "parse_resolve_mbps": both_mbps,
+        "parse_resolve_over_read_split": both_s / split_s,
         "write_frame_s": write_s,
+        "write_frame_all_s": write_all,
+        "write_frame_mb": out_mb,
+        "write_frame_mbps": write_mbps,
+        "write_statement_at_a_time_s": slow_s,
+        "write_statement_at_a_time_all_s": slow_all,
+        "write_speedup": slow_s / write_s,
         "floor_mbps": FLOOR_MBPS,
         "goal_mbps": GOAL_MBPS,
         "verdict": verdict,
+        "write_floor_mbps": WRITE_FLOOR_MBPS,
+        "write_goal_mbps": WRITE_GOAL_MBPS,
+        "write_verdict": write_verdict,
     }
     args.results.parent.mkdir(parents=True, exist_ok=True)
     args.results.write_text(json.dumps(result, indent=2) + "\n")
     print(f"wrote {args.results}")
-    return 0 if parse_mbps >= FLOOR_MBPS else 1
+    return 0
 
 
 if __name__ == "__main__":

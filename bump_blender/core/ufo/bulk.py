@@ -16,6 +16,8 @@ the ordinary path, which reports what is wrong where it stands. Numbers are read
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 # byte classes
@@ -135,9 +137,7 @@ def read_run(run: str) -> Run | None:
             continue
         sel = face_stmts[mine]
         o, c = op[mine], cp[mine]
-        # the contours: the text between the parentheses (split into names later)
-        contours = _pick(b, o + 1, c, ord(")")).decode("ascii").split(")")
-        contours.pop()
+        contours = Contours(b, o, c)  # (split into names later)
         fnames = _optional(b, starts, ends, first[sel] + 1, before[mine] == 2)
         colors = _optional(b, starts, ends, first[sel] + counts[sel] - 1, after[mine] == 1)
         faces[letter] = (fnames, contours, colors)
@@ -158,13 +158,50 @@ def name_keys(b: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> np.ndarray
     lens = ends - starts
     if not len(lens) or lens.max() > 8:
         return None
-    key = np.zeros(len(starts), dtype=np.uint64)
-    last = len(b) - 1
-    for col in range(int(lens.max())):
-        ch = b[np.minimum(starts + col, last)].astype(np.uint64)
-        ch[lens <= col] = 0
-        key |= ch << np.uint64(8 * (7 - col))
-    return key
+    key = _windows(b, 8)[starts].view(">u8").reshape(-1).astype(np.uint64)
+    shift = (8 * (8 - lens)).astype(np.uint64)  # the bytes after the word: cleared
+    return (key >> shift) << shift
+
+
+def _windows(b: np.ndarray, width: int) -> np.ndarray:
+    """Row k: the ``width`` bytes from ``b[k]`` on (zeros past the end), a view."""
+    padded = np.zeros(len(b) + width, dtype=np.uint8)
+    padded[: len(b)] = b
+    return np.lib.stride_tricks.sliding_window_view(padded, width)[: len(b)]
+
+
+class Contours(Sequence):
+    """The contour texts of a bulk run's faces (the text between each face's parentheses),
+    made into strings only when first asked for: resolution reads the keys instead."""
+
+    __slots__ = ("_args", "_n", "_texts")
+
+    def __init__(self, b: np.ndarray, opens: np.ndarray, closes: np.ndarray) -> None:
+        self._args = (b, opens, closes)
+        self._n = len(opens)
+        self._texts: list[str] | None = None
+
+    def _list(self) -> list[str]:
+        if self._texts is None:
+            b, o, c = self._args
+            texts = _pick(b, o + 1, c, ord(")")).decode("ascii").split(")")
+            texts.pop()
+            self._texts, self._args = texts, None
+        return self._texts
+
+    def __len__(self) -> int:
+        return self._n
+
+    def __getitem__(self, k):
+        return self._list()[k]
+
+    def __iter__(self):
+        return iter(self._list())
+
+    def __eq__(self, other) -> bool:
+        return list(self) == list(other)
+
+    __hash__ = None
 
 
 def _pick(b: np.ndarray, starts: np.ndarray, ends: np.ndarray, sep: int) -> bytes:
@@ -215,22 +252,24 @@ def _numbers(b: np.ndarray, raw: bytes, starts: np.ndarray, ends: np.ndarray) ->
     width = min(int(lens.max()), 17)
     n = len(starts)
     mant = np.zeros(n, dtype=np.int64)
-    decimals = np.zeros(n, dtype=np.int64)
-    digits = np.zeros(n, dtype=np.int64)
-    dots = np.zeros(n, dtype=np.int64)
+    decimals = np.zeros(n, dtype=np.int32)
+    digits = np.zeros(n, dtype=np.int32)
+    dots = np.zeros(n, dtype=np.int32)
     odd = lens > 17  # a character that is no digit or point (a sign after the first)
-    last = len(b) - 1
+    chars = _windows(b, width)[starts]  # (n, width): each word's bytes
     for col in range(width):
         inword = lens > col
-        ch = b[np.minimum(starts + col, last)]
-        digit = inword & (ch >= 48) & (ch <= 57)
+        ch = chars[:, col]
+        value = ch - np.uint8(48)
+        digit = inword & (value <= 9)
         dot = inword & (ch == 46)
         other = inword & ~digit & ~dot
         if col == 0:
             neg = ch == 45
             other &= ~(neg | (ch == 43))
         odd |= other
-        np.add(mant * 10, ch - 48, out=mant, where=digit)
+        np.multiply(mant, 10, out=mant, where=digit)
+        np.add(mant, value, out=mant, where=digit)
         decimals += digit & (dots > 0)
         digits += digit
         dots += dot
