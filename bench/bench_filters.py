@@ -32,6 +32,7 @@ sys.path.insert(0, str(HERE.parent))
 
 from bump_blender.core.engine import execute  # noqa: E402
 from bump_blender.core.engine.compiled_scene import CompiledScene  # noqa: E402
+from bump_blender.core.engine.execute import ExecPolicy  # noqa: E402
 from bump_blender.core.ufo import model as m  # noqa: E402
 from bump_blender.core.ufo.parser import parse_file  # noqa: E402
 from bump_blender.filters import inprocess  # noqa: E402, F401 - registers the filters
@@ -43,7 +44,7 @@ FLOOR_MS = 60.0
 def octastar(frames: int, in_process: bool) -> tuple[float, int]:
     execute.IN_PROCESS_ON = in_process
     try:
-        anim = CompiledScene(parse_file(EXAMPLES / "octastar.ufo"), allow_exec=True)
+        anim = CompiledScene(parse_file(EXAMPLES / "octastar.ufo"), exec_policy=ExecPolicy.RUN)
         calls = 0
         t0 = time.perf_counter()
         for k in range(frames):

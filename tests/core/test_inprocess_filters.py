@@ -11,6 +11,7 @@ import pytest
 
 from bump_blender.core.engine import execute
 from bump_blender.core.engine.compiled_scene import CompiledScene
+from bump_blender.core.engine.execute import ExecPolicy
 from bump_blender.core.engine.frame_writer import write_frame
 from bump_blender.core.errors import UfoError
 from bump_blender.core.ufo import model as m
@@ -92,7 +93,7 @@ def test_octastar_frames_agree(monkeypatch):
     for on in (True, False):
         execute.IN_PROCESS_ON = on
         try:
-            anim = CompiledScene(parse_file(EXAMPLES / "octastar.ufo"), allow_exec=True)
+            anim = CompiledScene(parse_file(EXAMPLES / "octastar.ufo"), exec_policy=ExecPolicy.RUN)
             frames[on] = [write_frame(anim.frame(T)) for T in (0, 13, 25, 60, 75)]
         finally:
             execute.IN_PROCESS_ON = True

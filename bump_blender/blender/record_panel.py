@@ -1,4 +1,5 @@
-"""Output Properties ▸ Frame Recorder: the record hook (:mod:`.record`) for F12 renders.
+"""Output Properties ▸ Frame Recorder: the record hook (:mod:`.record`) for F12 renders, and
+:func:`attach_to_blender` for scripts.
 
 The options live on the scene (``scene.bump_record``, a :class:`BUMP_PG_record`), so they are
 saved in the .blend: enable, port (a device or any pyserial URL), baud, the bytes to send, the
@@ -24,6 +25,7 @@ from __future__ import annotations
 
 import os
 import sys
+from collections.abc import Callable
 from typing import Any
 
 import bpy
@@ -37,10 +39,10 @@ from bpy.props import (
     StringProperty,
 )
 
-from . import record
+from .. import record
 
 __all__ = ["BUMP_OT_record_check", "BUMP_PG_record", "RENDER_PT_bump_record",
-           "recorder_for_scene", "register", "status", "unregister"]
+           "attach_to_blender", "recorder_for_scene", "register", "status", "unregister"]
 
 PROP = "bump_record"  # bpy.types.Scene.bump_record
 
@@ -155,7 +157,7 @@ def _close() -> None:
 
 
 @persistent
-def _on_render_init(scene: Any, *_args: Any) -> None:
+def on_render_init(scene: Any, *_args: Any) -> None:
     _close()  # a render that ended without render_complete/render_cancel
     settings = getattr(scene, PROP, None)
     if settings is None or not settings.enabled:
@@ -170,7 +172,7 @@ def _on_render_init(scene: Any, *_args: Any) -> None:
 
 
 @persistent
-def _on_render_write(scene: Any, *_args: Any) -> None:
+def on_render_write(scene: Any, *_args: Any) -> None:
     recorder = _active["recorder"]
     if recorder is None or recorder.error is not None or _active["scene"] != scene.name:
         return
@@ -180,7 +182,7 @@ def _on_render_write(scene: Any, *_args: Any) -> None:
 
 
 @persistent
-def _on_render_complete(scene: Any, *_args: Any) -> None:
+def on_render_complete(scene: Any, *_args: Any) -> None:
     recorder = _active["recorder"]
     if recorder is not None and recorder.error is None and _active["scene"] == scene.name:
         _catch_up(recorder, scene)
@@ -188,7 +190,7 @@ def _on_render_complete(scene: Any, *_args: Any) -> None:
 
 
 @persistent
-def _on_render_cancel(scene: Any, *_args: Any) -> None:
+def on_render_cancel(scene: Any, *_args: Any) -> None:
     _close()
 
 
@@ -248,32 +250,59 @@ class RENDER_PT_bump_record(bpy.types.Panel):
             layout.label(text=message, icon="INFO")
 
 
+def attach_to_blender(recorder: record.Recorder,
+                      on_error: Callable[[record.RecordError], None] | None = None
+                      ) -> Callable[[], None]:
+    """Record every frame Blender writes (F12 animation renders): a ``render_write`` handler.
+
+    ``render_write`` runs right after each frame's file is written.  A handler cannot stop a
+    render, so after the first RecordError the handler records nothing more (later frames on
+    the tape after a gap would be worse than stopping): the error is kept in
+    ``recorder.error`` and passed to ``on_error`` (default: print it).  Re-rendering resumes at
+    the first unconfirmed frame through the journal.  Returns a function that detaches the
+    handler.  Attaching again replaces the previous handler rather than adding a second one.
+    """
+    def report(error: record.RecordError) -> None:
+        print(f"bump: recording stopped: {error}", file=sys.stderr)
+
+    handle_error = on_error or report
+
+    @persistent  # survive loading a .blend after the handler is attached
+    def bump_record_render_write(scene: Any, *_args: Any) -> None:
+        if recorder.error is not None:
+            return
+        frame = scene.frame_current
+        try:
+            recorder.record(frame, scene.render.frame_path(frame=frame))
+        except record.RecordError as error:
+            handle_error(error)
+
+    handlers = bpy.app.handlers.render_write
+    for handler in list(handlers):
+        if getattr(handler, "__name__", "") == bump_record_render_write.__name__:
+            handlers.remove(handler)
+    handlers.append(bump_record_render_write)
+
+    def detach() -> None:
+        if bump_record_render_write in handlers:
+            handlers.remove(bump_record_render_write)
+
+    return detach
+
+
 _CLASSES = (BUMP_PG_record, BUMP_OT_record_check, RENDER_PT_bump_record)
-_HANDLERS = (("render_init", _on_render_init), ("render_write", _on_render_write),
-             ("render_complete", _on_render_complete), ("render_cancel", _on_render_cancel))
 _registered = False
 
 
-def _remove_handlers() -> None:
-    for name, fn in _HANDLERS:
-        handlers = getattr(bpy.app.handlers, name)
-        for h in [h for h in handlers if getattr(h, "__name__", "") == fn.__name__
-                  and getattr(h, "__module__", "").endswith("record_panel")]:
-            handlers.remove(h)
-    _close()
-
-
 def register() -> None:
-    """Register the options, the panel and the render handlers (once)."""
+    """Register the options and the panel (once); the render handlers are in the package's
+    one handler table (:mod:`.handlers`)."""
     global _registered
     if _registered:
         return
     for cls in _CLASSES:
         bpy.utils.register_class(cls)
     bpy.types.Scene.bump_record = PointerProperty(type=BUMP_PG_record)
-    _remove_handlers()  # a stale copy (reload, another install of the package)
-    for name, fn in _HANDLERS:
-        getattr(bpy.app.handlers, name).append(fn)
     _registered = True
 
 
@@ -282,7 +311,7 @@ def unregister() -> None:
     global _registered
     if not _registered:
         return
-    _remove_handlers()
+    _close()
     del bpy.types.Scene.bump_record
     for cls in reversed(_CLASSES):
         if getattr(cls, "is_registered", True):
