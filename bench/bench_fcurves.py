@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import sys
 import tempfile
@@ -126,6 +127,9 @@ def main() -> int:
     ap.add_argument("--objects", type=int, default=1000)
     ap.add_argument("--keys", type=int, default=10)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--profile", action="store_true", help="print a cProfile of one animate")
+    ap.add_argument("--results", type=Path,
+                    default=ROOT / "bench" / "results" / "bench_fcurves.json")
     args = ap.parse_args()
 
     import bpy
@@ -141,6 +145,23 @@ def main() -> int:
         import_s = min(r[1] for r in runs)
         keys = runs[-1][2]
         per_frame = min(frame_change(bpy, args.keys) for _ in range(args.repeat))
+        if args.profile:
+            import cProfile
+            import pstats
+
+            real = motion_to_fcurves.animate
+            prof = cProfile.Profile()
+
+            def profiled(*a, **kw):
+                return prof.runcall(real, *a, **kw)
+
+            motion_to_fcurves.animate = profiled
+            bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
+            try:
+                importer.import_ug(path)
+            finally:
+                motion_to_fcurves.animate = real
+            pstats.Stats(prof).sort_stats("tottime").print_stats(22)
     base_s = min(baseline(bpy, args.objects, args.keys) for _ in range(args.repeat))
     exact_s = min(baseline(bpy, args.objects, args.keys, True) for _ in range(args.repeat))
     # each curve also has its identity key a frame before the motion acts (nothing before)
@@ -161,8 +182,14 @@ def main() -> int:
         "keyframe_insert_with_handles_seconds": round(exact_s, 4),
         "ratio_keyframe_insert_with_handles_over_ours": round(exact_s / animate_s, 2),
         "frame_change_ms": round(per_frame * 1e3, 3),
+        "ours_animate_all_seconds": [round(r[0], 4) for r in runs],
+        "floor": "ours at most keyframe_insert with handles (ratio >= 1)",
+        "floor_met": bool(exact_s / animate_s >= 1),
+        "goal": "ours at most a third of plain keyframe_insert (ratio >= 3)",
+        "goal_met": bool(base_s / animate_s >= 3),
+        "load_average_1min": round(os.getloadavg()[0], 2),
     }
-    out = ROOT / "bench" / "results" / "bench_fcurves.json"
+    out = args.results
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=2) + "\n")
     print(f"{keys} keys on {args.objects} objects (Blender {result['blender']})")
@@ -173,7 +200,7 @@ def main() -> int:
     print(f"  keyframe_insert + handles         {exact_s:8.3f} s "
           f"({result['ratio_keyframe_insert_with_handles_over_ours']}× ours)")
     print(f"  frame change of the imported scene {result['frame_change_ms']} ms")
-    print(f"wrote {out.relative_to(ROOT)}")
+    print(f"wrote {out}")
     return 0 if keys == expected else 1
 
 

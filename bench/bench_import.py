@@ -8,8 +8,9 @@ alternate) and each run into a fresh empty scene. The mesh is
 :func:`bench_parse.generate`'s (the parse benchmark's file, byte for byte); the OBJ holds the same
 vertices and triangles in the same order (no normals, no UVs, no materials).
 
-Prints a table and writes ``bench/results/bench_import.json``. Floor: at most 8× the OBJ
-importer's time; goal 3×. Above the floor (or with ``--profile``) it runs cProfile on one import
+Prints a table and writes ``bench/results/bench_import.json``. Floor: at most 3× the OBJ
+importer's time; goal 2× (issue 14). Above the floor (or with ``--profile``) it runs cProfile on
+one import
 and prints where the time goes.
 
     .venv-bpy45/bin/python bench/bench_import.py [--vertices N] [--faces N] [--repeat K] [--profile]
@@ -33,13 +34,15 @@ sys.path.insert(0, str(HERE))
 import bpy  # noqa: E402
 from bench_parse import generate, mesh, profile  # noqa: E402
 
-from bump_blender.blender import importer  # noqa: E402
+from bump_blender.blender import importer, meshes  # noqa: E402
 from bump_blender.core.engine.compiled_scene import CompiledScene  # noqa: E402
 from bump_blender.core.engine.execute import ExecPolicy  # noqa: E402
+from bump_blender.core.plan import import_plan  # noqa: E402
+from bump_blender.core.plan.options import ImportOptions  # noqa: E402
 from bump_blender.core.ufo.parser import parse_file  # noqa: E402
 
-FLOOR_RATIO = 8.0
-GOAL_RATIO = 3.0
+FLOOR_RATIO = 3.0  # issue 14 (it was 8 before)
+GOAL_RATIO = 2.0
 
 
 def write_obj(path: Path, n_vertices: int, n_faces: int) -> int:
@@ -74,7 +77,7 @@ def timed(fn) -> float:
 
 def prepare_only(path: Path) -> None:
     """The pure phase alone (parse, resolve, plan, mesh arrays; no bpy)."""
-    importer.prepare(path, importer.ImportOptions())
+    import_plan.prepare(path, ImportOptions(), meshes.tessellate)
 
 
 def core_only(path: Path) -> None:

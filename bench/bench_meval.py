@@ -11,8 +11,12 @@ through ``bump_blender.blender.importer`` in real bpy, and the same frames are s
 * **baseline**: the same scene with the handler removed, so a frame change costs only what
   Blender does itself (the F-curves, the depsgraph).
 
-Each is the median of several passes over the frames. Prints a table, the handler's time per
-frame and the ratio, and writes ``bench/results/bench_meval.json``.  Run it with a bpy venv:
+Each is the median of several passes over the frames. Besides, the issue's baseline (issue 14):
+numpy computing the same positions (the wave's formula on the grid's arrays) put into the mesh
+with ``foreach_set("co")`` and ``update()``, per frame, against our ``update_root`` alone (the
+handler's work: evaluate the def, build its mesh arrays, write them). Floor: at most 5× that
+baseline and at most 10 ms a frame; goal 2×. Prints a table and writes
+``bench/results/bench_meval.json`` (with the load average). Run it with a bpy venv:
 
     .venv-bpy45/bin/python bench/bench_meval.py [--side N] [--frames N]
 """
@@ -21,12 +25,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import statistics
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
@@ -59,6 +66,7 @@ def main() -> int:
     ap.add_argument("--side", type=int, default=100, help="grid side (side² vertices)")
     ap.add_argument("--frames", type=int, default=30)
     ap.add_argument("--passes", type=int, default=3)
+    ap.add_argument("--results", type=Path, default=ROOT / "bench" / "results" / "bench_meval.json")
     args = ap.parse_args()
 
     import bpy
@@ -93,6 +101,26 @@ def main() -> int:
         direct.append((time.perf_counter() - t) / len(frames))
     update = statistics.median(direct)
     scene.frame_set(1)
+    # the baseline: numpy computes the same positions, foreach_set + update put them in
+    me = obj.data
+    n = args.side
+    ii, jj = np.meshgrid(np.arange(n, dtype=float), np.arange(n, dtype=float))
+    ii, jj = ii.ravel(), jj.ravel()
+    fps = scene.render.fps / scene.render.fps_base
+    numpy_runs = []
+    for _ in range(args.passes):
+        t = time.perf_counter()
+        for f in frames:
+            T = (f - 1) / args.frames  # (the import's map: frame 1 is T = 0)
+            co = np.column_stack([ii, jj, np.sin(0.3 * ii + 6.283 * T) * np.cos(0.2 * jj)])
+            me.vertices.foreach_set("co", co.astype(np.float32).ravel())
+            me.update()
+        numpy_runs.append((time.perf_counter() - t) / len(frames))
+    numpy_s = statistics.median(numpy_runs)
+    live.update_root(root, frames[-1])
+    ours_co = np.empty(3 * verts, dtype=np.float32)
+    me.vertices.foreach_get("co", ours_co)
+    del fps
 
     result = {
         "benchmark": "meval handler, in-place update of a grid def",
@@ -109,8 +137,16 @@ def main() -> int:
         "update_alone_ms_per_frame": round(update * 1e3, 2),
         "ratio_with_vs_without": round(with_handler / baseline, 1) if baseline else None,
         "vertex_moved": bool(abs(z_moves) > 0),
+        "numpy_foreach_set_update_ms": round(numpy_s * 1e3, 3),
+        "ratio_update_over_numpy": round(update / numpy_s, 2),
+        "update_alone_all_ms": [round(x * 1e3, 2) for x in direct],
+        "numpy_all_ms": [round(x * 1e3, 3) for x in numpy_runs],
+        "floor": "update_root at most 5x the numpy baseline and at most 10 ms",
+        "floor_met": bool(update / numpy_s <= 5 and update <= 0.010),
+        "goal_met": bool(update / numpy_s <= 2),
+        "load_average_1min": round(os.getloadavg()[0], 2),
     }
-    out = ROOT / "bench" / "results" / "bench_meval.json"
+    out = args.results
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=2) + "\n")
     print(f"meval def: {verts} vertices, {result['faces']} faces, {len(frames)} frames "
@@ -120,7 +156,11 @@ def main() -> int:
     print(f"  handler per frame              {result['handler_ms_per_frame']:8.2f} ms")
     print(f"  update_root alone              {result['update_alone_ms_per_frame']:8.2f} ms")
     print(f"  ratio                          {result['ratio_with_vs_without']}×")
-    print(f"wrote {out.relative_to(ROOT)}")
+    print(f"  numpy + foreach_set + update   {result['numpy_foreach_set_update_ms']:8.2f} ms "
+          f"(baseline)")
+    print(f"  update_root / baseline         {result['ratio_update_over_numpy']}× (floor 5× and "
+          f"10 ms: {'met' if result['floor_met'] else 'not met'})")
+    print(f"wrote {out}")
     return 0
 
 

@@ -29,6 +29,7 @@ from ..core.plan.import_plan import FilePlan, prepare_all
 from ..core.plan.object_plan import ObjectPlan
 from ..core.plan.options import ImportOptions
 from ..core.ufo import model as m
+from ..filters import inprocess  # noqa: F401 - mexecute runs the project's filters in process
 from . import bake, fcurves, lights_camera, live, meshes, objects, scene_settings, trust
 from .materials import MaterialCache
 

@@ -21,7 +21,6 @@ The bake (:mod:`.bake`) turns the same contents into keyed shape keys or meshes.
 
 from __future__ import annotations
 
-import hashlib
 import sys
 import traceback
 from collections.abc import Iterator
@@ -36,6 +35,7 @@ from ..core.plan.def_contents import contents_at
 from ..core.plan.options import ImportOptions, StoredImport
 from ..core.ufo import model as m
 from ..core.ufo.parser import parse_text
+from ..filters import inprocess  # noqa: F401 - mexecute runs the project's filters in process
 from . import meshes, trust
 from .materials import MaterialCache
 
@@ -48,7 +48,7 @@ FLIP_PROP = "bump_flip"  # whether its faces must be reversed (UG mirror parity 
 ERROR_PROP = "bump_error"  # on a dynamic object: why its last update failed
 FILE_DEF = "*"  # bump_def of a root whose file itself is meval/mexecute (free-standing)
 
-_cache: dict[str, CompiledScene] = {}
+_cache: dict[tuple[str, str, str], CompiledScene] = {}
 _errors: dict[str, str] = {}
 
 
@@ -104,7 +104,7 @@ def animation_for(root: bpy.types.Object) -> tuple[CompiledScene, ImportOptions]
     policy = exec_policy(root, stored.options)
     text = txt.as_string()
     raw = str(root.get(OPTIONS_PROP, "{}"))
-    key = hashlib.sha1((text + raw + policy.value).encode()).hexdigest()
+    key = (text, raw, policy.value)  # (a dict hashes a str once; sha1 of it cost ~1 ms a frame)
     anim = _cache.get(key)
     if anim is None:
         scene = parse_text(text, stored.filename or txt.name, base_dir=stored.folder)

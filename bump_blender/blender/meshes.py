@@ -68,23 +68,38 @@ def _set_attribute(me: bpy.types.Mesh, name: str, prop: str, values: np.ndarray)
         me.loops.foreach_set("vertex_index", values)
 
 
+# What write_mesh last put into each mesh (by session_uid): its counts, corners, face slots
+# and float32 coordinates, so the next frame of a live def skips reading the topology back
+# (two foreach_get of every corner and face: most of a frame's time) when it has not changed
+# on our side, and skips writing when no coordinate moved.
+_WRITTEN: dict[int, tuple[tuple[int, int, int], np.ndarray, np.ndarray, np.ndarray]] = {}
+
+
 def write_mesh(me: bpy.types.Mesh, arrays: MeshArrays,
                materials: list[bpy.types.Material | None]) -> bool:
     """Put ``arrays`` into ``me``: in place when the topology is the same (returns False),
     rebuilt otherwise (returns True)."""
-    same = (len(me.vertices) == len(arrays.coords) and len(me.polygons) == arrays.polygon_count
-            and len(me.loops) == len(arrays.corner_verts))
-    if same and len(me.loops):
+    counts = (len(me.vertices), len(me.polygons), len(me.loops))
+    same = counts == (len(arrays.coords), arrays.polygon_count, len(arrays.corner_verts))
+    last = _WRITTEN.get(me.session_uid)
+    known = (same and last is not None and last[0] == counts
+             and np.array_equal(last[1], arrays.corner_verts)
+             and np.array_equal(last[2], arrays.face_slots))
+    if same and not known and len(me.loops):
         loops = np.empty(len(me.loops), dtype=np.int32)
         me.loops.foreach_get("vertex_index", loops)
         same = bool(np.array_equal(loops, arrays.corner_verts))
-    if same and len(me.polygons):  # the faces' materials too
+    if same and not known and len(me.polygons):  # the faces' materials too
         slots = np.empty(len(me.polygons), dtype=np.int32)
         me.polygons.foreach_get("material_index", slots)
         same = bool(np.array_equal(slots, arrays.face_slots))
     if same:
-        me.vertices.foreach_set("co", np.ascontiguousarray(arrays.coords, np.float32).ravel())
+        co = np.ascontiguousarray(arrays.coords, np.float32).ravel()
+        if known and np.array_equal(last[3], co):
+            return False  # nothing moved
+        me.vertices.foreach_set("co", co)
         me.update()
+        _remember(me, counts, arrays, co)
         return False
     fresh = new_mesh("bump tmp", arrays, materials)
     try:
@@ -102,4 +117,10 @@ def write_mesh(me: bpy.types.Mesh, arrays: MeshArrays,
         me.update()
     finally:
         bpy.data.meshes.remove(fresh)
+    _WRITTEN.pop(me.session_uid, None)  # (read back next time: bmesh may renumber)
     return True
+
+
+def _remember(me: bpy.types.Mesh, counts, arrays: MeshArrays, co: np.ndarray) -> None:
+    _WRITTEN[me.session_uid] = (counts, np.array(arrays.corner_verts), np.array(arrays.face_slots),
+                                co.copy())

@@ -300,3 +300,30 @@ def test_live_faces_keep_the_side_the_file_gives_them(outer, extension, tmp_path
         (face,) = core_faces(anim.frame((f - 1) * 0.1))
         (shown,) = _shown_sides(root)
         assert np.allclose(shown, _newell(face), atol=1e-6), (outer, f, shown, _newell(face))
+
+
+def test_live_updates_agree_with_and_without_what_was_written(extension, tmp_path):
+    """The handler skips reading back a topology it wrote itself, and writing coordinates that
+    did not move (blender/meshes.py): the same mesh at every frame as a full check gives."""
+    path = tmp_path / "quad.ufo"
+    path.write_text(QUAD.replace("v B 1 -1 0;", "v B 1 -1 $(T > 0.5) ? 1 : 0$;"))
+    root, _ = _import(extension, path)
+    live, meshes = extension.module("blender.live"), extension.module("blender.meshes")
+    obj = next(o for o in root.children_recursive if o.get("bump_def"))
+
+    def coords():
+        co = np.empty(3 * len(obj.data.vertices), dtype=np.float32)
+        obj.data.vertices.foreach_get("co", co)
+        return co.tolist()
+
+    seen = {}
+    for forget in (False, True):
+        out = []
+        for f in (1, 2, 2, 3, 8, 8, 9, 1, 11):
+            if forget:
+                meshes._WRITTEN.clear()
+            live.update_root(root, f)
+            out.append(coords())
+        seen[forget] = out
+    assert seen[False] == seen[True]
+    assert seen[False][0] != seen[False][4]  # it does move

@@ -126,3 +126,38 @@ def test_vectorised_values_are_the_closures(texts, T):
     got = fs.values(T)
     assert [math.copysign(1, v) for v in got] == [math.copysign(1, v) for v in want]
     assert got.tolist() == want
+
+
+def fan(contours):
+    """A tessellator for the tests: a fan over the outline's corners (holes ignored)."""
+    n = len(contours[0])
+    return [(0, k, k + 1) for k in range(1, n - 1)]
+
+
+@pytest.mark.parametrize("holes", [False, True])
+def test_contents_are_the_same_with_and_without_the_topology_cache(holes):
+    from bump_blender.core.plan import def_contents
+
+    hole = "v h1 0.1 0.1 0; v h2 0.2 0.1 0; v h3 0.1 0.2 0;" if holes else ""
+    face = "f (a0 a1 a2 a3) (h1 h2 h3);" if holes else "f (a0 a1 a2) red;\n    f (a1 a2 a3);"
+    text = (f"c red 1;\ndef d;\n  (meval\n    v a0 $T$ 0 0; v a1 1 $2*T$ 0; v a2 0 1 $sin(T)$;\n"
+            f"    v a3 1 1 1; {hole}\n    {face}\n  )\nend;\ni (d -mx);\n")
+    results = {}
+    for use in (True, False):
+        def_contents.USE_CACHE = use
+        try:
+            anim = CompiledScene(parse_text(text, "m.ufo"))
+            d = anim.root.defs["d"]
+            out = []
+            for T in (0.0, 0.5, 0.5, 1.0, 0.0, 2.5):
+                for flip in (False, True):
+                    arrays, colors = def_contents.contents_at(anim, d, T, flip, fan)
+                    out.append(([getattr(arrays, f).tolist() for f in (
+                        "coords", "corner_verts", "face_starts", "face_slots", "ug_face",
+                        "edges")], arrays.skipped,
+                        [c and (c.name, c.values) for c in colors]))
+            results[use] = out
+        finally:
+            def_contents.USE_CACHE = True
+    assert results[True] == results[False]
+    assert results[True][0] != results[True][2]  # the def does move

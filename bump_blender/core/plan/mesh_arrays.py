@@ -16,6 +16,7 @@ mesh a mirrored instance needs when Blender's own negative-scale flip does not a
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -23,7 +24,7 @@ import numpy as np
 
 from ..engine.scope import Geometry
 
-__all__ = ["MeshArrays", "Tessellate", "concat", "mesh_arrays"]
+__all__ = ["MeshArrays", "Tessellate", "TopologyCache", "concat", "mesh_arrays"]
 
 Tessellate = Callable[[list[np.ndarray]], Sequence[Sequence[int]]]
 """Triangles covering an outline minus its holes: given each contour's (n, 3) points, the
@@ -41,6 +42,7 @@ class MeshArrays:
     ug_face: np.ndarray  # the UG face (index in its Geometry) each polygon comes from
     edges: np.ndarray  # (m, 2) loose edges (wires)
     skipped: int = 0  # degenerate faces dropped
+    vertices: np.ndarray | None = None  # the index in the def of each of ``coords``
 
     @property
     def polygon_count(self) -> int:
@@ -152,7 +154,55 @@ def mesh_arrays(
         ug_face=np.concatenate(face_parts) if face_parts else _empty_i(),
         edges=remap[edges].reshape(-1, 2),
         skipped=skipped,
+        vertices=used,
     )
+
+
+class TopologyCache:
+    """The mesh arrays of the pieces a live def showed last, so that a frame whose geometry
+    arrays are the very same objects (a meval def whose fields are coordinates: the fast path
+    shares them from frame to frame) only takes the new coordinates. Only meshes made without
+    the tessellator (which reads coordinates) are kept."""
+
+    def __init__(self) -> None:
+        self._entries: dict = {}
+
+    def arrays(self, key, coords: np.ndarray, faces: Geometry | None, wires: Geometry | None,
+               face_slots: np.ndarray | None, flip: bool, tessellate: Tessellate | None
+               ) -> MeshArrays:
+        topo = tuple((g.loops, g.contour_start, g.face_start) if g is not None else None
+                     for g in (faces, wires))
+        hit = self._entries.get(key)
+        if (hit is not None and hit[2] == flip and _same(hit[0], topo)
+                and np.array_equal(hit[1], _slots(face_slots))):
+            coords = np.asarray(coords, dtype=np.float64).reshape(-1, 3)
+            return dataclasses.replace(hit[3], coords=coords[hit[3].vertices])
+        used: list[int] = []
+
+        def counted(contours):
+            used.append(1)
+            return tessellate(contours)
+
+        out = mesh_arrays(coords, faces, wires, face_slots, flip,
+                          counted if tessellate is not None else None)
+        if used:
+            self._entries.pop(key, None)
+        else:
+            self._entries[key] = (topo, _slots(face_slots), flip, out)
+        return out
+
+
+def _slots(face_slots) -> np.ndarray:
+    return np.zeros(0, dtype=np.int64) if face_slots is None else np.asarray(face_slots)
+
+
+def _same(a: tuple, b: tuple) -> bool:
+    for x, y in zip(a, b, strict=True):
+        if (x is None) != (y is None):
+            return False
+        if x is not None and not all(p is q for p, q in zip(x, y, strict=True)):
+            return False
+    return True
 
 
 def _wire_edges(wires: Geometry | None) -> np.ndarray:
