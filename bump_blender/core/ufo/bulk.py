@@ -75,8 +75,11 @@ def read_run(run: str) -> Run | None:
         return None
     # statement j is the words after the j-th ';' up to the next: a statement with none (two
     # ';' with no word between) is empty
+    before_at = np.zeros(len(b) + 1, dtype=np.int32)  # [p]: how many words start before p
+    before_at[starts + 1] = 1
+    np.cumsum(before_at, out=before_at)
     first = np.zeros(n_stmts, dtype=np.int64)  # each statement's first word
-    first[1:] = np.searchsorted(starts, semis[:-1])
+    first[1:] = before_at[semis[:-1]]
     counts = np.diff(first, append=len(starts))
     if not counts.all():  # an empty statement
         return None
@@ -99,8 +102,8 @@ def read_run(run: str) -> Run | None:
     op, cp = opens, closes
     if len(op) != len(face_stmts) or (op > cp).any():
         return None
-    before = np.searchsorted(starts, op) - first[face_stmts]  # keyword [+ name]
-    after = first[face_stmts] + counts[face_stmts] - np.searchsorted(starts, cp)  # [colour]
+    before = before_at[op] - first[face_stmts]  # keyword [+ name]
+    after = first[face_stmts] + counts[face_stmts] - before_at[cp]  # [colour]
     inside = counts[face_stmts] - before - after
     if (before < 1).any() or (before > 2).any() or (after > 1).any() or (inside < 1).any():
         return None
@@ -143,8 +146,8 @@ def read_run(run: str) -> Run | None:
         faces[letter] = (fnames, contours, colors)
         # the contours' words: those after each '(' up to its ')'
         marks = np.zeros(len(starts) + 1, dtype=np.int8)
-        marks[np.searchsorted(starts, o)] = 1
-        marks[np.searchsorted(starts, c)] = -1
+        marks[before_at[o]] = 1
+        marks[before_at[c]] = -1
         inner = np.cumsum(marks[:-1], dtype=np.int8).view(bool)
         wk = name_keys(b, starts[inner], ends[inner])
         word_keys[letter] = None if wk is None else (wk, inside[mine])
@@ -268,8 +271,8 @@ def _numbers(b: np.ndarray, raw: bytes, starts: np.ndarray, ends: np.ndarray) ->
             neg = ch == 45
             other &= ~(neg | (ch == 43))
         odd |= other
-        np.multiply(mant, 10, out=mant, where=digit)
-        np.add(mant, value, out=mant, where=digit)
+        mant *= 1 + 9 * digit.astype(np.int64)  # (10 at a digit, else 1)
+        mant += value * digit
         decimals += digit & (dots > 0)
         digits += digit
         dots += dot
