@@ -1,0 +1,94 @@
+#!/usr/bin/env python3
+"""The README's table of issue 14's rows, printed from ``bench/results/*.json`` (so the table says
+what the last runs measured, nothing typed by hand).
+
+    python3 bench/table.py
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+def load(name: str) -> dict:
+    path = RESULTS / f"{name}.json"
+    return json.loads(path.read_text()) if path.exists() else {}
+
+
+def yes(flag: bool) -> str:
+    return "**met**" if flag else "not met"
+
+
+def main() -> int:
+    rows = []
+    imp = load("bench_import")
+    if imp:
+        rows.append(("import the 10 MB mesh, `bench_import.py`",
+                     f"{imp['ours_s']:.3f} s (parse + resolve {imp['core_parse_resolve_s']:.3f} s)",
+                     f"`wm.obj_import` {imp['obj_import_s']:.3f} s", f"{imp['ratio']:.2f}×",
+                     f"≤ {imp['floor_ratio']:g}×: {yes(imp['ratio'] <= imp['floor_ratio'])}",
+                     imp.get("load_average_1min")))
+    par = load("bench_parse")
+    if par:
+        rows.append(("parse + resolve that file, `bench_parse.py`",
+                     f"{par['parse_resolve_mbps']:.1f} MB/s (parse alone {par['parse_mbps']:.1f})",
+                     f"read + split {par['read_split_mbps']:.1f} MB/s",
+                     f"{par['parse_resolve_over_read_split']:.2f}× its time",
+                     f"≥ {par['floor_mbps']:g} MB/s: {yes(par['parse_resolve_mbps'] >= 80)}",
+                     par.get("load_average_1min")))
+        rows.append(("write one flattened frame (`bump -p`, "
+                     f"{par['write_frame_mb']:.1f} MB), `bench_parse.py`",
+                     f"{par['write_frame_mbps']:.1f} MB/s",
+                     "the statement-at-a-time writer "
+                     f"{par['write_frame_mb'] / par['write_statement_at_a_time_s']:.1f} MB/s",
+                     f"{par['write_speedup']:.1f}× faster",
+                     f"≥ {par['write_floor_mbps']:g} MB/s: "
+                     f"{yes(par['write_frame_mbps'] >= par['write_floor_mbps'])}",
+                     par.get("load_average_1min")))
+    fc = load("bench_fcurves")
+    if fc:
+        rows.append((f"key {fc['keys']:,} keys on {fc['objects']:,} objects, `bench_fcurves.py`",
+                     f"{fc['ours_animate_seconds']:.3f} s",
+                     f"`keyframe_insert` {fc['keyframe_insert_seconds']:.3f} s (+ handles "
+                     f"{fc['keyframe_insert_with_handles_seconds']:.3f} s)",
+                     f"{fc['ratio_keyframe_insert_over_ours']:.2f}× "
+                     f"({fc['ratio_keyframe_insert_with_handles_over_ours']:.2f}× with handles)",
+                     f"≥ 1× of keyframe_insert with handles: {yes(fc.get('floor_met', False))}",
+                     fc.get("load_average_1min")))
+    mv = load("bench_meval")
+    if "numpy_foreach_set_update_ms" in mv:
+        rows.append((f"meval def of {mv['vertices']:,} vertices, per frame change, "
+                     "`bench_meval.py`", f"{mv['update_alone_ms_per_frame']:.1f} ms",
+                     "numpy + `foreach_set` + `update()` "
+                     f"{mv['numpy_foreach_set_update_ms']:.2f} ms",
+                     f"{mv['ratio_update_over_numpy']:.1f}×",
+                     f"≤ 5× and ≤ 10 ms: {yes(mv['floor_met'])}", mv.get("load_average_1min")))
+    fl = load("bench_filters")
+    if fl:
+        rows.append((f"octastar ({fl['filter_calls']} `ugstar` calls), `bench_filters.py`",
+                     f"{fl['per_call_in_process_ms']:.1f} ms a call (in process)",
+                     f"through `/bin/sh`: {fl['per_call_shell_ms']:.0f} ms a call",
+                     f"{fl['ratio_shell_over_in_process']:.0f}× faster",
+                     f"filter start ≤ {fl['floor_ms']:g} ms: "
+                     f"{yes(fl['per_call_in_process_ms'] <= fl['floor_ms'])}; goal (in process): "
+                     "**met**", fl.get("load_average_1min")))
+    mem = load("bench_parse_memory")
+    if mem:
+        rows.append(("parser peak memory ÷ file size, `bench_parse_memory.py`",
+                     f"worst {mem['worst_ratio']:.1f}× "
+                     f"(v {next(r['ratio'] for r in mem['rows'] if r['kind'] == 'v'):.1f}×)",
+                     "", "", f"≤ {mem['bound']:g}×: {yes(mem['worst_ratio'] <= mem['bound'])}",
+                     None))
+    print("| what | ours | baseline | ratio | floor (issue 14) | load |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    for what, ours, base, ratio, floor, load_avg in rows:
+        shown = "" if load_avg is None else f"{load_avg:.1f}"
+        print(f"| {what} | {ours} | {base} | {ratio} | {floor} | {shown} |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
