@@ -95,7 +95,7 @@ def write_mesh(me: bpy.types.Mesh, arrays: MeshArrays,
         same = bool(np.array_equal(slots, arrays.face_slots))
     if same:
         co = np.ascontiguousarray(arrays.coords, np.float32).ravel()
-        if known and np.array_equal(last[3], co):
+        if known and last is not None and np.array_equal(last[3], co):
             return False  # nothing moved
         me.vertices.foreach_set("co", co)
         me.update()

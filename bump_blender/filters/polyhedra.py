@@ -28,7 +28,7 @@ import sys
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import NoReturn
+from typing import NoReturn, Protocol
 
 import numpy as np
 
@@ -433,8 +433,17 @@ def finite_float(text: str) -> float:
     return x
 
 
+class InProcessCall(Protocol):
+    """A filter's call inside the process that called it (filters/inprocess.py's _Call)."""
+
+    stdin: bytes
+    cwd: str
+    out: str | None
+
+
 # set while a filter runs inside the process that called it (filters/inprocess.py)
-IN_PROCESS: contextvars.ContextVar = contextvars.ContextVar("in_process", default=None)
+IN_PROCESS: contextvars.ContextVar[InProcessCall | None] = contextvars.ContextVar(
+    "in_process", default=None)
 
 
 def read_input(path: str | None) -> tuple[str, str, str | None]:

@@ -173,7 +173,8 @@ class CompiledScene:
         self._frame_cache[defn] = (T, live)
         return live
 
-    def live_scope(self, sc: Scope, texts: list[tuple[str, object, str]], T: float) -> Scope:
+    def live_scope(self, sc: Scope, texts: list[tuple[str, OffsetMap | None, str]],
+                   T: float) -> Scope:
         """A dynamic scope's contents made from its templates' texts (text, offset map, the
         command's stderr), one per template: parsed, spliced in, resolved and compiled."""
         from ..ufo.parser import parse_text  # the parser imports nothing from here: no cycle

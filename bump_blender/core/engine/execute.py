@@ -137,9 +137,9 @@ def run_command(
     # The project's own UG filters (ugtrunc, ugstar, mkrobot) are found first, with this
     # interpreter and this copy of the package, inside Blender too (launchers.py).
     env = command_env()
-    out = _run_in_process(command, cwd, max_output, env.get("PATH", ""))
-    if out is not None:
-        return out, ""
+    in_process = _run_in_process(command, cwd, max_output, env.get("PATH", ""))
+    if in_process is not None:
+        return in_process, ""
     when = f"T={T:g}" if frame is None else f"frame {frame}, T={T:g}"
     shown = " ".join(command.split())
     if len(shown) > 200:

@@ -9,8 +9,8 @@ from typing import cast
 import numpy as np
 
 from ..ufo import model as m
-from .flatten import Frame
-from .scope import Scope
+from .flatten import Frame, Piece
+from .scope import Geometry, Scope
 from .states import CameraState, TimedScene
 
 
@@ -160,11 +160,11 @@ def write_frame(frame: Frame, header: str | None = None) -> str:
 _FAST_WRITER = True  # (the tests compare the two)
 
 
-def _geometry_text_slowly(piece, geo, word: str, world: np.ndarray, serial: int,
+def _geometry_text_slowly(piece: Piece, geo: Geometry, word: str, world: np.ndarray, serial: int,
                           used: np.ndarray) -> str:
     """A piece's faces (or wires) and the vertices they use (``used``, in their order), one
     statement at a time."""
-    out = []
+    out: list[str] = []
     names = {int(i): f"V{serial + j}" for j, i in enumerate(used.tolist())}
     out.extend(f"v {names[i]} {num(x)} {num(y)} {num(z)};\n"
                for i, (x, y, z) in zip(used.tolist(), world[used].tolist(), strict=True))
@@ -179,8 +179,8 @@ def _geometry_text_slowly(piece, geo, word: str, world: np.ndarray, serial: int,
     return "".join(out)
 
 
-def _geometry_text(piece, geo, word: str, world: np.ndarray, serial: int, used: np.ndarray,
-                   seen: np.ndarray) -> str | None:
+def _geometry_text(piece: Piece, geo: Geometry, word: str, world: np.ndarray, serial: int,
+                   used: np.ndarray, seen: np.ndarray) -> str | None:
     """The same text with a few whole-array passes: the numbers in one %-format (``%.9g`` is
     :func:`num` for every finite value but -0.0, made 0, and whole numbers of 10 digits and
     more, left to the slow writer), the statements joined from an array of their pieces."""

@@ -19,11 +19,13 @@ from __future__ import annotations
 import dataclasses
 import gc
 import math
+from collections.abc import Callable
+from typing import Protocol
 
 import numpy as np
 
 from ..errors import UfoError
-from ..ufo.template import render_mapped
+from ..ufo.template import Rendered, render_mapped
 from .scope import Scope
 from .vector_expr import FieldSet
 
@@ -41,6 +43,13 @@ class _Marker:
 
     def __call__(self, T: float) -> float:
         return self.value
+
+
+class LiveScopes(Protocol):
+    """What the fast path needs of its CompiledScene (which imports this module)."""
+
+    def live_scope(self, sc: Scope, texts: list[tuple[str, Callable[[int], int] | None, str]],
+                   T: float) -> Scope: ...
 
 
 def marker(k: int) -> float:
@@ -75,7 +84,7 @@ class CoordinateFields:
         return live
 
 
-def coordinate_fields(anim, sc: Scope) -> CoordinateFields | None:
+def coordinate_fields(anim: LiveScopes, sc: Scope) -> CoordinateFields | None:
     """The fast path for the dynamic scope ``sc`` of ``anim`` (a CompiledScene), or None."""
     was_enabled = gc.isenabled()
     gc.disable()  # (many small objects that all stay: as in parse_text)
@@ -86,15 +95,16 @@ def coordinate_fields(anim, sc: Scope) -> CoordinateFields | None:
             gc.enable()
 
 
-def _coordinate_fields(anim, sc: Scope) -> CoordinateFields | None:
+def _coordinate_fields(anim: LiveScopes, sc: Scope) -> CoordinateFields | None:
     if not FAST_MEVAL or any(t.kind != "meval" for t in sc.templates):
         return None
     fields = [p for t in sc.templates for p in t.parts if not isinstance(p, str)]
     if not fields:
         return None
-    texts, k = [], 0
+    texts: list[tuple[str, Callable[[int], int] | None, str]] = []
+    k = 0
     for tpl in sc.templates:
-        parts = []
+        parts: list[Rendered] = []
         for p in tpl.parts:
             if isinstance(p, str):
                 parts.append(p)

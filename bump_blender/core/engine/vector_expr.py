@@ -15,12 +15,18 @@ from __future__ import annotations
 
 import math
 from collections import defaultdict
+from collections.abc import Callable, Iterator
+from typing import Any, TypeAlias
 
 import numpy as np
 
 from ..ufo.expr import Expr
+from ..ufo.expr_nodes import Tree
 
-_MATH = {
+# a shape's value: one number (T, or a subtree of constants only) or an array, one per field
+Value: TypeAlias = np.ndarray | float
+
+_MATH: dict[str, Callable[..., float]] = {
     "sin": math.sin, "cos": math.cos, "tan": math.tan, "asin": math.asin, "acos": math.acos,
     "atan": math.atan, "sqrt": math.sqrt, "exp": math.exp, "log": math.log,
     "atan2": math.atan2, "pow": math.pow,
@@ -35,7 +41,7 @@ class _Fails(Exception):
     """A value where a closure would raise."""
 
 
-def shape(tree: tuple, consts: list) -> tuple:
+def shape(tree: Tree, consts: list[Any]) -> Tree:
     """The tree without its constants (appended to ``consts``), as a hashable key."""
     kind = tree[0]
     if kind == "c":
@@ -50,7 +56,7 @@ def shape(tree: tuple, consts: list) -> tuple:
     return (kind, tree[1], *(shape(a, consts) for a in tree[2:]))
 
 
-def supported(key: tuple) -> bool:
+def supported(key: Tree) -> bool:
     kind, typ = key[0], key[1]
     if kind == "c":
         return True
@@ -69,13 +75,13 @@ def supported(key: tuple) -> bool:
     return False
 
 
-def _finite(r):
+def _finite(r: np.ndarray) -> np.ndarray:
     if not np.isfinite(r).all():
         raise _Fails
     return r
 
 
-def _evaluate(key: tuple, consts, T: float, n: int):
+def _evaluate(key: Tree, consts: Iterator[np.ndarray], T: float, n: int) -> Value:
     """The values of one shape: ``consts`` is an iterator over its constant arrays."""
     kind = key[0]
     if kind == "c":
@@ -121,16 +127,16 @@ class FieldSet:
 
     def __init__(self, fields: list[Expr]) -> None:
         self.fields = fields
-        groups: dict[tuple, list[tuple[int, list]]] = defaultdict(list)
+        groups: dict[Tree, list[tuple[int, list[Any]]]] = defaultdict(list)
         self.scalar: list[int] = []  # fields evaluated by their closures
         for k, e in enumerate(fields):
-            consts: list = []
+            consts: list[Any] = []
             key = shape(e.tree, consts)
             if e.uses_time and supported(key):
                 groups[key].append((k, consts))
             else:
                 self.scalar.append(k)
-        self.groups = []
+        self.groups: list[tuple[Tree, np.ndarray, list[np.ndarray]]] = []
         for key, members in groups.items():
             index = np.array([k for k, _ in members], dtype=np.int64)
             columns = list(zip(*(c for _, c in members), strict=True))

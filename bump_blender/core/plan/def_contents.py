@@ -12,7 +12,7 @@ from ..ufo import model as m
 from .mesh_arrays import MeshArrays, Tessellate, TopologyCache, concat, mesh_arrays
 from .slots import SlotTable
 
-_CACHES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # CompiledScene -> cache
+_CACHES: weakref.WeakKeyDictionary[CompiledScene, TopologyCache] = weakref.WeakKeyDictionary()
 USE_CACHE = True  # (the tests compare with and without)
 
 

@@ -17,8 +17,9 @@ mesh a mirrored instance needs when Blender's own negative-scale flip does not a
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Hashable, Sequence
 from dataclasses import dataclass
+from typing import TypeAlias, cast
 
 import numpy as np
 
@@ -29,6 +30,8 @@ __all__ = ["MeshArrays", "Tessellate", "TopologyCache", "concat", "mesh_arrays"]
 Tessellate = Callable[[list[np.ndarray]], Sequence[Sequence[int]]]
 """Triangles covering an outline minus its holes: given each contour's (n, 3) points, the
 corner indices (into the contours' points, concatenated) of each triangle."""
+# the faces' and the wires' (loops, contour_start, face_start), each None for no geometry
+_Topology: TypeAlias = tuple[tuple[np.ndarray, np.ndarray, np.ndarray] | None, ...]
 
 
 @dataclass
@@ -165,11 +168,12 @@ class TopologyCache:
     the tessellator (which reads coordinates) are kept."""
 
     def __init__(self) -> None:
-        self._entries: dict = {}
+        # key -> (topology, face slots, flip, the arrays made)
+        self._entries: dict[Hashable, tuple[_Topology, np.ndarray, bool, MeshArrays]] = {}
 
-    def arrays(self, key, coords: np.ndarray, faces: Geometry | None, wires: Geometry | None,
-               face_slots: np.ndarray | None, flip: bool, tessellate: Tessellate | None
-               ) -> MeshArrays:
+    def arrays(self, key: Hashable, coords: np.ndarray, faces: Geometry | None,
+               wires: Geometry | None, face_slots: np.ndarray | None, flip: bool,
+               tessellate: Tessellate | None) -> MeshArrays:
         topo = tuple((g.loops, g.contour_start, g.face_start) if g is not None else None
                      for g in (faces, wires))
         hit = self._entries.get(key)
@@ -178,10 +182,11 @@ class TopologyCache:
             coords = np.asarray(coords, dtype=np.float64).reshape(-1, 3)
             return dataclasses.replace(hit[3], coords=coords[hit[3].vertices])
         used: list[int] = []
+        tess = cast(Tessellate, tessellate)  # (counted is passed only when it is not None)
 
-        def counted(contours):
+        def counted(contours: list[np.ndarray]) -> Sequence[Sequence[int]]:
             used.append(1)
-            return tessellate(contours)
+            return tess(contours)
 
         out = mesh_arrays(coords, faces, wires, face_slots, flip,
                           counted if tessellate is not None else None)
@@ -192,15 +197,16 @@ class TopologyCache:
         return out
 
 
-def _slots(face_slots) -> np.ndarray:
+def _slots(face_slots: np.ndarray | None) -> np.ndarray:
     return np.zeros(0, dtype=np.int64) if face_slots is None else np.asarray(face_slots)
 
 
-def _same(a: tuple, b: tuple) -> bool:
+def _same(a: _Topology, b: _Topology) -> bool:
     for x, y in zip(a, b, strict=True):
         if (x is None) != (y is None):
             return False
-        if x is not None and not all(p is q for p, q in zip(x, y, strict=True)):
+        if x is not None and y is not None and not all(
+                p is q for p, q in zip(x, y, strict=True)):
             return False
     return True
 

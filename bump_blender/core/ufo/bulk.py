@@ -16,7 +16,8 @@ the ordinary path, which reports what is wrong where it stands. Numbers are read
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Iterator, Sequence
+from typing import TypeAlias, cast, overload
 
 import numpy as np
 
@@ -36,16 +37,22 @@ _NUM_LEAD = np.zeros(256, dtype=bool)
 _NUM_LEAD[list(b"+-.0123456789")] = True
 
 
+# a run's faces (or wires): their names, contour texts and colours
+FaceLists: TypeAlias = tuple[list[str | None], Sequence[str], list[str | None]]
+
+
 class Run:
     """What :func:`read_run` found: the vertices and the faces and wires of a run, in order."""
 
     __slots__ = ("coords", "faces", "keys", "names", "word_keys")
 
-    def __init__(self, names, coords, faces, keys=None, word_keys=None) -> None:
-        self.names: list[str] = names
-        self.coords: np.ndarray | None = coords
-        # kind -> (names, contours, colours), each a list with one entry per statement
-        self.faces: dict[str, tuple[list, list, list]] = faces
+    def __init__(self, names: list[str], coords: np.ndarray | None, faces: dict[str, FaceLists],
+                 keys: np.ndarray | None = None,
+                 word_keys: dict[str, tuple[np.ndarray, np.ndarray] | None] | None = None) -> None:
+        self.names = names
+        self.coords = coords
+        # kind -> (names, contours, colours), each with one entry per statement
+        self.faces = faces
         # the names as numbers (see name_keys), or None; word_keys: kind -> (the contours'
         # words as numbers, the number of words of each face), or None
         self.keys: np.ndarray | None = keys
@@ -133,7 +140,8 @@ def read_run(run: str) -> Run | None:
         keys = name_keys(b, starts[v_first + 1], ends[v_first + 1])
     else:
         vnames, keys = [], None
-    faces, word_keys = {}, {}
+    faces: dict[str, FaceLists] = {}
+    word_keys: dict[str, tuple[np.ndarray, np.ndarray] | None] = {}
     for letter in "fw":
         mine = kw[face_stmts] == ord(letter)
         if not mine.any():
@@ -163,7 +171,8 @@ def name_keys(b: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> np.ndarray
         return None
     key = _windows(b, 8)[starts].view(">u8").reshape(-1).astype(np.uint64)
     shift = (8 * (8 - lens)).astype(np.uint64)  # the bytes after the word: cleared
-    return (key >> shift) << shift
+    out: np.ndarray = (key >> shift) << shift
+    return out
 
 
 def _windows(b: np.ndarray, width: int) -> np.ndarray:
@@ -173,19 +182,20 @@ def _windows(b: np.ndarray, width: int) -> np.ndarray:
     return np.lib.stride_tricks.sliding_window_view(padded, width)[: len(b)]
 
 
-class Contours(Sequence):
+class Contours(Sequence[str]):
     """The contour texts of a bulk run's faces (the text between each face's parentheses),
     made into strings only when first asked for: resolution reads the keys instead."""
 
     __slots__ = ("_args", "_n", "_texts")
 
     def __init__(self, b: np.ndarray, opens: np.ndarray, closes: np.ndarray) -> None:
-        self._args = (b, opens, closes)
+        self._args: tuple[np.ndarray, np.ndarray, np.ndarray] | None = (b, opens, closes)
         self._n = len(opens)
         self._texts: list[str] | None = None
 
     def _list(self) -> list[str]:
         if self._texts is None:
+            assert self._args is not None  # dropped only once the texts are made
             b, o, c = self._args
             texts = _pick(b, o + 1, c, ord(")")).decode("ascii").split(")")
             texts.pop()
@@ -195,16 +205,21 @@ class Contours(Sequence):
     def __len__(self) -> int:
         return self._n
 
-    def __getitem__(self, k):
+    @overload
+    def __getitem__(self, k: int) -> str: ...
+    @overload
+    def __getitem__(self, k: slice) -> list[str]: ...
+    def __getitem__(self, k: int | slice) -> str | list[str]:
         return self._list()[k]
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[str]:
         return iter(self._list())
 
-    def __eq__(self, other) -> bool:
-        return list(self) == list(other)
+    def __eq__(self, other: object) -> bool:
+        return list(self) == list(cast("Iterable[object]", other))  # (a TypeError if not)
 
-    __hash__ = None
+    # unhashable, as a list is: typeshed types list's __hash__ with the same ignore
+    __hash__ = None  # type: ignore[assignment]
 
 
 def _pick(b: np.ndarray, starts: np.ndarray, ends: np.ndarray, sep: int) -> bytes:
@@ -214,7 +229,7 @@ def _pick(b: np.ndarray, starts: np.ndarray, ends: np.ndarray, sep: int) -> byte
     offs = np.cumsum(lens) - lens  # where each range starts in the result
     idx = np.repeat(starts - offs, lens)
     idx += np.arange(len(idx))
-    out = b[idx]
+    out: np.ndarray = b[idx]
     out[offs + lens - 1] = sep
     return out.tobytes()
 
@@ -226,14 +241,15 @@ def _words(b: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> list[str]:
     return _pick(b, starts, ends, 32).decode("ascii").split()
 
 
-def _optional(b, starts, ends, word, present) -> list[str | None]:
+def _optional(b: np.ndarray, starts: np.ndarray, ends: np.ndarray, word: np.ndarray,
+              present: np.ndarray) -> list[str | None]:
     """Per statement, the word at index ``word`` where ``present``, else None."""
     n = len(present)
     if not present.any():
         return [None] * n
     found = _words(b, starts[word[present]], ends[word[present]])
     if present.all():
-        return found
+        return cast("list[str | None]", found)  # (not changed after)
     out: list[str | None] = [None] * n
     for k, w in zip(np.flatnonzero(present).tolist(), found, strict=True):
         out[k] = w

@@ -47,6 +47,7 @@ from ..errors import LimitError, UfoError
 from .expr_nodes import (
     Node,
     Step,
+    Tree,
     acc_to_double,
     call_node,
     common_type,
@@ -355,13 +356,13 @@ class _Parser:
             def fn(T: float) -> Any:
                 return step(f(T), g(T), T)
 
-            tree = (("bin", typ, tok.value, first.tree, rhs.tree) if tok.value in _ARITHMETIC
-                    else None)
+            tree: Tree | None = (("bin", typ, tok.value, first.tree, rhs.tree)
+                                 if tok.value in _ARITHMETIC else None)
             return folded(Node(fn, rtyp, uses_t, tree))
 
         acc = first.typ
         pairs: list[tuple[Step, Fn]] = []
-        tree: tuple | None = first.tree
+        tree = first.tree
         for tok, rhs in steps:
             typ = common_type(acc, rhs.typ)
             step, rtyp = make_step(tok.value, typ, self.where(tok))
@@ -396,7 +397,7 @@ class Expr:
     __slots__ = ("_fn", "_where", "column", "filename", "line", "text", "tree", "uses_time")
 
     def __init__(self, text: str, fn: Fn, uses_time: bool, where: Where,
-                 tree: tuple = ("?", "double")) -> None:
+                 tree: Tree = ("?", "double")) -> None:
         self.text = text
         self.tree = tree  # what it computes (expr_nodes.Node)
         self.uses_time = uses_time

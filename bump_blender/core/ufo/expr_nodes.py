@@ -5,13 +5,16 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any
+from typing import Any, TypeAlias
 
 from ..errors import UfoError
 from .expr_text import DOUBLE, INF, INT, INT_MAX, INT_MIN, Fn, Where, runtime_error, show_number
 
 # --------------------------------------------------------------------------------------------
 # nodes: a closure of T with a static C type
+
+# what a node computes: nested tuples ``(kind, type, operands…)`` (see :class:`Node`)
+Tree: TypeAlias = tuple[Any, ...]
 
 
 class Node:
@@ -23,7 +26,7 @@ class Node:
 
     __slots__ = ("fn", "tree", "typ", "uses_t")
 
-    def __init__(self, fn: Fn, typ: str, uses_t: bool, tree: tuple | None = None) -> None:
+    def __init__(self, fn: Fn, typ: str, uses_t: bool, tree: Tree | None = None) -> None:
         self.fn = fn
         self.typ = typ
         self.uses_t = uses_t

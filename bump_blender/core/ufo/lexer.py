@@ -29,7 +29,7 @@ from lark.common import LexerConf
 from lark.lexer import Lexer
 
 from ..errors import LimitError, UfoError
-from .bulk import Run, read_run
+from .bulk import FaceLists, Run, read_run
 from .model import FaceChunk, Instance, Source, Transform, VertexChunk
 from .patterns import (
     BULK_F_RE,
@@ -344,6 +344,7 @@ class _Scanner:
             return 0
         chunks: list[VertexChunk | FaceChunk] = []
         if got.names:
+            assert got.coords is not None  # a run with vertices has their coordinates
             chunks.append(VertexChunk(self.src, pos, got.names, got.coords, None, (pos, end),
                                       got.keys))
         for kind, (fnames, contours, colors) in got.faces.items():
@@ -417,7 +418,7 @@ def _read_run_by_regex(run: str) -> Run | None:
             return None
         if not np.isfinite(coords).all():  # or 1e999
             return None
-    faces = {}
+    faces: dict[str, FaceLists] = {}
     for kind, found in (("f", fs), ("w", ws)):
         if found:
             fnames, contours, colors = zip(*found, strict=True)

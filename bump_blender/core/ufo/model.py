@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import bisect
 from array import array
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, TypeAlias, TypeVar
 
@@ -138,7 +138,7 @@ class FaceChunk(Node):
 
     kind: str  # "f" or "w"
     names: list[str | None]
-    contours: list[list[list[str]] | str]
+    contours: Sequence[list[list[str]] | str]  # a list, or a bulk run's .bulk.Contours
     colors: list[str | None]
     offsets: list[int] | None = None
     span: tuple[int, int] = (0, 0)

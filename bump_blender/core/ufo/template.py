@@ -7,13 +7,16 @@ evaluates the expressions and joins strings.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from typing import TypeAlias
 
 from ..errors import UfoError
 from .expr import Expr, compile_expr, format_number
 from .model import Source
 
 Part = str | Expr
+# what render_mapped renders: parts, or stand-ins called the same way (engine/meval_fast's markers)
+Rendered: TypeAlias = str | Callable[[float], float | int]
 
 
 def compile_template(
@@ -70,7 +73,7 @@ def render(parts: list[Part], T: float) -> str:
     return "".join(p if isinstance(p, str) else format_number(p(T)) for p in parts)
 
 
-def render_mapped(parts: list[Part], spans: list[int], T: float
+def render_mapped(parts: Sequence[Rendered], spans: list[int], T: float
                   ) -> tuple[str, Callable[[int], int]]:
     """The text at T and a function taking an offset in it back to one in the template (an
     offset inside a field's value goes to the field's ``$``)."""
@@ -101,4 +104,4 @@ def uses_time(parts: list[Part]) -> bool:
     return any(not isinstance(p, str) and p.uses_time for p in parts)
 
 
-__all__ = ["Part", "UfoError", "compile_template", "render", "uses_time"]
+__all__ = ["Part", "Rendered", "UfoError", "compile_template", "render", "uses_time"]
