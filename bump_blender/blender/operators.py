@@ -20,10 +20,10 @@ from bpy.props import (
     IntProperty,
     StringProperty,
 )
-from bpy_extras.io_utils import ImportHelper, poll_file_object_drop
+from bpy_extras.io_utils import ExportHelper, ImportHelper, poll_file_object_drop
 
-__all__ = ["IMPORT_SCENE_OT_unigrafix", "IO_FH_unigrafix", "OBJECT_OT_bump_bake", "register",
-           "unregister"]
+__all__ = ["EXPORT_SCENE_OT_bump_farm_blend", "IMPORT_SCENE_OT_unigrafix", "IO_FH_unigrafix",
+           "OBJECT_OT_bump_bake", "register", "unregister"]
 
 EXTENSIONS = (".ug", ".ufo")
 SINGLE_PRECISION_TIMES = ("time_initial", "time_increment", "fps")
@@ -217,6 +217,45 @@ class OBJECT_OT_bump_bake(bpy.types.Operator):
         return {"FINISHED"}
 
 
+class EXPORT_SCENE_OT_bump_farm_blend(bpy.types.Operator, ExportHelper):
+    """Save the scene as a .blend any render farm renders with stock Blender: meval/mexecute
+    geometry baked over the frame range, nothing left that runs code, the output path set"""
+
+    bl_idname = "export_scene.bump_farm_blend"
+    bl_label = "Export Farm-ready .blend"
+    bl_options = {"REGISTER"}  # noqa: RUF012 (Blender wants a set)
+
+    filename_ext = ".blend"
+    filter_glob: StringProperty(default="*.blend", options={"HIDDEN"})
+    frames_output: StringProperty(
+        name="Frames", default="//frames/frame_####", subtype="FILE_PATH",
+        description="Where the farm writes the frames (Blender's # pattern; // is the "
+                    ".blend's folder)")
+
+    @classmethod
+    def poll(cls, context):
+        if context.scene is None:
+            cls.poll_message_set("No scene")
+            return False
+        return True
+
+    def execute(self, context):
+        from . import farm_export
+
+        try:
+            summary = farm_export.export(bpy, self.filepath, self.frames_output)
+        except farm_export.ExportError as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        self.report({"INFO"}, summary)
+        return {"FINISHED"}
+
+
+def menu_func_export(self, context):
+    self.layout.operator(EXPORT_SCENE_OT_bump_farm_blend.bl_idname,
+                         text="Farm-ready .blend (UNIGRAFIX bump)")
+
+
 def menu_func_bake(self, context):
     self.layout.operator(OBJECT_OT_bump_bake.bl_idname)
 
@@ -236,7 +275,8 @@ def menu_func_import(self, context):
     self.layout.operator(IMPORT_SCENE_OT_unigrafix.bl_idname, text="UNIGRAFIX (.ug, .ufo)")
 
 
-_CLASSES = (IMPORT_SCENE_OT_unigrafix, IO_FH_unigrafix, OBJECT_OT_bump_bake)
+_CLASSES = (IMPORT_SCENE_OT_unigrafix, IO_FH_unigrafix, OBJECT_OT_bump_bake,
+            EXPORT_SCENE_OT_bump_farm_blend)
 _registered = False
 
 
@@ -248,6 +288,7 @@ def register() -> None:
     for cls in _CLASSES:
         bpy.utils.register_class(cls)
     bpy.types.TOPBAR_MT_file_import.append(menu_func_import)
+    bpy.types.TOPBAR_MT_file_export.append(menu_func_export)
     bpy.types.VIEW3D_MT_object_animation.append(menu_func_bake)
     _registered = True
 
@@ -258,6 +299,7 @@ def unregister() -> None:
     if not _registered:
         return
     bpy.types.TOPBAR_MT_file_import.remove(menu_func_import)
+    bpy.types.TOPBAR_MT_file_export.remove(menu_func_export)
     bpy.types.VIEW3D_MT_object_animation.remove(menu_func_bake)
     for cls in reversed(_CLASSES):
         if getattr(cls, "is_registered", True):

@@ -26,12 +26,12 @@ def make_farm_ready(bpy, scene, output: Path, pattern: str, frame_start: int,
                     number: int) -> list[str]:
     """Strip what could run code and set the output and frame range; returns what was left
     live (objects whose geometry could not be baked: they keep the geometry they have)."""
-    from ..blender import live
+    from ..blender import live, trust
 
-    # what the importer keeps on a root for the live handler, and on the objects whose
-    # geometry that handler rebuilds
+    # what the importer keeps on a root for the live handler (and its session's approval of
+    # mexecute), and on the objects whose geometry that handler rebuilds
     live_props = (live.TEXT_PROP, live.OPTIONS_PROP, live.DEF_PROP,
-                  live.INHERIT_PROP, live.FLIP_PROP)
+                  live.INHERIT_PROP, live.FLIP_PROP, trust.TOKEN_PROP)
     left = [obj.name for obj in bpy.data.objects if live.DEF_PROP in obj]
     for obj in bpy.data.objects:
         for prop in live_props:

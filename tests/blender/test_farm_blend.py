@@ -154,3 +154,103 @@ def test_saved_blend_runs_no_command_where_the_extension_is_trusted(tmp_path, bu
         assert proc.returncode == 0, proc.stderr[-3000:]
         counts.append(log.read_text().count("ran"))
     assert runs < counts[0] < counts[1], f"the live .blend ran no command: {runs}, {counts}"
+
+
+# --- File ▸ Export ▸ Farm-ready .blend: the same from the open session ---------------------------
+STOCK_VERTS = """
+import json, sys
+import bpy
+LIVE = {"bump_scene_text", "bump_options", "bump_def", "bump_inherited", "bump_flip",
+        "bump_exec_session"}  # what the live handler reads, and the session's approval
+bpy.ops.wm.open_mainfile(filepath=sys.argv[-2])
+assert not [m for m in sys.modules if "bump_blender" in m], "the extension is loaded"
+scene = bpy.context.scene
+obj = bpy.data.objects[sys.argv[-1]]
+out = {"texts": [t.name for t in bpy.data.texts],
+       "props": sorted({k for o in bpy.data.objects for k in o.keys() if k in LIVE}),
+       "range": [scene.frame_start, scene.frame_end], "filepath": scene.render.filepath,
+       "verts": {}}
+for f in range(scene.frame_start, scene.frame_end + 1):
+    scene.frame_set(f)
+    ev = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
+    me = ev.to_mesh()
+    out["verts"][f] = [list(v.co) for v in me.vertices]
+    ev.to_mesh_clear()
+print("RESULT " + json.dumps(out), flush=True)
+"""
+
+
+def _stock_verts(tmp_path: Path, blend: Path, name: str) -> dict:
+    import json
+
+    stock = tmp_path / "stock-user"
+    stock.mkdir(exist_ok=True)
+    env = run_installed.child_env(tmp_path / "config", BLENDER_USER_RESOURCES=str(stock))
+    proc = subprocess.run([sys.executable, "-P", "-c", STOCK_VERTS, str(blend), name], env=env,
+                          cwd=tmp_path, capture_output=True, text=True, timeout=TIMEOUT)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    line = next(ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT "))
+    return json.loads(line.removeprefix("RESULT "))
+
+
+def _live_verts(scene, obj, frames) -> dict:
+    out = {}
+    for f in frames:
+        scene.frame_set(f)
+        out[str(f)] = [list(v.co) for v in obj.data.vertices]
+    return out
+
+
+def _session(extension, src: Path, **options):
+    bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
+    root = extension.module("blender.importer").import_ug(src, **options)
+    obj = next(o for o in root.children_recursive if o.get("bump_def"))
+    return bpy.context.scene, root, obj
+
+
+def test_the_export_operator_bakes_a_copy_and_leaves_the_session_live(tmp_path, extension):
+    src = shutil.copy(ROOT / "examples" / "quadrilateral.ufo", tmp_path / "scene.ufo")
+    scene, root, obj = _session(extension, src, time_initial=0.0, time_increment=0.25,
+                                frame_count=5)
+    frames_out = str(tmp_path / "frames" / "frame_####")
+    blend = tmp_path / "farm.blend"
+    texts = sorted(t.name for t in bpy.data.texts)
+    result = bpy.ops.export_scene.bump_farm_blend(filepath=str(blend), frames_output=frames_out)
+    assert result == {"FINISHED"} and blend.is_file()
+    # the session is as it was: still live, its text and tags kept, nothing baked
+    assert sorted(t.name for t in bpy.data.texts) == texts
+    assert obj.get("bump_def") and root.get("bump_scene_text") and not obj.data.shape_keys
+    live = _live_verts(scene, obj, range(1, 6))
+    got = _stock_verts(tmp_path, blend, obj.name)
+    assert got["texts"] == [] and got["props"] == []
+    assert got["range"] == [1, 5] and got["filepath"] == frames_out
+    assert got["verts"].keys() == live.keys()
+    for f, verts in live.items():
+        assert np.allclose(got["verts"][f], verts, atol=1e-6), f"frame {f}"
+    assert not np.allclose(live["1"], live["5"])  # it moves: the comparison means something
+
+
+def test_the_export_runs_mexecute_only_where_the_session_may(tmp_path, extension):
+    shutil.copy(FIXTURES / "render" / "square.ug", tmp_path / "square.ug")
+    src = tmp_path / "scene.ufo"
+    src.write_text(LOGGED_SQUARE)
+    _scene, _root, obj = _session(extension, src, time_initial=0.0, time_increment=1.0,
+                                  frame_count=3, allow_exec=True)
+    log = tmp_path / "ran.log"
+    before = log.read_text().count("ran")
+    blend = tmp_path / "farm.blend"
+    assert bpy.ops.export_scene.bump_farm_blend(filepath=str(blend)) == {"FINISHED"}
+    baked = log.read_text().count("ran")
+    assert baked > before  # the child baked it, running the command (allowed and trusted)
+    got = _stock_verts(tmp_path, blend, obj.name)
+    assert got["texts"] == [] and got["props"] == []
+    assert log.read_text().count("ran") == baked, "the farm-ready file ran a shell command"
+    # the same session saved and opened untrusted: the export refuses, and writes nothing
+    saved = tmp_path / "session.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(saved))
+    bpy.ops.wm.open_mainfile(filepath=str(saved), use_scripts=False)
+    refused = tmp_path / "refused.blend"
+    with pytest.raises(RuntimeError, match=r"does not trust this \.blend"):
+        bpy.ops.export_scene.bump_farm_blend(filepath=str(refused))
+    assert not refused.exists()
+    assert log.read_text().count("ran") == baked

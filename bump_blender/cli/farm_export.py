@@ -1,0 +1,41 @@
+"""The child of File ▸ Export ▸ Farm-ready .blend (:mod:`..blender.farm_export`): in a fresh
+Blender (or bpy) process, open the session's saved copy, bake every live import over the frame
+range, strip what could run code, set the frames' output and save the farm-ready file. Its last
+line on standard output says what it could not bake (or OK)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+
+def main(argv: list[str] | None = None) -> int:
+    """In the child: open the session's copy, bake, strip, set the output, save."""
+    if argv is None:
+        argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
+    copy, target, frames_output, start, end, trusted = argv
+    import bpy
+
+    from .. import register
+    from ..blender import bake
+    from ..blender.farm_export import RESULT, live_roots
+    from ..core.errors import UfoError
+    from .farm_blend import make_farm_ready
+
+    register()  # its load_post handler takes the copy's trust marker
+    bpy.ops.wm.open_mainfile(filepath=copy, load_ui=False, use_scripts=trusted == "trust")
+    first, last = int(start), int(end)
+    try:
+        for root in live_roots(bpy):
+            bake.bake(root, first, last)
+    except UfoError as e:
+        print(f"bump: {e}", file=sys.stderr)
+        return 2
+    scene = bpy.context.scene
+    left = make_farm_ready(bpy, scene, Path(target).parent, "frame_####", first,
+                           last - first + 1)
+    scene.render.filepath = frames_output
+    Path(target).parent.mkdir(parents=True, exist_ok=True)
+    bpy.ops.wm.save_as_mainfile(filepath=target, check_existing=False, compress=True)
+    print(RESULT + (", ".join(left) or "OK"), flush=True)
+    return 0
