@@ -164,8 +164,10 @@ def main() -> int:
             pstats.Stats(prof).sort_stats("tottime").print_stats(22)
     base_s = min(baseline(bpy, args.objects, args.keys) for _ in range(args.repeat))
     exact_s = min(baseline(bpy, args.objects, args.keys, True) for _ in range(args.repeat))
-    # each curve also has its identity key a frame before the motion acts (nothing before)
-    expected = args.objects * (args.keys + 1)
+    # each curve also has its identity key a frame before the motion acts (nothing before),
+    # except where the track starts at the identity (core/plan/fcurves.py): object k's first
+    # value is (k % 11) / 2, so every 11th object has none (1,000 objects: 10,909 keys)
+    expected = sum(args.keys + (k % 11 != 0) for k in range(args.objects))
     result = {
         "benchmark": "F-curves: keys on animated objects vs keyframe_insert",
         "blender": bpy.app.version_string,
