@@ -19,7 +19,6 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
@@ -72,13 +71,9 @@ def export(bpy, filepath: str, frames_output: str) -> str:
 def _child_command(bpy, args: list[str]) -> list[str]:
     """This Blender in the background, or (bpy as a module) this Python, running
     :func:`..cli.farm_export.main` from this very copy of the package."""
-    from ..core.engine.launchers import bootstrap_code
+    from ..core.engine.launchers import module_command
 
-    code = bootstrap_code("cli.farm_export")
-    if bpy.app.binary_path:
-        return [bpy.app.binary_path, "-b", "--factory-startup", "--python-expr", code, "--",
-                *args]
-    return [sys.executable, "-c", code, *args]
+    return module_command("cli.farm_export", args, blender=bpy.app.binary_path or None)
 
 
 def _run_child(bpy, args: list[str]) -> str:

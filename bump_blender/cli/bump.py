@@ -21,7 +21,7 @@ from pathlib import Path
 from ..core.engine.compiled_scene import CompiledScene
 from ..core.engine.execute import ExecPolicy
 from ..core.engine.frame_writer import tforms, write_frame, write_unflattened
-from ..core.engine.launchers import bootstrap_code
+from ..core.engine.launchers import module_command
 from ..core.errors import LimitError, UfoError
 from ..core.limits import DEFAULT_LIMITS
 from ..core.ufo.files import read_capped
@@ -157,11 +157,10 @@ def render_with_blender(args: argparse.Namespace) -> int:
 
         return render.main(argv)
     # this copy of the package, with its pure-Python dependencies, in that interpreter
-    code = bootstrap_code("cli.render")
     if Path(runner).name.startswith("python"):
-        cmd = [runner, "-c", code, *argv]
+        cmd = module_command("cli.render", argv, python=runner)
     else:
-        cmd = [runner, "-b", "--factory-startup", "--python-expr", code, "--", *argv]
+        cmd = module_command("cli.render", argv, blender=runner)
     print(f"bump: rendering with {runner} into {out}/", file=sys.stderr)
     return subprocess.call(cmd)
 

@@ -52,6 +52,17 @@ def bootstrap_code(module: str, package_parent: str | None = None,
             f"from {package}.{module} import main; sys.exit(main())")
 
 
+def module_command(module: str, args: list[str], python: str | None = None,
+                   blender: str | None = None) -> list[str]:
+    """The command that runs ``<package>.<module>.main()`` from this copy of the package with
+    ``args``: in a Blender binary in the background (``blender``), else in a ``python`` that
+    has bpy (default: this one)."""
+    code = bootstrap_code(module)
+    if blender:
+        return [blender, "-b", "--factory-startup", "--python-expr", code, "--", *args]
+    return [python or sys.executable, "-c", code, *args]
+
+
 def launcher_text(python: str, code: str) -> str:
     """A ``/bin/sh`` script that runs ``code`` with ``python``, passing its arguments on."""
     return f'#!/bin/sh\nexec {shlex.quote(python)} -c {shlex.quote(code)} "$@"\n'
