@@ -30,6 +30,8 @@ import numpy as np
 import pytest
 
 bpy = pytest.importorskip("bpy")
+from images import pixels  # noqa: E402  (tests/blender, beside this file)
+
 distributed = pytest.importorskip("distributed")
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -51,21 +53,11 @@ def names(n: int = N) -> list[str]:
     return [f"frame_{f:04d}.png" for f in range(1, n + 1)]
 
 
-def pixels(path: Path) -> np.ndarray:
-    img = bpy.data.images.load(str(path), check_existing=False)
-    try:
-        data = np.empty(img.size[0] * img.size[1] * img.channels, dtype=np.float32)
-        img.pixels.foreach_get(data)
-        return data
-    finally:
-        bpy.data.images.remove(img)
-
-
 def assert_same_frames(a: Path, b: Path, files: list[str]) -> None:
     for name in files:
-        assert np.array_equal(pixels(a / name), pixels(b / name)), f"{name} differs"
+        assert np.array_equal(pixels(bpy, a / name), pixels(bpy, b / name)), f"{name} differs"
     # not trivially equal: the square moves
-    assert not np.array_equal(pixels(a / files[0]), pixels(a / files[-1]))
+    assert not np.array_equal(pixels(bpy, a / files[0]), pixels(bpy, a / files[-1]))
 
 
 def free_port() -> int:
@@ -225,7 +217,7 @@ def test_killing_a_worker_mid_run(tmp_path, farm, extension):
     for name in names():  # every frame whole, with the stamp it had when first whole
         st = (out / name).stat()
         assert (st.st_ino, st.st_mtime_ns) == first_whole[name], name
-        assert pixels(out / name).size == 64 * 48 * 4
+        assert pixels(bpy, out / name).size == 64 * 48 * 4
     assert not list(out.glob(".*part*")), "temporary files left"
     assert not any("farm_worker" in c for c in group_commands(victim.pid))
     # the lost task ran again elsewhere: it found the frames it had written whole and left

@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 
 bpy = pytest.importorskip("bpy")
+from images import pixels  # noqa: E402  (tests/blender, beside this file)
 
 ROOT = Path(__file__).resolve().parents[2]
 FIXTURES = ROOT / "tests" / "fixtures"
@@ -53,16 +54,6 @@ print("SETTINGS", scene.frame_start, scene.frame_end, scene.render.engine,
       scene.render.image_settings.file_format, flush=True)
 bpy.ops.render.render(animation=True)
 """
-
-
-def pixels(path: Path) -> np.ndarray:
-    img = bpy.data.images.load(str(path), check_existing=False)
-    try:
-        data = np.empty(img.size[0] * img.size[1] * img.channels, dtype=np.float32)
-        img.pixels.foreach_get(data)
-        return data
-    finally:
-        bpy.data.images.remove(img)
 
 
 def frames(out: Path) -> list[str]:
@@ -104,8 +95,8 @@ def test_saved_blend_renders_like_bump_render_without_the_extension(tmp_path, bu
     assert f"SETTINGS 1 {n} BLENDER_WORKBENCH 64 48 PNG" in stock.stdout
     assert frames(out) == frames(ref) == [f"frame_{f:04d}.png" for f in range(1, n + 1)]
     for name in frames(ref):
-        assert np.array_equal(pixels(out / name), pixels(ref / name)), f"{name} differs"
-    assert not np.array_equal(pixels(ref / frames(ref)[0]), pixels(ref / frames(ref)[-1]))
+        assert np.array_equal(pixels(bpy, out / name), pixels(bpy, ref / name)), f"{name} differs"
+    assert not np.array_equal(pixels(bpy, ref / frames(ref)[0]), pixels(bpy, ref / frames(ref)[-1]))
     if scene == "logged_square":
         assert runs > 0  # the bake ran the command (the scene allowed it)
         assert log.read_text().count("ran") == runs, "stock Blender ran a shell command"

@@ -23,9 +23,9 @@ import numpy as np
 import pytest
 
 bpy = pytest.importorskip("bpy")
-
 from bpy_extras.object_utils import world_to_camera_view  # noqa: E402
 from contract import blender_faces, compare, core_faces, scene_size, shown_meshes  # noqa: E402
+from images import pixels  # noqa: E402  (tests/blender, beside this file)
 from mathutils import Matrix, Vector  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -950,12 +950,7 @@ def render_png(tmp_path: Path, engine: str) -> np.ndarray:
     scene.render.filepath = str(out)
     bpy.ops.render.render(write_still=True)
     assert out.exists()
-    img = bpy.data.images.load(str(out))
-    w, h = img.size
-    px = np.empty(w * h * img.channels, dtype=np.float32)
-    img.pixels.foreach_get(px)
-    bpy.data.images.remove(img)
-    return px.reshape(h, w, -1)[:, :, :3]  # rows bottom-up
+    return pixels(bpy, out)[:, :, :3]  # rows bottom-up
 
 
 @pytest.mark.parametrize("engine", ["BLENDER_WORKBENCH", "CYCLES"])

@@ -25,6 +25,7 @@ import numpy as np
 import pytest
 
 bpy = pytest.importorskip("bpy")
+from images import pixels  # noqa: E402  (tests/blender, beside this file)
 
 ROOT = Path(__file__).resolve().parents[2]
 FIXTURES = ROOT / "tests" / "fixtures"
@@ -57,18 +58,6 @@ def part_files(out: Path) -> list[str]:
     return sorted(p.name for p in out.iterdir() if ".part" in p.name)
 
 
-def pixels(path: Path) -> np.ndarray:
-    """The image's pixels (height, width, RGBA floats), read with Blender."""
-    img = bpy.data.images.load(str(path), check_existing=False)
-    try:
-        w, h = img.size
-        data = np.empty(w * h * img.channels, dtype=np.float32)
-        img.pixels.foreach_get(data)
-        return data.reshape(h, w, img.channels)
-    finally:
-        bpy.data.images.remove(img)
-
-
 def red_x(px: np.ndarray) -> float:
     """Mean x of the red square's pixels (the background is grey)."""
     red = px[..., 0] > px[..., 1] + 0.2
@@ -78,7 +67,7 @@ def red_x(px: np.ndarray) -> float:
 
 def check_moving(out: Path, names: list[str]) -> None:
     """Each frame differs from the one before, and the square moves to the right."""
-    images = [pixels(out / n) for n in names]
+    images = [pixels(bpy, out / n) for n in names]
     assert all(im.shape == (48, 64, 4) for im in images), [im.shape for im in images]
     for k in range(1, len(images)):
         assert np.abs(images[k] - images[k - 1]).max() > 0.1, f"{names[k]} = {names[k - 1]}"
