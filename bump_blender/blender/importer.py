@@ -24,7 +24,6 @@ from typing import Any
 
 import bpy
 
-from ..core.engine.scope import Scope
 from ..core.plan.import_plan import FilePlan, prepare_all
 from ..core.plan.object_plan import ObjectPlan
 from ..core.plan.options import ImportOptions
@@ -122,16 +121,7 @@ class _Progress:
 
 def _all_colors(fp: FilePlan) -> list[m.Color]:
     """Every colour statement of the file and its defs (includes spliced in), in file order."""
-    anim = fp.anim
-    out: list[m.Color] = []
-
-    def walk(sc: Scope) -> None:
-        out.extend(sc.colors.values())
-        for d in sc.defs.values():
-            walk(anim.def_scope(d))
-
-    walk(anim.root)
-    return out
+    return [c for sc in fp.anim.scopes() for c in sc.colors.values()]
 
 
 class _Builders:

@@ -136,3 +136,10 @@ def test_the_stored_options_round_trip_and_old_files_get_defaults(tmp_path):
 def test_damaged_stored_options_are_a_located_error(raw):
     with pytest.raises(UfoError, match="the import options kept on 'cube' are damaged"):
         StoredImport.from_json(raw, "cube")
+
+
+def test_scopes_come_in_file_order_parents_first():
+    text = ("def a;\n  def a1; end;\n  def a2;\n    def a21; end;\n  end;\nend;\n"
+            "def b; end;\n")
+    anim = CompiledScene(parse_text(text, "nest.ufo"))
+    assert [sc.name for sc in anim.scopes()] == [None, "a", "a1", "a2", "a21", "b"]

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import TYPE_CHECKING, TypeAlias, cast
 
 import numpy as np
@@ -134,6 +134,14 @@ class CompiledScene:
     # --- queries ------------------------------------------------------------------------------
     def def_scope(self, d: m.Definition) -> Scope:
         return self._scopes[d]
+
+    def scopes(self) -> Iterator[Scope]:
+        """The file's scope and every def's, each before the defs inside it, in file order."""
+        stack = [self.root]
+        while stack:
+            sc = stack.pop()
+            yield sc
+            stack.extend(reversed([self._scopes[d] for d in sc.defs.values()]))
 
     def scope_at(self, sc: Scope, defn: m.Definition | None, T: float) -> Scope:
         """The contents of a scope at time T (a new scope per frame for meval/mexecute defs).

@@ -92,14 +92,7 @@ class FilePlan:
     @property
     def has_mexecute(self) -> bool:
         """Whether any scope of the scene holds mexecute text."""
-        anim = self.anim
-        stack = [anim.root]
-        while stack:
-            sc = stack.pop()
-            if any(t.kind == "mexecute" for t in sc.templates):
-                return True
-            stack.extend(anim.def_scope(d) for d in sc.defs.values())
-        return False
+        return any(t.kind == "mexecute" for sc in self.anim.scopes() for t in sc.templates)
 
     def frame_range(self, options: ImportOptions) -> tuple[int, int]:
         return options.frame_start, options.frame_start + max(self.frame_count, 1) - 1
