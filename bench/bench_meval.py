@@ -27,7 +27,6 @@ import argparse
 import json
 import os
 import platform
-import statistics
 import sys
 import tempfile
 import time
@@ -61,19 +60,59 @@ def step(bpy, frames: list[int]) -> float:
     return (time.perf_counter() - start) / len(frames)
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--side", type=int, default=100, help="grid side (side² vertices)")
-    ap.add_argument("--frames", type=int, default=30)
-    ap.add_argument("--passes", type=int, default=3)
-    ap.add_argument("--results", type=Path, default=ROOT / "bench" / "results" / "bench_meval.json")
-    args = ap.parse_args()
+def updates(live, root, frames: list[int]) -> float:
+    """Seconds per ``update_root`` (the handler's work alone) over ``frames``."""
+    start = time.perf_counter()
+    for f in frames:
+        live.update_root(root, f)
+    return (time.perf_counter() - start) / len(frames)
 
+
+class NumpyBaseline:
+    """The issue's baseline: numpy computes the wave's positions (its formula on the grid's
+    arrays), ``foreach_set`` puts them into the mesh, ``update()``; ``attribute=True`` writes
+    them through the ``position`` attribute instead of ``vertices`` (as our update does)."""
+
+    def __init__(self, me, side: int, frame_count: int):
+        ii, jj = np.meshgrid(np.arange(side, dtype=float), np.arange(side, dtype=float))
+        self.ii, self.jj, self.me, self.frame_count = ii.ravel(), jj.ravel(), me, frame_count
+
+    def run(self, frames: list[int], attribute: bool = False) -> float:
+        me = self.me
+        start = time.perf_counter()
+        for f in frames:
+            T = (f - 1) / self.frame_count  # (the import's map: frame 1 is T = 0)
+            co = np.column_stack([self.ii, self.jj,
+                                  np.sin(0.3 * self.ii + 6.283 * T) * np.cos(0.2 * self.jj)])
+            flat = co.astype(np.float32).ravel()
+            if attribute:
+                me.attributes["position"].data.foreach_set("vector", flat)
+            else:
+                me.vertices.foreach_set("co", flat)
+            me.update()
+        return (time.perf_counter() - start) / len(frames)
+
+
+def profile(live, root, frames: list[int]) -> None:
+    """cProfile of ``update_root`` over the frames: the 25 costliest functions."""
+    import cProfile
+    import pstats
+
+    prof = cProfile.Profile()
+    prof.enable()
+    for _ in range(5):
+        updates(live, root, frames)
+    prof.disable()
+    pstats.Stats(prof).sort_stats("tottime").print_stats(25)
+
+
+def measure(args) -> dict:
+    """Import the grid, then time the handler, Blender's frame change without it, update_root
+    alone and the numpy baselines, alternating, best of ``args.passes`` each."""
     import bpy
 
     from bump_blender.blender import handlers, importer, live
 
-    handlers.add()
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "wave.ufo"
         path.write_text(grid_scene(args.side))
@@ -83,84 +122,94 @@ def main() -> int:
                                   frame_count=args.frames + 1)
         import_s = time.perf_counter() - t0
     obj = next(o for o in root.children_recursive if o.get("bump_def"))
-    verts = len(obj.data.vertices)
     frames = list(range(2, args.frames + 2))
     step(bpy, frames[:3])  # warm: the scene is compiled on the first update
-
-    with_handler = statistics.median(step(bpy, frames) for _ in range(args.passes))
     z_moves = obj.data.vertices[5].co.z
-    handlers.remove()
-    baseline = statistics.median(step(bpy, frames) for _ in range(args.passes))
-    handlers.add()
-    direct = []
-    scene = bpy.context.scene
-    for _ in range(args.passes):  # the update alone, without Blender's frame change
-        t = time.perf_counter()
-        for f in frames:
-            live.update_root(root, f)
-        direct.append((time.perf_counter() - t) / len(frames))
-    update = statistics.median(direct)
-    scene.frame_set(1)
-    # the baseline: numpy computes the same positions, foreach_set + update put them in
-    me = obj.data
-    n = args.side
-    ii, jj = np.meshgrid(np.arange(n, dtype=float), np.arange(n, dtype=float))
-    ii, jj = ii.ravel(), jj.ravel()
-    fps = scene.render.fps / scene.render.fps_base
-    numpy_runs = []
-    for _ in range(args.passes):
-        t = time.perf_counter()
-        for f in frames:
-            T = (f - 1) / args.frames  # (the import's map: frame 1 is T = 0)
-            co = np.column_stack([ii, jj, np.sin(0.3 * ii + 6.283 * T) * np.cos(0.2 * jj)])
-            me.vertices.foreach_set("co", co.astype(np.float32).ravel())
-            me.update()
-        numpy_runs.append((time.perf_counter() - t) / len(frames))
-    numpy_s = statistics.median(numpy_runs)
+    if args.profile:
+        profile(live, root, frames)
+    numpy = NumpyBaseline(obj.data, args.side, args.frames)
+    runs: dict[str, list[float]] = {k: [] for k in ("handler", "blender", "update", "numpy",
+                                                    "numpy_attribute")}
+    for _ in range(args.passes):  # alternating, so that a change of load hits all alike
+        runs["handler"].append(step(bpy, frames))
+        handlers.remove()
+        try:
+            runs["blender"].append(step(bpy, frames))
+        finally:
+            handlers.add()
+        runs["update"].append(updates(live, root, frames))
+        runs["numpy"].append(numpy.run(frames))
+        runs["numpy_attribute"].append(numpy.run(frames, attribute=True))
     live.update_root(root, frames[-1])
-    ours_co = np.empty(3 * verts, dtype=np.float32)
-    me.vertices.foreach_get("co", ours_co)
-    del fps
-
-    result = {
+    best = {k: min(v) for k, v in runs.items()}
+    update, numpy_s = best["update"], best["numpy"]
+    return {
         "benchmark": "meval handler, in-place update of a grid def",
         "blender": bpy.app.version_string,
         "python": platform.python_version(),
+        "numpy": np.__version__,
         "machine": platform.machine(),
-        "vertices": verts,
+        "vertices": len(obj.data.vertices),
         "faces": len(obj.data.polygons),
         "frames": len(frames),
+        "passes": args.passes,
         "import_seconds": round(import_s, 3),
-        "frame_change_with_handler_ms": round(with_handler * 1e3, 2),
-        "frame_change_baseline_ms": round(baseline * 1e3, 3),
-        "handler_ms_per_frame": round((with_handler - baseline) * 1e3, 2),
+        "frame_change_with_handler_ms": round(best["handler"] * 1e3, 2),
+        "frame_change_baseline_ms": round(best["blender"] * 1e3, 3),
+        "handler_ms_per_frame": round((best["handler"] - best["blender"]) * 1e3, 2),
         "update_alone_ms_per_frame": round(update * 1e3, 2),
-        "ratio_with_vs_without": round(with_handler / baseline, 1) if baseline else None,
-        "vertex_moved": bool(abs(z_moves) > 0),
+        "vertex_moved": bool(abs(z_moves - obj.data.vertices[5].co.z) > 0),
         "numpy_foreach_set_update_ms": round(numpy_s * 1e3, 3),
         "ratio_update_over_numpy": round(update / numpy_s, 2),
-        "update_alone_all_ms": [round(x * 1e3, 2) for x in direct],
-        "numpy_all_ms": [round(x * 1e3, 3) for x in numpy_runs],
+        "numpy_attribute_foreach_set_update_ms": round(best["numpy_attribute"] * 1e3, 3),
+        "ratio_update_over_numpy_attribute": round(update / best["numpy_attribute"], 2),
+        "all_runs_ms": {k: [round(x * 1e3, 3) for x in v] for k, v in runs.items()},
         "floor": "update_root at most 5x the numpy baseline and at most 10 ms",
         "floor_met": bool(update / numpy_s <= 5 and update <= 0.010),
         "goal_met": bool(update / numpy_s <= 2),
         "load_average_1min": round(os.getloadavg()[0], 2),
     }
+
+
+def report(result: dict, out: Path) -> None:
+    print(f"meval def: {result['vertices']} vertices, {result['faces']} faces, "
+          f"{result['frames']} frames (Blender {result['blender']}, numpy {result['numpy']}, "
+          f"best of {result['passes']}, load {result['load_average_1min']})")
+    print(f"  frame change with the handler  {result['frame_change_with_handler_ms']:8.2f} ms")
+    print(f"  frame change without it        {result['frame_change_baseline_ms']:8.3f} ms")
+    print(f"  update_root alone              {result['update_alone_ms_per_frame']:8.2f} ms")
+    print(f"  numpy + foreach_set + update   {result['numpy_foreach_set_update_ms']:8.2f} ms "
+          f"(baseline)  ratio {result['ratio_update_over_numpy']}× (floor 5× and 10 ms: "
+          f"{'met' if result['floor_met'] else 'not met'}; goal 2×: "
+          f"{'met' if result['goal_met'] else 'not met'})")
+    print(f"  the same through 'position'    "
+          f"{result['numpy_attribute_foreach_set_update_ms']:8.2f} ms "
+          f"ratio {result['ratio_update_over_numpy_attribute']}×")
+    print(f"wrote {out}")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--side", type=int, default=100, help="grid side (side² vertices)")
+    ap.add_argument("--frames", type=int, default=30)
+    ap.add_argument("--passes", type=int, default=7)
+    ap.add_argument("--profile", action="store_true", help="print cProfile of update_root")
+    ap.add_argument("--results", type=Path, default=ROOT / "bench" / "results" / "bench_meval.json")
+    args = ap.parse_args()
+
+    import bump_blender
+
+    # the extension as Blender enables it, and disabled again whatever happens: bpy as a
+    # module does not exit while a Python handler of it stays registered
+    bump_blender.register()
+    try:
+        result = measure(args)
+    finally:
+        bump_blender.unregister()
     out = args.results
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=2) + "\n")
-    print(f"meval def: {verts} vertices, {result['faces']} faces, {len(frames)} frames "
-          f"(Blender {result['blender']})")
-    print(f"  frame change with the handler  {result['frame_change_with_handler_ms']:8.2f} ms")
-    print(f"  frame change without it        {result['frame_change_baseline_ms']:8.3f} ms")
-    print(f"  handler per frame              {result['handler_ms_per_frame']:8.2f} ms")
-    print(f"  update_root alone              {result['update_alone_ms_per_frame']:8.2f} ms")
-    print(f"  ratio                          {result['ratio_with_vs_without']}×")
-    print(f"  numpy + foreach_set + update   {result['numpy_foreach_set_update_ms']:8.2f} ms "
-          f"(baseline)")
-    print(f"  update_root / baseline         {result['ratio_update_over_numpy']}× (floor 5× and "
-          f"10 ms: {'met' if result['floor_met'] else 'not met'})")
-    print(f"wrote {out}")
+    report(result, out)
     return 0
 
 

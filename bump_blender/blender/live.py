@@ -50,6 +50,8 @@ ERROR_PROP = "bump_error"  # on a dynamic object: why its last update failed
 FILE_DEF = "*"  # bump_def of a root whose file itself is meval/mexecute (free-standing)
 
 _cache: dict[tuple[str, str, str], CompiledScene] = {}
+_last: dict[str, tuple[tuple[str, str, str], CompiledScene]] = {}  # by Text name: its last scene
+_stored: dict[tuple[str, str], StoredImport] = {}  # by (options JSON, root name)
 _errors: dict[str, str] = {}
 
 
@@ -101,23 +103,39 @@ def animation_for(root: bpy.types.Object) -> tuple[CompiledScene, ImportOptions]
     txt = bpy.data.texts.get(root.get(TEXT_PROP, ""))
     if txt is None:
         return None
-    stored = stored_import(root)
+    raw = str(root.get(OPTIONS_PROP, "{}"))
+    stored = stored_import(root, raw)
     policy = exec_policy(root, stored.options)
     text = txt.as_string()
-    raw = str(root.get(OPTIONS_PROP, "{}"))
-    key = (text, raw, policy.value)  # (a dict hashes a str once; sha1 of it cost ~1 ms a frame)
-    anim = _cache.get(key)
+    key = (text, raw, policy.value)
+    anim = _scene_for(txt.name, key)
     if anim is None:
         scene = parse_text(text, stored.filename or txt.name, base_dir=stored.folder)
         # REFUSE: a mexecute reached raises ExecNotAllowed, so its def keeps its mesh
         anim = CompiledScene(scene, exec_policy=policy, cwd=stored.folder)
         _cache[key] = anim
+    _last[txt.name] = (key, anim)
     return anim, stored.options
 
 
-def stored_import(root: bpy.types.Object) -> StoredImport:
+def _scene_for(text_name: str, key: tuple[str, str, str]) -> CompiledScene | None:
+    """The scene compiled for ``key``: the text's last one when the key is the same (compared,
+    not hashed: hashing a 1 MB text each frame cost ~1 ms), else any cached."""
+    last = _last.get(text_name)
+    if last is not None and last[0] == key:
+        return last[1]
+    return _cache.get(key)
+
+
+def stored_import(root: bpy.types.Object, raw: str | None = None) -> StoredImport:
     """The import options kept on ``root`` (a damaged entry is a UfoError)."""
-    return StoredImport.from_json(root.get(OPTIONS_PROP, "{}"), root.name)
+    if raw is None:
+        raw = str(root.get(OPTIONS_PROP, "{}"))
+    key = (raw, root.name)
+    stored = _stored.get(key)
+    if stored is None:
+        stored = _stored[key] = StoredImport.from_json(raw, root.name)
+    return stored
 
 
 def exec_policy(root: bpy.types.Object, options: ImportOptions) -> ExecPolicy:
@@ -236,6 +254,8 @@ def on_render_init(scene, *_args) -> None:
 @persistent
 def on_load(*_args) -> None:
     _cache.clear()
+    _last.clear()
+    _stored.clear()
     _errors.clear()
     trust.on_load()  # approvals of this session's imports end with the file
 

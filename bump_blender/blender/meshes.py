@@ -5,6 +5,7 @@ vertices moved, and ``mathutils``' tessellation for faces with holes."""
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import bmesh
 import bpy
@@ -68,39 +69,125 @@ def _set_attribute(me: bpy.types.Mesh, name: str, prop: str, values: np.ndarray)
         me.loops.foreach_set("vertex_index", values)
 
 
-# What write_mesh last put into each mesh (by session_uid): its counts, corners, face slots
-# and float32 coordinates, so the next frame of a live def skips reading the topology back
-# (two foreach_get of every corner and face: most of a frame's time) when it has not changed
-# on our side, and skips writing when no coordinate moved.
-_WRITTEN: dict[int, tuple[tuple[int, int, int], np.ndarray, np.ndarray, np.ndarray]] = {}
+# --- the live update: a mesh rewritten per frame ------------------------------------------------
+# The attributes read to tell whether a mesh still holds what write_mesh left in it: the
+# generic attribute API copies a buffer (~15 µs for 10,000 vertices) where the legacy
+# vertices/loops/polygons properties go element by element (0.7 to 5.7 ms). With the corner
+# vertices, the corner edges and the edges as they were, the face offsets are too (in a valid
+# mesh no face repeats a vertex, so each corner's next vertex, the other end of its edge, fixes
+# where every face ends); they are not an attribute, and reading them goes element by element
+# (0.8 ms), so they are not read.
+_STATE = ("position", ".edge_verts", ".corner_vert", ".corner_edge", "material_index",
+          "sharp_face", "ug_face")
+_BUFFERS = {"FLOAT_VECTOR": ("vector", np.float32, 3), "INT": ("value", np.int32, 1),
+            "INT32_2D": ("value", np.int32, 2), "BOOLEAN": ("value", np.bool_, 1)}
+# an attribute as read: its type, its domain and its values (None: a type not compared)
+_Attribute = tuple[str, str, np.ndarray | None]
+
+
+@dataclass(eq=False)
+class MeshState:
+    """What the live update compares: the counts, the material slots and the attributes that
+    the import writes (each its type, domain and values; None for an attribute not there)."""
+
+    counts: tuple[int, int, int, int]
+    materials: tuple[int, ...]
+    attributes: dict[str, _Attribute | None]
+
+    @classmethod
+    def of(cls, me: bpy.types.Mesh) -> MeshState:
+        counts = (len(me.vertices), len(me.edges), len(me.polygons), len(me.loops))
+        return cls(counts, _slots(me), {name: _read(me, name) for name in _STATE})
+
+    def same_as(self, other: MeshState) -> bool:
+        return (self.counts == other.counts and self.materials == other.materials
+                and all(_same_attribute(a, other.attributes[name])
+                        for name, a in self.attributes.items()))
+
+
+def _slots(me: bpy.types.Mesh) -> tuple[int, ...]:
+    return tuple(m.as_pointer() if m is not None else 0 for m in me.materials)
+
+
+def _read(me: bpy.types.Mesh, name: str) -> _Attribute | None:
+    attr = me.attributes.get(name)
+    if attr is None:
+        return None
+    how = _BUFFERS.get(attr.data_type)
+    if how is None:
+        return attr.data_type, attr.domain, None
+    prop, dtype, width = how
+    values: np.ndarray = np.empty(len(attr.data) * width, dtype=dtype)
+    attr.data.foreach_get(prop, values)
+    return attr.data_type, attr.domain, values
+
+
+def _same_attribute(a: _Attribute | None, b: _Attribute | None) -> bool:
+    if a is None or b is None:
+        return a is b
+    if a[:2] != b[:2] or (a[2] is None) != (b[2] is None):
+        return False
+    return a[2] is None or b[2] is None or np.array_equal(a[2], b[2])
+
+
+@dataclass(eq=False)
+class _Left:
+    """What write_mesh left in a mesh: the arrays whose topology it holds and its state."""
+
+    arrays: MeshArrays
+    state: MeshState
+
+    def holds_topology_of(self, arrays: MeshArrays) -> bool:
+        a, b = self.arrays, arrays
+        return len(a.coords) == len(b.coords) and all(
+            x is y or np.array_equal(x, y) for x, y in (
+                (a.corner_verts, b.corner_verts), (a.face_starts, b.face_starts),
+                (a.face_slots, b.face_slots), (a.ug_face, b.ug_face), (a.edges, b.edges)))
+
+
+# what write_mesh left in each mesh, by session_uid
+_LEFT: dict[int, _Left] = {}
 
 
 def write_mesh(me: bpy.types.Mesh, arrays: MeshArrays,
                materials: list[bpy.types.Material | None]) -> bool:
-    """Put ``arrays`` into ``me``: in place when the topology is the same (returns False),
-    rebuilt otherwise (returns True)."""
-    counts = (len(me.vertices), len(me.polygons), len(me.loops))
-    same = counts == (len(arrays.coords), arrays.polygon_count, len(arrays.corner_verts))
-    last = _WRITTEN.get(me.session_uid)
-    known = (same and last is not None and last[0] == counts
-             and np.array_equal(last[1], arrays.corner_verts)
-             and np.array_equal(last[2], arrays.face_slots))
-    if same and not known and len(me.loops):
-        loops = np.empty(len(me.loops), dtype=np.int32)
-        me.loops.foreach_get("vertex_index", loops)
-        same = bool(np.array_equal(loops, arrays.corner_verts))
-    if same and not known and len(me.polygons):  # the faces' materials too
-        slots = np.empty(len(me.polygons), dtype=np.int32)
-        me.polygons.foreach_get("material_index", slots)
-        same = bool(np.array_equal(slots, arrays.face_slots))
-    if same:
-        co = np.ascontiguousarray(arrays.coords, np.float32).ravel()
-        if known and last is not None and np.array_equal(last[3], co):
-            return False  # nothing moved
-        me.vertices.foreach_set("co", co)
-        me.update()
-        _remember(me, counts, arrays, co)
+    """Make ``me`` show ``arrays`` with ``materials``: in place when it still holds exactly
+    what the last write left and the topology is the same (only the coordinates and the slots'
+    materials are written, and only if they changed; returns False), rebuilt otherwise
+    (returns True): so an edit made to the mesh since (moved vertices, other faces, a changed
+    slot) is replaced by the def's mesh. A mesh in Edit Mode is left alone (returns False)."""
+    if me.is_editmode:
         return False
+    left = _LEFT.get(me.session_uid)
+    if (left is not None and left.holds_topology_of(arrays)
+            and MeshState.of(me).same_as(left.state)):
+        _write_in_place(me, left, arrays, materials)
+        return False
+    _rebuild(me, arrays, materials)
+    _LEFT[me.session_uid] = _Left(arrays, MeshState.of(me))
+    return True
+
+
+def _write_in_place(me: bpy.types.Mesh, left: _Left, arrays: MeshArrays,
+                    materials: list[bpy.types.Material | None]) -> None:
+    co = np.ascontiguousarray(arrays.coords, np.float32).ravel()
+    state = left.state
+    position = state.attributes["position"]
+    held = position[2] if position is not None else None
+    if position is not None and held is not None and not np.array_equal(held, co):
+        _set_attribute(me, "position", "vector", co)
+        me.update()
+        state.attributes["position"] = (position[0], position[1], co)
+    if tuple(me.materials) != tuple(materials):
+        me.materials.clear()
+        for mat in materials:
+            me.materials.append(mat)
+        state.materials = _slots(me)
+    left.arrays = arrays
+
+
+def _rebuild(me: bpy.types.Mesh, arrays: MeshArrays,
+             materials: list[bpy.types.Material | None]) -> None:
     fresh = new_mesh("bump tmp", arrays, materials)
     try:
         # a mesh cannot be swapped under the objects that use it: copy the fresh one over, all
@@ -117,10 +204,3 @@ def write_mesh(me: bpy.types.Mesh, arrays: MeshArrays,
         me.update()
     finally:
         bpy.data.meshes.remove(fresh)
-    _WRITTEN.pop(me.session_uid, None)  # (read back next time: bmesh may renumber)
-    return True
-
-
-def _remember(me: bpy.types.Mesh, counts, arrays: MeshArrays, co: np.ndarray) -> None:
-    _WRITTEN[me.session_uid] = (counts, np.array(arrays.corner_verts), np.array(arrays.face_slots),
-                                co.copy())

@@ -303,27 +303,122 @@ def test_live_faces_keep_the_side_the_file_gives_them(outer, extension, tmp_path
 
 
 def test_live_updates_agree_with_and_without_what_was_written(extension, tmp_path):
-    """The handler skips reading back a topology it wrote itself, and writing coordinates that
-    did not move (blender/meshes.py): the same mesh at every frame as a full check gives."""
+    """The handler writes in place while the mesh holds what it left there, and only what
+    moved (blender/meshes.py): the same mesh at every frame as a rebuild each time gives."""
     path = tmp_path / "quad.ufo"
     path.write_text(QUAD.replace("v B 1 -1 0;", "v B 1 -1 $(T > 0.5) ? 1 : 0$;"))
     root, _ = _import(extension, path)
     live, meshes = extension.module("blender.live"), extension.module("blender.meshes")
     obj = next(o for o in root.children_recursive if o.get("bump_def"))
-
-    def coords():
-        co = np.empty(3 * len(obj.data.vertices), dtype=np.float32)
-        obj.data.vertices.foreach_get("co", co)
-        return co.tolist()
-
     seen = {}
     for forget in (False, True):
         out = []
         for f in (1, 2, 2, 3, 8, 8, 9, 1, 11):
             if forget:
-                meshes._WRITTEN.clear()
+                meshes._LEFT.clear()
             live.update_root(root, f)
-            out.append(coords())
+            out.append(_mesh_as_held(obj.data))
         seen[forget] = out
     assert seen[False] == seen[True]
     assert seen[False][0] != seen[False][4]  # it does move
+
+
+def _mesh_as_held(me) -> tuple:
+    """Everything of a mesh that the live update writes, read through the legacy API."""
+    co = np.empty(3 * len(me.vertices), dtype=np.float32)
+    me.vertices.foreach_get("co", co)
+    faces = [tuple(p.vertices) for p in me.polygons]
+    edges = sorted(tuple(sorted(e.vertices)) for e in me.edges)
+    slots = [m.name if m else None for m in me.materials]
+    return (co.tobytes(), faces, [p.material_index for p in me.polygons],
+            [p.use_smooth for p in me.polygons], edges, slots)
+
+
+def _reverse_faces(me) -> None:
+    import bmesh
+
+    bm = bmesh.new()
+    bm.from_mesh(me)
+    bmesh.ops.reverse_faces(bm, faces=bm.faces[:])
+    bm.to_mesh(me)
+    bm.free()
+
+
+def _edit_mode_move(obj) -> None:
+    import bmesh
+
+    bpy.context.view_layer.objects.active = obj
+    bpy.ops.object.mode_set(mode="EDIT")
+    bm = bmesh.from_edit_mesh(obj.data)
+    bm.verts.ensure_lookup_table()
+    bm.verts[1].co.z += 0.5
+    bmesh.update_edit_mesh(obj.data)
+    bpy.ops.object.mode_set(mode="OBJECT")
+
+
+EDITS = {
+    "move a vertex": lambda obj: setattr(obj.data.vertices[1], "co", (1, -1, 0.5)),
+    "reverse the face": lambda obj: _reverse_faces(obj.data),
+    "smooth the face": lambda obj: obj.data.polygons[0].__setattr__("use_smooth", True),
+    "change the slot": lambda obj: obj.data.materials.__setitem__(
+        0, bpy.data.materials.new("user's")),
+    "in Edit Mode": _edit_mode_move,
+}
+
+
+@pytest.mark.parametrize("edit", list(EDITS))
+def test_a_users_edit_of_a_live_mesh_is_replaced_at_the_next_frame_change(edit, extension,
+                                                                            tmp_path):
+    """The live mesh shows the def at the current frame, whatever was done to it (semantics
+    §BL.3: a pure function of time): an edit that keeps the counts (the handler used to trust
+    what it had written) is replaced too, at the same frame and at another."""
+    path = tmp_path / "quad.ufo"
+    path.write_text(QUAD)
+    root, _ = _import(extension, path)
+    obj = next(o for o in root.children_recursive if o.get("bump_def"))
+    scene = bpy.context.scene
+    shown = {}
+    for f in (3, 4):
+        scene.frame_set(f)
+        shown[f] = _mesh_as_held(obj.data)
+    EDITS[edit](obj)
+    assert _mesh_as_held(obj.data) != shown[4]
+    scene.frame_set(4)
+    assert _mesh_as_held(obj.data) == shown[4]
+    EDITS[edit](obj)
+    scene.frame_set(3)
+    assert _mesh_as_held(obj.data) == shown[3]
+    assert "bump_error" not in obj
+
+
+def test_a_mesh_in_edit_mode_is_left_to_the_user(extension, tmp_path):
+    """Frame changes while the live object is in Edit Mode leave it alone (its edit would
+    overwrite any write on leaving); the first frame change after shows the def again."""
+    path = tmp_path / "quad.ufo"
+    path.write_text(QUAD)
+    root, anim = _import(extension, path)
+    obj = next(o for o in root.children_recursive if o.get("bump_def"))
+    scene = bpy.context.scene
+    scene.frame_set(2)
+    bpy.context.view_layer.objects.active = obj
+    bpy.ops.object.mode_set(mode="EDIT")
+    try:
+        scene.frame_set(6)
+        assert "bump_error" not in obj
+    finally:
+        bpy.ops.object.mode_set(mode="OBJECT")
+    _check_frames(bpy, anim, root, 0.0, 0.1, [6, 7])
+
+
+def test_steady_frames_write_in_place(extension, tmp_path, monkeypatch):
+    """A def whose topology holds is rebuilt once (the first frame change after the import: no
+    record of what the mesh holds yet), then written in place frame after frame."""
+    path = tmp_path / "quad.ufo"
+    path.write_text(QUAD)
+    root, anim = _import(extension, path)
+    meshes = extension.module("blender.meshes")
+    rebuilds = []
+    rebuild = meshes._rebuild
+    monkeypatch.setattr(meshes, "_rebuild", lambda *a: (rebuilds.append(1), rebuild(*a)))
+    _check_frames(bpy, anim, root, 0.0, 0.1, range(1, 12))
+    assert len(rebuilds) == 1

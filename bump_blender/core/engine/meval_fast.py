@@ -62,7 +62,6 @@ class CoordinateFields:
     def __init__(self, base: Scope, rows: np.ndarray, axes: np.ndarray, fields: FieldSet):
         self.base, self.rows, self.axes, self.fields = base, rows, axes, fields
         self.last: tuple[np.ndarray, Scope] | None = None
-        self.changed: np.ndarray = np.zeros(0, dtype=np.int64)  # rows the last new frame moved
 
     def scope_at(self, T: float) -> Scope:
         values = self.fields.values(T) + 0.0  # (-0.0 prints 0)
@@ -70,11 +69,6 @@ class CoordinateFields:
             return self.last[1]
         coords = self.base.coords.copy()
         coords[self.rows, self.axes] = values
-        if self.last is not None:
-            before = self.last[1].coords
-            self.changed = np.flatnonzero((coords != before).any(axis=1))
-        else:
-            self.changed = np.unique(self.rows)
         live = dataclasses.replace(self.base, coords=coords)
         for name in ("faces", "wires"):
             geo = getattr(self.base, name)

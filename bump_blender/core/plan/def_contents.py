@@ -1,19 +1,74 @@
 """What a meval/mexecute def shows at one time, as one mesh: the import's first mesh, the live
-handler's mesh at each frame change and the bake's frame all come from here."""
+handler's mesh at each frame change and the bake's frame all come from here.
+
+The live handler asks for the same def at frame after frame, and most frames change only
+coordinates: the fast meval path (:mod:`..engine.meval_fast`) shares the def's face and wire
+arrays from frame to frame, and a static def instanced by a meval keeps its own. So the last
+mesh of each (def, flip) is kept with what it was made from (:class:`_Kept`): when every piece
+has the very same arrays, colour names, inherited colour and mirror, and each colour name its
+faces use still finds the same colour, the mesh is the kept one with the new coordinates; the
+face slots and the topology are not computed again. A piece whose faces needed the tessellator
+(which reads coordinates) is never kept.
+"""
 
 from __future__ import annotations
 
+import dataclasses
 import weakref
+from collections.abc import Sequence
 
 import numpy as np
 
 from ..engine.compiled_scene import CompiledScene
+from ..engine.flatten import Piece
+from ..engine.scope import Geometry
 from ..ufo import model as m
-from .mesh_arrays import MeshArrays, Tessellate, TopologyCache, concat, mesh_arrays
+from .mesh_arrays import MeshArrays, Tessellate, concat, mesh_arrays
 from .slots import SlotTable
 
-_CACHES: weakref.WeakKeyDictionary[CompiledScene, TopologyCache] = weakref.WeakKeyDictionary()
 USE_CACHE = True  # (the tests compare with and without)
+
+
+@dataclasses.dataclass(eq=False)
+class _PieceSource:
+    """What one piece's part of the mesh was made from (held, so identity stays meaningful)."""
+
+    arrays: tuple[object, ...]  # the faces' and wires' arrays and colour names, or None each
+    flip: bool
+    inherited: m.Color | None
+    lookups: tuple[tuple[str, object], ...]  # each colour name its faces use, and its colour
+    used: np.ndarray | None  # the def's vertices the part uses (None: all, in order)
+
+    def holds_for(self, piece: Piece, flip: bool) -> bool:
+        if self.flip != (piece.flip != flip) or self.inherited is not piece.inherited:
+            return False
+        now = _sources(piece)
+        if any(a is not b for a, b in zip(self.arrays, now, strict=True)):
+            return False
+        return all(piece.scope.lookup("colors", n) is c for n, c in self.lookups)
+
+
+@dataclasses.dataclass(eq=False)
+class _Kept:
+    pieces: list[_PieceSource]
+    arrays: MeshArrays
+    colors: list[m.Color | None]
+
+    def reuse(self, pieces: Sequence[Piece], flip: bool) -> MeshArrays | None:
+        """The kept mesh with the pieces' coordinates now, if nothing else can differ."""
+        if len(pieces) != len(self.pieces) or not all(
+                s.holds_for(p, flip) for s, p in zip(self.pieces, pieces, strict=True)):
+            return None
+        parts = []
+        for s, p in zip(self.pieces, pieces, strict=True):
+            world = p.world_coords()
+            parts.append(world if s.used is None else world[s.used])
+        coords = parts[0] if len(parts) == 1 else np.concatenate(parts)
+        return dataclasses.replace(self.arrays, coords=np.asarray(coords, dtype=np.float64))
+
+
+_KEPT: weakref.WeakKeyDictionary[CompiledScene, dict[tuple[m.Definition | None, bool], _Kept]] = (
+    weakref.WeakKeyDictionary())
 
 
 def contents_at(anim: CompiledScene, definition: m.Definition | None, T: float, flip: bool,
@@ -21,20 +76,58 @@ def contents_at(anim: CompiledScene, definition: m.Definition | None, T: float, 
     """The def's contents at T as one mesh's arrays, in the def's own frame, and the colour of
     each material slot (None: the object's inherited colour)."""
     frame = anim.frame(T, definition=definition)
+    kept = _KEPT.setdefault(anim, {}) if USE_CACHE else None
+    key = (definition, flip)
+    if kept is not None and key in kept:
+        again = kept[key].reuse(frame.pieces, flip)
+        if again is not None:
+            return again, list(kept[key].colors)
     parts: list[MeshArrays] = []
+    sources: list[_PieceSource] = []
     table = SlotTable()
-    cache = _CACHES.setdefault(anim, TopologyCache()) if USE_CACHE else None
-    for k, piece in enumerate(frame.pieces):
+    tessellated: list[int] = []
+
+    def counted(contours: list[np.ndarray]) -> Sequence[Sequence[int]]:
+        tessellated.append(1)
+        return tessellate(contours)
+
+    for piece in frame.pieces:
         sc = piece.scope
-        faces = sc.faces if sc.faces is not None and sc.faces.face_count else None
+        faces = _nonempty(sc.faces)
         face_slots = table.face_slots(sc, faces, piece.inherited) if faces is not None else None
-        wires = sc.wires if sc.wires is not None and sc.wires.face_count else None
-        if cache is not None:
-            parts.append(cache.arrays((definition, flip, k), piece.world_coords(), faces, wires,
-                                      face_slots, piece.flip != flip, tessellate))
-        else:
-            parts.append(mesh_arrays(piece.world_coords(), faces, wires, face_slots,
-                                     piece.flip != flip, tessellate))
+        part = mesh_arrays(piece.world_coords(), faces, _nonempty(sc.wires), face_slots,
+                           piece.flip != flip, counted)
+        parts.append(part)
+        sources.append(_source(piece, flip, part))
     if not parts:
         parts.append(mesh_arrays(np.zeros((0, 3)), None, None))
-    return concat(parts), table.colors
+    arrays = concat(parts)
+    if kept is not None:
+        kept.pop(key, None)
+        if not tessellated:
+            kept[key] = _Kept(sources, arrays, list(table.colors))
+    return arrays, table.colors
+
+
+def _nonempty(geo: Geometry | None) -> Geometry | None:
+    return geo if geo is not None and geo.face_count else None
+
+
+def _sources(piece: Piece) -> tuple[object, ...]:
+    out: list[object] = []
+    for geo in (_nonempty(piece.scope.faces), _nonempty(piece.scope.wires)):
+        if geo is None:
+            out += [None] * 4
+        else:
+            out += [geo.loops, geo.contour_start, geo.face_start, geo.colors]
+    return tuple(out)
+
+
+def _source(piece: Piece, flip: bool, part: MeshArrays) -> _PieceSource:
+    faces = _nonempty(piece.scope.faces)
+    names = [] if faces is None else [n for n in dict.fromkeys(faces.colors) if n is not None]
+    used = part.vertices
+    if used is not None and len(used) == len(piece.scope.coords):
+        used = None  # every vertex, in order (used is sorted and unique)
+    lookups = tuple((n, piece.scope.lookup("colors", n)) for n in names)
+    return _PieceSource(_sources(piece), piece.flip != flip, piece.inherited, lookups, used)

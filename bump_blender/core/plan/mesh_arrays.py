@@ -16,22 +16,18 @@ mesh a mirrored instance needs when Blender's own negative-scale flip does not a
 
 from __future__ import annotations
 
-import dataclasses
-from collections.abc import Callable, Hashable, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import TypeAlias, cast
 
 import numpy as np
 
 from ..engine.scope import Geometry
 
-__all__ = ["MeshArrays", "Tessellate", "TopologyCache", "concat", "mesh_arrays"]
+__all__ = ["MeshArrays", "Tessellate", "concat", "mesh_arrays"]
 
 Tessellate = Callable[[list[np.ndarray]], Sequence[Sequence[int]]]
 """Triangles covering an outline minus its holes: given each contour's (n, 3) points, the
 corner indices (into the contours' points, concatenated) of each triangle."""
-# the faces' and the wires' (loops, contour_start, face_start), each None for no geometry
-_Topology: TypeAlias = tuple[tuple[np.ndarray, np.ndarray, np.ndarray] | None, ...]
 
 
 @dataclass
@@ -159,56 +155,6 @@ def mesh_arrays(
         skipped=skipped,
         vertices=used,
     )
-
-
-class TopologyCache:
-    """The mesh arrays of the pieces a live def showed last, so that a frame whose geometry
-    arrays are the very same objects (a meval def whose fields are coordinates: the fast path
-    shares them from frame to frame) only takes the new coordinates. Only meshes made without
-    the tessellator (which reads coordinates) are kept."""
-
-    def __init__(self) -> None:
-        # key -> (topology, face slots, flip, the arrays made)
-        self._entries: dict[Hashable, tuple[_Topology, np.ndarray, bool, MeshArrays]] = {}
-
-    def arrays(self, key: Hashable, coords: np.ndarray, faces: Geometry | None,
-               wires: Geometry | None, face_slots: np.ndarray | None, flip: bool,
-               tessellate: Tessellate | None) -> MeshArrays:
-        topo = tuple((g.loops, g.contour_start, g.face_start) if g is not None else None
-                     for g in (faces, wires))
-        hit = self._entries.get(key)
-        if (hit is not None and hit[2] == flip and _same(hit[0], topo)
-                and np.array_equal(hit[1], _slots(face_slots))):
-            coords = np.asarray(coords, dtype=np.float64).reshape(-1, 3)
-            return dataclasses.replace(hit[3], coords=coords[hit[3].vertices])
-        used: list[int] = []
-        tess = cast(Tessellate, tessellate)  # (counted is passed only when it is not None)
-
-        def counted(contours: list[np.ndarray]) -> Sequence[Sequence[int]]:
-            used.append(1)
-            return tess(contours)
-
-        out = mesh_arrays(coords, faces, wires, face_slots, flip,
-                          counted if tessellate is not None else None)
-        if used:
-            self._entries.pop(key, None)
-        else:
-            self._entries[key] = (topo, _slots(face_slots), flip, out)
-        return out
-
-
-def _slots(face_slots: np.ndarray | None) -> np.ndarray:
-    return np.zeros(0, dtype=np.int64) if face_slots is None else np.asarray(face_slots)
-
-
-def _same(a: _Topology, b: _Topology) -> bool:
-    for x, y in zip(a, b, strict=True):
-        if (x is None) != (y is None):
-            return False
-        if x is not None and y is not None and not all(
-                p is q for p, q in zip(x, y, strict=True)):
-            return False
-    return True
 
 
 def _wire_edges(wires: Geometry | None) -> np.ndarray:
