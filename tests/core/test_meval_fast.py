@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -161,3 +162,114 @@ def test_contents_are_the_same_with_and_without_the_topology_cache(holes):
             def_contents.USE_CACHE = True
     assert results[True] == results[False]
     assert results[True][0] != results[True][2]  # the def does move
+
+
+PIECES = """c red 1;
+c ink 0.6 270 0.5;
+def tentacle; v p 0 0 0; v q 2 0 0.2; v r 2 0 -0.2; f (p q r) red; f (p r q); w (p q); end;
+def d;
+  (meval
+    i (tentacle -rx 30);
+    i (tentacle ink -my -tz 2);
+    v a $T$ 0 0; v b 1 $-T$ 0; v c 0 1 0; v unused 5 5 5; f (a b c) ink; f (c b a);
+  )
+end;
+i (d -mx);
+"""
+
+
+def test_contents_of_several_pieces_are_the_same_with_and_without_the_cache():
+    """A fast meval def that also instances a static def (three pieces, their own colours,
+    an inherited one, a mirror, wires, a vertex no face uses): the kept mesh with the new
+    coordinates is the mesh made again."""
+    from bump_blender.core.plan import def_contents
+
+    results = {}
+    for use in (True, False):
+        def_contents.USE_CACHE = use
+        try:
+            anim = CompiledScene(parse_text(PIECES, "m.ufo"))
+            d = anim.root.defs["d"]
+            assert anim.scope_at(anim.def_scope(d), d, 0.0) is not None
+            out = []
+            for T in (0.0, 0.5, 0.5, -0.0, 1.0, 0.0):
+                for flip in (False, True):
+                    arrays, colors = def_contents.contents_at(anim, d, T, flip, fan)
+                    out.append(([getattr(arrays, f).tobytes() for f in (
+                        "coords", "corner_verts", "face_starts", "face_slots", "ug_face",
+                        "edges")], [c and c.name for c in colors]))
+            results[use] = out
+            taken = anim._fast.get(d) is not None
+        finally:
+            def_contents.USE_CACHE = True
+    assert taken  # (the fast path: the same face arrays from frame to frame)
+    assert results[True] == results[False]
+    assert results[True][0] != results[True][2]
+
+
+FINITE = st.floats(allow_nan=False, allow_infinity=False)
+ODD = st.sampled_from([0.0, -0.0, 5e-324, -5e-324, 1e308, -1e308, math.inf, -math.inf,
+                       math.nan, 1.0, -2.5])
+
+
+@FAST
+@given(st.lists(st.tuples(st.one_of(FINITE, ODD), st.one_of(FINITE, ODD),
+                          st.one_of(FINITE, ODD)), min_size=1, max_size=30),
+       st.lists(st.sampled_from([0.0, -0.0]), min_size=9, max_size=9),
+       st.sampled_from([None, (0, 3, 0.5), (3, 3, 2.0), (1, 1, -1.0), (3, 0, 1e-9)]))
+def test_world_coordinates_skip_only_the_identity_exactly(points, zeros, change):
+    """def_contents.world_coords is transforms.apply bit for bit: for the identity with any
+    signed zeros off the diagonal and in the translation, and for matrices that are not it."""
+    import numpy as np
+
+    from bump_blender.core.engine.transforms import apply
+    from bump_blender.core.plan.def_contents import world_coords
+
+    m = np.eye(4)
+    spots = [(0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1), (0, 3), (1, 3), (2, 3)]
+    for (i, j), z in zip(spots, zeros, strict=True):
+        m[i, j] = z
+    if change is not None:
+        m[change[0], change[1]] = change[2]
+    coords = np.array(points, dtype=np.float64)
+    with np.errstate(all="ignore"):
+        assert world_coords(m, coords).tobytes() == apply(m, coords).tobytes()
+
+
+SHARED = st.sampled_from([
+    "sin(0.3*{i} + 6.283*T) * cos(0.2*{j})", "sin({i}*T) + {j}", "sqrt(1 + sin({i}*T)*sin({j}))",
+    "atan2({i}, T + {j})", "pow(T, {i}) - {j}", "log({i} - T) * {j}", "sin(0.0*T + {i}) * {j}",
+    "sin(-0.0*T) * {j}", "sin(0.0*T) * {j}", "exp(sin({i} + T) * 700 * {j})", "cos(T)",
+])
+
+
+@FAST
+@given(st.lists(st.tuples(SHARED, st.integers(-3, 3), st.integers(-2, 2)), min_size=1,
+                max_size=60),
+       st.sampled_from([0.0, -0.0, 0.5, 1.0, 2.0, 3.0, -7.25, 1e-300, 1e300]))
+def test_math_once_per_distinct_argument_is_the_closures(fields, T):
+    """Fields sharing their arguments' constants (a grid's wave) call each math function once
+    per distinct argument (-0.0 and 0.0 apart): the values and the first error are the
+    closures'."""
+    exprs = [compile_expr(f.format(i=i, j=j)) for f, i, j in fields]
+    fs = vector_expr.FieldSet(exprs)
+    try:
+        want = [float(e(T)) for e in exprs]
+    except UfoError as e:
+        with pytest.raises(UfoError) as got:
+            fs.values(T)
+        assert str(got.value) == str(e)
+        return
+    got = fs.values(T)
+    assert got.tobytes() == np.array(want, dtype=np.float64).tobytes()
+
+
+def test_a_grid_calls_sin_once_per_column(monkeypatch):
+    """(What makes the bench's wave cheap: 100 sin calls a frame for 10,000 vertices.)"""
+    calls = []
+    monkeypatch.setitem(vector_expr._MATH, "sin", lambda x: calls.append(x) or math.sin(x))
+    exprs = [compile_expr(f"sin(0.3*{i} + 6.283*T) * cos(0.2*{j})")
+             for j in range(20) for i in range(30)]
+    fs = vector_expr.FieldSet(exprs)
+    assert fs.values(0.25).tolist() == [float(e(0.25)) for e in exprs]
+    assert len(calls) == 30

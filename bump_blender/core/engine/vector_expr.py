@@ -4,18 +4,19 @@ The fields of a meval def are grouped by shape: their trees (:class:`.expr_nodes
 constants taken out. The fields of one shape are evaluated together, each constant slot an array
 (one value per field) and T one number, by the same IEEE operations as the closures: ``+ - * /``
 on doubles, ``-``, ``abs``, ``min``/``max``, int-to-double conversion, and the functions of
-``math`` called once per value (numpy's own sin or exp may round differently). A shape with
-anything else (integer arithmetic on T, comparisons, ``?:``, ``&&``…) is evaluated field by
-field by the closures. Any value where a closure would raise (division by zero, a domain error,
-an overflow) makes :meth:`FieldSet.values` evaluate every field by its closure, in order, so
-that the first error is the one the scalar path raises, with its exact position.
+``math`` called once per distinct argument (numpy's own sin or exp agree with libm's bit for
+bit where numpy calls libm, but numpy may dispatch SIMD code of its own on another CPU). A
+shape with anything else (integer arithmetic on T, comparisons, ``?:``, ``&&``…) is evaluated
+field by field by the closures. Any value where a closure would raise (division by zero, a
+domain error, an overflow) makes :meth:`FieldSet.values` evaluate every field by its closure,
+in order, so that the first error is the one the scalar path raises, with its exact position.
 """
 
 from __future__ import annotations
 
 import math
 from collections import defaultdict
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from typing import Any, TypeAlias
 
 import numpy as np
@@ -75,51 +76,117 @@ def supported(key: Tree) -> bool:
     return False
 
 
-def _finite(r: np.ndarray) -> np.ndarray:
+def _finite(r: Value) -> Value:
     if not np.isfinite(r).all():
         raise _Fails
     return r
 
 
-def _evaluate(key: Tree, consts: Iterator[np.ndarray], T: float, n: int) -> Value:
-    """The values of one shape: ``consts`` is an iterator over its constant arrays."""
+Evaluator = Callable[[float], Value]
+
+
+def _constants(key: Tree) -> int:
+    """How many constant slots a shape has."""
+    if key[0] == "c":
+        return 1
+    return sum(_constants(a) for a in key[2:] if isinstance(a, tuple))
+
+
+def _compile(key: Tree, cols: list[np.ndarray], at: int) -> tuple[Evaluator, int]:
+    """The evaluator of one shape over its constant columns ``cols[at:]`` (one value per
+    field), and the index of the first column it does not use."""
     kind = key[0]
     if kind == "c":
-        return next(consts)
+        col = cols[at]
+        return (lambda T: col), at + 1
     if kind == "T":
-        return T
-    if kind == "dbl":
-        a = _evaluate(key[2], consts, T, n)
-        return a.astype(np.float64) if isinstance(a, np.ndarray) else float(a)
-    if kind == "neg":
-        return -_evaluate(key[2], consts, T, n)
-    if kind == "abs":
-        return np.abs(_evaluate(key[2], consts, T, n))
-    if kind in ("min", "max"):
-        a, b = _evaluate(key[2], consts, T, n), _evaluate(key[3], consts, T, n)
-        return np.where(a <= b, a, b) if kind == "min" else np.where(a >= b, a, b)
-    if kind == "bin":
-        a, b = _evaluate(key[3], consts, T, n), _evaluate(key[4], consts, T, n)
-        op = key[2]
-        if op == "+":
-            return _finite(np.add(a, b))
-        if op == "-":
-            return _finite(np.subtract(a, b))
-        if op == "*":
-            return _finite(np.multiply(a, b))
-        if np.any(np.asarray(b) == 0.0):
-            raise _Fails
-        return _finite(np.divide(a, b))
+        return (lambda T: T), at
     if kind == "call":
-        fn = _MATH[key[2]]
-        args = [np.broadcast_to(_evaluate(a, consts, T, n), (n,)).tolist()
-                for a in key[3:]]
+        return _compile_call(key, cols, at)
+    if kind == "bin":
+        a, at = _compile(key[3], cols, at)
+        b, at = _compile(key[4], cols, at)
+        return _binary(key[2], a, b), at
+    parts = []
+    for sub in key[2:]:
+        e, at = _compile(sub, cols, at)
+        parts.append(e)
+    return _unary(kind, parts), at
+
+
+def _unary(kind: str, parts: list[Evaluator]) -> Evaluator:
+    a = parts[0]
+    if kind == "dbl":
+        def dbl(T: float) -> Value:
+            v = a(T)
+            return v.astype(np.float64) if isinstance(v, np.ndarray) else float(v)
+        return dbl
+    if kind == "neg":
+        return lambda T: -a(T)
+    if kind == "abs":
+        return lambda T: np.abs(a(T))
+    b = parts[1]
+    if kind == "min":
+        def lo(T: float) -> Value:
+            x, y = a(T), b(T)
+            return np.where(x <= y, x, y)
+        return lo
+
+    def hi(T: float) -> Value:
+        x, y = a(T), b(T)
+        return np.where(x >= y, x, y)
+    return hi
+
+
+def _binary(op: str, a: Evaluator, b: Evaluator) -> Evaluator:
+    if op == "/":
+        def divide(T: float) -> Value:
+            x, y = a(T), b(T)
+            if np.any(np.asarray(y) == 0.0):
+                raise _Fails
+            return _finite(np.divide(x, y))
+        return divide
+    ufunc = {"+": np.add, "-": np.subtract, "*": np.multiply}[op]
+    return lambda T: _finite(ufunc(a(T), b(T)))
+
+
+def _compile_call(key: Tree, cols: list[np.ndarray], at: int) -> tuple[Evaluator, int]:
+    """A function of ``math`` called once per distinct argument: fields whose arguments have
+    the same constants have the same arguments at every T (a grid's wave: one sin per column,
+    not per vertex), so the arguments are evaluated over those constants once each and the
+    values spread back; the same function on the same doubles gives the same bits."""
+    fn = _MATH[key[2]]
+    end = at + sum(_constants(a) for a in key[3:])
+    own = cols[at:end]
+    spread: np.ndarray | None = None
+    if own:
+        rows = np.column_stack([c.view(np.int64) for c in own])  # (bits: -0.0 is not 0.0)
+        _, first, inverse = np.unique(rows, axis=0, return_index=True, return_inverse=True)
+        if 2 * len(first) <= len(rows):
+            own, spread = [c[first] for c in own], inverse.reshape(-1)
+    args = []
+    k = 0
+    for sub in key[3:]:
+        e, k = _compile(sub, own, k)
+        args.append(e)
+
+    def call(T: float) -> Value:
+        values = [e(T) for e in args]
+        if not any(isinstance(v, np.ndarray) for v in values):
+            try:
+                return _finite(float(fn(*(float(v) for v in values))))
+            except (ValueError, OverflowError):
+                raise _Fails from None
+        n = max(len(v) for v in values if isinstance(v, np.ndarray))
+        lists = [np.broadcast_to(v, (n,)).tolist() for v in values]
         try:
-            out = np.fromiter(map(fn, *args), dtype=np.float64, count=n)
+            out = np.fromiter(map(fn, *lists), dtype=np.float64, count=n)
         except (ValueError, OverflowError):
             raise _Fails from None
-        return _finite(out)
-    raise _Unsupported(kind)  # pragma: no cover - supported() said no
+        _finite(out)
+        return out if spread is None else out[spread]
+
+    return call, end
 
 
 class FieldSet:
@@ -136,13 +203,13 @@ class FieldSet:
                 groups[key].append((k, consts))
             else:
                 self.scalar.append(k)
-        self.groups: list[tuple[Tree, np.ndarray, list[np.ndarray]]] = []
+        self.groups: list[tuple[Tree, np.ndarray, Evaluator]] = []
         for key, members in groups.items():
             index = np.array([k for k, _ in members], dtype=np.int64)
             columns = list(zip(*(c for _, c in members), strict=True))
             arrays = [np.array(col, dtype=np.float64 if isinstance(col[0], float) else np.int64)
                       for col in columns]
-            self.groups.append((key, index, arrays))
+            self.groups.append((key, index, _compile(key, arrays, 0)[0]))
 
     def values(self, T: float) -> np.ndarray:
         """Every field's value at T, as a double (an int field's value converted, as the
@@ -153,8 +220,8 @@ class FieldSet:
             if not math.isfinite(t):
                 raise _Fails
             with np.errstate(all="ignore"):  # (what would warn is refused by _finite)
-                for key, index, arrays in self.groups:
-                    out[index] = _evaluate(key, iter(arrays), t, len(index))
+                for _key, index, evaluate in self.groups:
+                    out[index] = evaluate(t)
         except _Fails:
             return self.values_slowly(T)
         for k in self.scalar:

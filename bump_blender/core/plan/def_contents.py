@@ -22,6 +22,7 @@ import numpy as np
 from ..engine.compiled_scene import CompiledScene
 from ..engine.flatten import Piece
 from ..engine.scope import Geometry
+from ..engine.transforms import apply
 from ..ufo import model as m
 from .mesh_arrays import MeshArrays, Tessellate, concat, mesh_arrays
 from .slots import SlotTable
@@ -61,7 +62,7 @@ class _Kept:
             return None
         parts = []
         for s, p in zip(self.pieces, pieces, strict=True):
-            world = p.world_coords()
+            world = world_coords(p.matrix, p.scope.coords)
             parts.append(world if s.used is None else world[s.used])
         coords = parts[0] if len(parts) == 1 else np.concatenate(parts)
         return dataclasses.replace(self.arrays, coords=np.asarray(coords, dtype=np.float64))
@@ -107,6 +108,20 @@ def contents_at(anim: CompiledScene, definition: m.Definition | None, T: float, 
         if not tessellated:
             kept[key] = _Kept(sources, arrays, list(table.colors))
     return arrays, table.colors
+
+
+def world_coords(matrix: np.ndarray, coords: np.ndarray) -> np.ndarray:
+    """``transforms.apply(matrix, coords)``, without the product for an identity matrix whose
+    translation is +0 (a def's own piece in its own frame): there each coordinate is p·1 plus
+    zeros, plus the translation's +0, which is p + 0.0 for finite p (-0 becomes +0), whatever
+    the order of the sums."""
+    if (matrix.shape == (4, 4) and np.array_equal(matrix, _IDENTITY)
+            and not np.signbit(matrix[:3, 3]).any() and np.isfinite(coords).all()):
+        return np.asarray(coords, dtype=np.float64) + 0.0
+    return apply(matrix, coords)
+
+
+_IDENTITY = np.eye(4)
 
 
 def _nonempty(geo: Geometry | None) -> Geometry | None:
