@@ -11,14 +11,21 @@ through ``bump_blender.blender.importer`` in real bpy, and the same frames are s
 * **baseline**: the same scene with the handler removed, so a frame change costs only what
   Blender does itself (the F-curves, the depsgraph).
 
-Each is the median of several passes over the frames. Besides, the issue's baseline (issue 14):
-numpy computing the same positions (the wave's formula on the grid's arrays) put into the mesh
-with ``foreach_set("co")`` and ``update()``, per frame, against our ``update_root`` alone (the
-handler's work: evaluate the def, build its mesh arrays, write them). Floor: at most 5× that
-baseline and at most 10 ms a frame; goal 2×. Prints a table and writes
-``bench/results/bench_meval.json`` (with the load average). Run it with a bpy venv:
+Besides, the issue's baseline (issue 14): numpy computing the same positions (the wave's
+formula on the grid's arrays) put into the mesh with ``foreach_set("co")`` and ``update()``,
+per frame, against our ``update_root`` alone (the handler's work: read the scene's text, which
+is how it notices an edit of it, evaluate the def, build its mesh arrays, check the mesh still
+holds what it wrote, write them). Floor: at most 5× that baseline and at most 10 ms a frame;
+goal 2×. The same baseline written through the ``position`` attribute (as our update writes)
+and the text read alone are printed too. Each pass measures each over all the frames in turn,
+the passes alternate, and each measure takes its best pass, by the clock and by this thread's
+CPU time (which the other processes on the machine do not inflate). Prints a table and
+writes ``bench/results/bench_meval.json`` (with the load average). Run it with a bpy venv:
 
-    .venv-bpy45/bin/python bench/bench_meval.py [--side N] [--frames N]
+    .venv-bpy45/bin/python bench/bench_meval.py [--side N] [--frames N] [--profile]
+
+The extension is registered as Blender enables it and unregistered at the end, whatever
+happens: bpy as a module does not exit while a Python handler stays registered.
 """
 
 from __future__ import annotations
@@ -70,27 +77,46 @@ def updates(live, root, frames: list[int]) -> float:
 
 class NumpyBaseline:
     """The issue's baseline: numpy computes the wave's positions (its formula on the grid's
-    arrays), ``foreach_set`` puts them into the mesh, ``update()``; ``attribute=True`` writes
-    them through the ``position`` attribute instead of ``vertices`` (as our update does)."""
+    arrays), ``foreach_set`` puts them into a mesh, ``update()``; ``attribute=True`` writes
+    them through the ``position`` attribute instead of ``vertices`` (as our update does). The
+    mesh is a copy of the live one on an object of its own, so that our update finds its mesh
+    as it left it."""
 
-    def __init__(self, me, side: int, frame_count: int):
+    def __init__(self, bpy, obj, side: int, frame_count: int):
         ii, jj = np.meshgrid(np.arange(side, dtype=float), np.arange(side, dtype=float))
-        self.ii, self.jj, self.me, self.frame_count = ii.ravel(), jj.ravel(), me, frame_count
+        self.ii, self.jj, self.frame_count = ii.ravel(), jj.ravel(), frame_count
+        self.me = obj.data.copy()
+        other = bpy.data.objects.new("numpy baseline", self.me)
+        bpy.context.scene.collection.objects.link(other)
 
-    def run(self, frames: list[int], attribute: bool = False) -> float:
-        me = self.me
-        start = time.perf_counter()
+    def frame(self, f: int, attribute: bool = False) -> None:
+        T = (f - 1) / self.frame_count  # (the import's map: frame 1 is T = 0)
+        co = np.column_stack([self.ii, self.jj,
+                              np.sin(0.3 * self.ii + 6.283 * T) * np.cos(0.2 * self.jj)])
+        flat = co.astype(np.float32).ravel()
+        if attribute:
+            self.me.attributes["position"].data.foreach_set("vector", flat)
+        else:
+            self.me.vertices.foreach_set("co", flat)
+        self.me.update()
+
+
+def blocks(bpy, live, root, numpy: NumpyBaseline, frames: list[int]
+           ) -> dict[str, tuple[float, float]]:
+    """(wall, this thread's CPU) seconds per frame of our update, the two baselines and the
+    text read, each over all the frames in turn."""
+    txt = bpy.data.texts[root["bump_scene_text"]]
+    steps = {"update": lambda f: live.update_root(root, f), "numpy": numpy.frame,
+             "numpy_attribute": lambda f: numpy.frame(f, attribute=True),
+             "text": lambda f: txt.as_string()}
+    out = {}
+    for name, run in steps.items():
+        wall, cpu = time.perf_counter(), time.thread_time()
         for f in frames:
-            T = (f - 1) / self.frame_count  # (the import's map: frame 1 is T = 0)
-            co = np.column_stack([self.ii, self.jj,
-                                  np.sin(0.3 * self.ii + 6.283 * T) * np.cos(0.2 * self.jj)])
-            flat = co.astype(np.float32).ravel()
-            if attribute:
-                me.attributes["position"].data.foreach_set("vector", flat)
-            else:
-                me.vertices.foreach_set("co", flat)
-            me.update()
-        return (time.perf_counter() - start) / len(frames)
+            run(f)
+        out[name] = ((time.perf_counter() - wall) / len(frames),
+                     (time.thread_time() - cpu) / len(frames))
+    return out
 
 
 def profile(live, root, frames: list[int]) -> None:
@@ -127,9 +153,11 @@ def measure(args) -> dict:
     z_moves = obj.data.vertices[5].co.z
     if args.profile:
         profile(live, root, frames)
-    numpy = NumpyBaseline(obj.data, args.side, args.frames)
+    numpy = NumpyBaseline(bpy, obj, args.side, args.frames)
     runs: dict[str, list[float]] = {k: [] for k in ("handler", "blender", "update", "numpy",
-                                                    "numpy_attribute")}
+                                                    "numpy_attribute", "text")}
+    cpu_runs: dict[str, list[float]] = {k: [] for k in ("update", "numpy", "numpy_attribute",
+                                                        "text")}
     for _ in range(args.passes):  # alternating, so that a change of load hits all alike
         runs["handler"].append(step(bpy, frames))
         handlers.remove()
@@ -137,9 +165,9 @@ def measure(args) -> dict:
             runs["blender"].append(step(bpy, frames))
         finally:
             handlers.add()
-        runs["update"].append(updates(live, root, frames))
-        runs["numpy"].append(numpy.run(frames))
-        runs["numpy_attribute"].append(numpy.run(frames, attribute=True))
+        for name, (wall, cpu) in blocks(bpy, live, root, numpy, frames).items():
+            runs[name].append(wall)
+            cpu_runs[name].append(cpu)
     live.update_root(root, frames[-1])
     best = {k: min(v) for k, v in runs.items()}
     update, numpy_s = best["update"], best["numpy"]
@@ -163,6 +191,13 @@ def measure(args) -> dict:
         "ratio_update_over_numpy": round(update / numpy_s, 2),
         "numpy_attribute_foreach_set_update_ms": round(best["numpy_attribute"] * 1e3, 3),
         "ratio_update_over_numpy_attribute": round(update / best["numpy_attribute"], 2),
+        "text_bytes": len(bpy.data.texts[root["bump_scene_text"]].as_string()),
+        "text_read_ms": round(best["text"] * 1e3, 3),
+        "cpu_update_ms": round(min(cpu_runs["update"]) * 1e3, 3),
+        "cpu_numpy_ms": round(min(cpu_runs["numpy"]) * 1e3, 3),
+        "cpu_ratio_update_over_numpy": round(min(cpu_runs["update"]) / min(cpu_runs["numpy"]), 2),
+        "cpu_ratio_update_over_numpy_attribute": round(
+            min(cpu_runs["update"]) / min(cpu_runs["numpy_attribute"]), 2),
         "all_runs_ms": {k: [round(x * 1e3, 3) for x in v] for k, v in runs.items()},
         "floor": "update_root at most 5x the numpy baseline and at most 10 ms",
         "floor_met": bool(update / numpy_s <= 5 and update <= 0.010),
@@ -185,6 +220,11 @@ def report(result: dict, out: Path) -> None:
     print(f"  the same through 'position'    "
           f"{result['numpy_attribute_foreach_set_update_ms']:8.2f} ms "
           f"ratio {result['ratio_update_over_numpy_attribute']}×")
+    print(f"  by CPU time: ours {result['cpu_update_ms']:.2f} ms, baseline "
+          f"{result['cpu_numpy_ms']:.2f} ms: {result['cpu_ratio_update_over_numpy']}× "
+          f"({result['cpu_ratio_update_over_numpy_attribute']}× through 'position')")
+    print(f"  of which the text read         {result['text_read_ms']:8.2f} ms "
+          f"({result['text_bytes']:,} bytes)")
     print(f"wrote {out}")
 
 

@@ -7,11 +7,15 @@ the core for the def's contents at T (from the templates compiled once, per
 :class:`~.core.engine.compiled_scene.CompiledScene`,
 which is cached per scene text: no re-parse per frame)
 and writes them into the object's mesh in place: coordinates only when the topology holds,
-a rebuild when it changes. A failing frame (a generator that fails, a bad expression, a
-damaged scene text) leaves the previous mesh and says why once, in the object's ``bump_error``
-and on the console, never as a traceback per frame. ``mexecute`` runs only if the import
-allowed it and, in a .blend opened later, only if Blender trusts the file (:mod:`.trust`,
-semantics §21); meval always runs.
+a rebuild when it changes. The mesh shows the def at the current frame whatever was done to
+it (semantics §BL.3: a pure function of time): a user's edit of a live mesh (moved vertices,
+other faces, smooth shading, another slot material) is replaced at the next frame change, the
+same frame included; to keep an edit, bake the def first (:mod:`.bake`). A mesh in Edit Mode is
+left alone until the user leaves it (:func:`.meshes.write_mesh`). A failing frame (a generator
+that fails, a bad expression, a damaged scene text) leaves the previous mesh and says why once,
+in the object's ``bump_error`` and on the console, never as a traceback per frame.
+``mexecute`` runs only if the import allowed it and, in a .blend opened later, only if Blender
+trusts the file (:mod:`.trust`, semantics §21); meval always runs.
 The handler works when scrubbing, in headless ``render(animation=True)`` and, with Render ▸
 Lock Interface set by a ``render_init`` handler, in the UI; and after the .blend is saved and
 reopened with the extension enabled, since text and options travel inside the file.
