@@ -422,3 +422,25 @@ def test_steady_frames_write_in_place(extension, tmp_path, monkeypatch):
     monkeypatch.setattr(meshes, "_rebuild", lambda *a: (rebuilds.append(1), rebuild(*a)))
     _check_frames(bpy, anim, root, 0.0, 0.1, range(1, 12))
     assert len(rebuilds) == 1
+
+
+RECOLOURING_GENERATOR = """import sys
+name = "red" if float(sys.argv[1]) < 0.45 else "blue"
+print("c red 1 0 1; c blue 1 240 1; v a 0 0 0; v b 1 0 0; v c 0 1 0; f (a b c) %s;" % name)
+"""
+
+
+def test_a_new_colour_with_the_same_topology_changes_the_slot(extension, tmp_path):
+    """A generator that keeps its triangle but names another colour: the topology and the
+    face slots hold, the slot's material follows (written in place)."""
+    (tmp_path / "gen.py").write_text(RECOLOURING_GENERATOR)
+    path = tmp_path / "colour.ufo"
+    path.write_text(f"def shape;\n  (mexecute {sys.executable} gen.py $T$)\nend;\ni (shape);\n")
+    root, _ = _import(extension, path, allow_exec=True)
+    obj = next(o for o in root.children_recursive if o.get("bump_def"))
+    seen = []
+    for f in (2, 3, 8, 9, 2):
+        bpy.context.scene.frame_set(f)
+        (mat,) = obj.data.materials
+        seen.append(mat.name.split(".")[0])
+    assert seen == ["red", "red", "blue", "blue", "red"]

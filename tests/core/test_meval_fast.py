@@ -178,19 +178,24 @@ i (d -mx);
 """
 
 
-def test_contents_of_several_pieces_are_the_same_with_and_without_the_cache():
+NOTHING_SHOWN = "def d;\n  (meval\n    v a $T$ 0 0;\n  )\nend;\ni (d);\n"
+WIRES_ONLY = "def d;\n  (meval\n    v a $T$ 0 0; v b 1 $T$ 0; w (a b);\n  )\nend;\ni (d -sx -1);\n"
+
+
+@pytest.mark.parametrize("text", [PIECES, NOTHING_SHOWN, WIRES_ONLY],
+                         ids=["pieces", "nothing shown", "wires only"])
+def test_contents_of_several_pieces_are_the_same_with_and_without_the_cache(text):
     """A fast meval def that also instances a static def (three pieces, their own colours,
-    an inherited one, a mirror, wires, a vertex no face uses): the kept mesh with the new
-    coordinates is the mesh made again."""
+    an inherited one, a mirror, wires, a vertex no face uses), one that shows nothing, one of
+    wires only: the kept mesh with the new coordinates is the mesh made again."""
     from bump_blender.core.plan import def_contents
 
     results = {}
     for use in (True, False):
         def_contents.USE_CACHE = use
         try:
-            anim = CompiledScene(parse_text(PIECES, "m.ufo"))
+            anim = CompiledScene(parse_text(text, "m.ufo"))
             d = anim.root.defs["d"]
-            assert anim.scope_at(anim.def_scope(d), d, 0.0) is not None
             out = []
             for T in (0.0, 0.5, 0.5, -0.0, 1.0, 0.0):
                 for flip in (False, True):
@@ -204,7 +209,7 @@ def test_contents_of_several_pieces_are_the_same_with_and_without_the_cache():
             def_contents.USE_CACHE = True
     assert taken  # (the fast path: the same face arrays from frame to frame)
     assert results[True] == results[False]
-    assert results[True][0] != results[True][2]
+    assert text == NOTHING_SHOWN or results[True][0] != results[True][2]
 
 
 FINITE = st.floats(allow_nan=False, allow_infinity=False)
@@ -262,6 +267,24 @@ def test_math_once_per_distinct_argument_is_the_closures(fields, T):
         return
     got = fs.values(T)
     assert got.tobytes() == np.array(want, dtype=np.float64).tobytes()
+
+
+@pytest.mark.parametrize("texts", [["sin(min(T, T))"], ["cos(max(T, 1)) * 2", "T"],
+                                   ["sqrt(abs(-T))", "atan2(min(T, 2), max(T, T))"],
+                                   ["pow(-min(T, T), 0.5)"]])
+@pytest.mark.parametrize("T", [0.0, 0.5, -2.0])
+def test_functions_of_numbers_only(texts, T):
+    """A call whose arguments are all numbers at T (min and max of numbers give 0-d arrays)."""
+    exprs = [compile_expr(t) for t in texts]
+    fs = vector_expr.FieldSet(exprs)
+    try:
+        want = [float(e(T)) for e in exprs]
+    except UfoError as e:
+        with pytest.raises(UfoError) as got:
+            fs.values(T)
+        assert str(got.value) == str(e)
+        return
+    assert fs.values(T).tobytes() == np.array(want, dtype=np.float64).tobytes()
 
 
 def test_a_grid_calls_sin_once_per_column(monkeypatch):

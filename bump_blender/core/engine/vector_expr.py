@@ -172,12 +172,12 @@ def _compile_call(key: Tree, cols: list[np.ndarray], at: int) -> tuple[Evaluator
 
     def call(T: float) -> Value:
         values = [e(T) for e in args]
-        if not any(isinstance(v, np.ndarray) for v in values):
+        if all(np.ndim(v) == 0 for v in values):  # (min of two numbers is a 0-d array)
             try:
                 return _finite(float(fn(*(float(v) for v in values))))
             except (ValueError, OverflowError):
                 raise _Fails from None
-        n = max(len(v) for v in values if isinstance(v, np.ndarray))
+        n = max(np.size(v) for v in values if np.ndim(v))
         lists = [np.broadcast_to(v, (n,)).tolist() for v in values]
         try:
             out = np.fromiter(map(fn, *lists), dtype=np.float64, count=n)

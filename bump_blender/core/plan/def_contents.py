@@ -64,6 +64,8 @@ class _Kept:
         for s, p in zip(self.pieces, pieces, strict=True):
             world = world_coords(p.matrix, p.scope.coords)
             parts.append(world if s.used is None else world[s.used])
+        if not parts:  # nothing shown: the kept empty mesh
+            return dataclasses.replace(self.arrays)
         coords = parts[0] if len(parts) == 1 else np.concatenate(parts)
         return dataclasses.replace(self.arrays, coords=np.asarray(coords, dtype=np.float64))
 
