@@ -260,6 +260,7 @@ def on_load(*_args) -> None:
     _cache.clear()
     _last.clear()
     _stored.clear()
+    meshes.forget_written()
     _errors.clear()
     trust.on_load()  # approvals of this session's imports end with the file
 

@@ -15,7 +15,7 @@ from mathutils.geometry import tessellate_polygon
 
 from ..core.plan.mesh_arrays import MeshArrays
 
-__all__ = ["new_mesh", "tessellate", "write_mesh"]
+__all__ = ["MeshState", "forget_written", "new_mesh", "tessellate", "write_mesh"]
 
 
 def tessellate(contours: list[np.ndarray]) -> Sequence[Sequence[int]]:
@@ -147,6 +147,11 @@ class _Left:
 
 # what write_mesh left in each mesh, by session_uid
 _LEFT: dict[int, _Left] = {}
+
+
+def forget_written() -> None:
+    """Drop what write_mesh remembers (a file was loaded: its meshes are new)."""
+    _LEFT.clear()
 
 
 def write_mesh(me: bpy.types.Mesh, arrays: MeshArrays,
