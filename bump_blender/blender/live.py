@@ -7,11 +7,15 @@ the core for the def's contents at T (from the templates compiled once, per
 :class:`~.core.engine.compiled_scene.CompiledScene`,
 which is cached per scene text: no re-parse per frame)
 and writes them into the object's mesh in place: coordinates only when the topology holds,
-a rebuild when it changes. A failing frame (a generator that fails, a bad expression, a
-damaged scene text) leaves the previous mesh and says why once, in the object's ``bump_error``
-and on the console, never as a traceback per frame. ``mexecute`` runs only if the import
-allowed it and, in a .blend opened later, only if Blender trusts the file (:mod:`.trust`,
-semantics §21); meval always runs.
+a rebuild when it changes. The mesh shows the def at the current frame whatever was done to
+it (semantics §BL.3: a pure function of time): a user's edit of a live mesh (moved vertices,
+other faces, smooth shading, another slot material) is replaced at the next frame change, the
+same frame included; to keep an edit, bake the def first (:mod:`.bake`). A mesh in Edit Mode is
+left alone until the user leaves it (:func:`.meshes.write_mesh`). A failing frame (a generator
+that fails, a bad expression, a damaged scene text) leaves the previous mesh and says why once,
+in the object's ``bump_error`` and on the console, never as a traceback per frame.
+``mexecute`` runs only if the import allowed it and, in a .blend opened later, only if Blender
+trusts the file (:mod:`.trust`, semantics §21); meval always runs.
 The handler works when scrubbing, in headless ``render(animation=True)`` and, with Render ▸
 Lock Interface set by a ``render_init`` handler, in the UI; and after the .blend is saved and
 reopened with the extension enabled, since text and options travel inside the file.
@@ -50,6 +54,8 @@ ERROR_PROP = "bump_error"  # on a dynamic object: why its last update failed
 FILE_DEF = "*"  # bump_def of a root whose file itself is meval/mexecute (free-standing)
 
 _cache: dict[tuple[str, str, str], CompiledScene] = {}
+_last: dict[str, tuple[tuple[str, str, str], CompiledScene]] = {}  # by Text name: its last scene
+_stored: dict[tuple[str, str], StoredImport] = {}  # by (options JSON, root name)
 _errors: dict[str, str] = {}
 
 
@@ -101,23 +107,39 @@ def animation_for(root: bpy.types.Object) -> tuple[CompiledScene, ImportOptions]
     txt = bpy.data.texts.get(root.get(TEXT_PROP, ""))
     if txt is None:
         return None
-    stored = stored_import(root)
+    raw = str(root.get(OPTIONS_PROP, "{}"))
+    stored = stored_import(root, raw)
     policy = exec_policy(root, stored.options)
     text = txt.as_string()
-    raw = str(root.get(OPTIONS_PROP, "{}"))
-    key = (text, raw, policy.value)  # (a dict hashes a str once; sha1 of it cost ~1 ms a frame)
-    anim = _cache.get(key)
+    key = (text, raw, policy.value)
+    anim = _scene_for(txt.name, key)
     if anim is None:
         scene = parse_text(text, stored.filename or txt.name, base_dir=stored.folder)
         # REFUSE: a mexecute reached raises ExecNotAllowed, so its def keeps its mesh
         anim = CompiledScene(scene, exec_policy=policy, cwd=stored.folder)
         _cache[key] = anim
+    _last[txt.name] = (key, anim)
     return anim, stored.options
 
 
-def stored_import(root: bpy.types.Object) -> StoredImport:
+def _scene_for(text_name: str, key: tuple[str, str, str]) -> CompiledScene | None:
+    """The scene compiled for ``key``: the text's last one when the key is the same (compared,
+    not hashed: hashing a 1 MB text each frame cost ~1 ms), else any cached."""
+    last = _last.get(text_name)
+    if last is not None and last[0] == key:
+        return last[1]
+    return _cache.get(key)
+
+
+def stored_import(root: bpy.types.Object, raw: str | None = None) -> StoredImport:
     """The import options kept on ``root`` (a damaged entry is a UfoError)."""
-    return StoredImport.from_json(root.get(OPTIONS_PROP, "{}"), root.name)
+    if raw is None:
+        raw = str(root.get(OPTIONS_PROP, "{}"))
+    key = (raw, root.name)
+    stored = _stored.get(key)
+    if stored is None:
+        stored = _stored[key] = StoredImport.from_json(raw, root.name)
+    return stored
 
 
 def exec_policy(root: bpy.types.Object, options: ImportOptions) -> ExecPolicy:
@@ -236,6 +258,9 @@ def on_render_init(scene, *_args) -> None:
 @persistent
 def on_load(*_args) -> None:
     _cache.clear()
+    _last.clear()
+    _stored.clear()
+    meshes.forget_written()
     _errors.clear()
     trust.on_load()  # approvals of this session's imports end with the file
 
