@@ -39,15 +39,18 @@ def main() -> int:
                      f"{par['parse_resolve_over_read_split']:.2f}× its time",
                      f"≥ {par['floor_mbps']:g} MB/s: {yes(par['parse_resolve_mbps'] >= 80)}",
                      par.get("load_average_1min")))
+    fw = load("bench_frame_writer")
+    if fw:
+        plain, turned = fw["cases"]["plain"], fw["cases"]["rotated"]
         rows.append(("write one flattened frame (`bump -p`, "
-                     f"{par['write_frame_mb']:.1f} MB), `bench_parse.py`",
-                     f"{par['write_frame_mbps']:.1f} MB/s",
-                     "the statement-at-a-time writer "
-                     f"{par['write_frame_mb'] / par['write_statement_at_a_time_s']:.1f} MB/s",
-                     f"{par['write_speedup']:.1f}× faster",
-                     f"≥ {par['write_floor_mbps']:g} MB/s: "
-                     f"{yes(par['write_frame_mbps'] >= par['write_floor_mbps'])}",
-                     par.get("load_average_1min")))
+                     f"{plain['mb']:.1f} MB), `bench_frame_writer.py`",
+                     f"{plain['write_mbps']:.1f} MB/s (turned copy {turned['write_mbps']:.1f})",
+                     f"read + split of the output {plain['baseline_mbps']:.1f} MB/s; "
+                     f"statement-at-a-time writer {plain['slow_mbps']:.1f} MB/s",
+                     f"{plain['ratio_write_over_baseline']:.2f}× its time; "
+                     f"{plain['speedup_over_slow']:.0f}× faster",
+                     f"≥ {fw['floor_mbps']:g} MB/s: {yes(plain['write_mbps'] >= fw['floor_mbps'])}",
+                     fw.get("load_average_1min")))
     fc = load("bench_fcurves")
     if fc:
         rows.append((f"key {fc['keys']:,} keys on {fc['objects']:,} objects, `bench_fcurves.py`",

@@ -152,11 +152,55 @@ def test_the_frame_writers_agree(monkeypatch):
     monkeypatch.setattr(frame_writer, "_geometry_text",
                         lambda *a: taken.append(r := real(*a)) or r)
     texts = frame_texts(WRITER_SCENE)
-    assert any(t is None for t in taken) and sum(t is not None for t in taken) > 10
+    assert len(taken) > 10 and all(t is not None for t in taken)  # every piece vectorised
     assert " (V" in texts[0] and "V0 -0" not in texts[0]  # a hole; -0.0 written 0
     assert texts[0].count("\nf ") > 10 and "(" in texts[0]
     for fast, slow in zip(texts[0::2], texts[1::2], strict=True):
         assert fast == slow
+
+
+def many_names_scene() -> str:
+    """Vertex names through 1 … 4 digits, holes, mirrors, wires, 300 colours (more than a byte
+    numbers), long colour names, and matrices that only scale and move (no matrix product) or
+    turn (one), -0.0 and values that a turn leaves near zero."""
+    colors = "".join(f"c_rgb colour_number_{k}_with_a_long_name {k / 300} 0.5 1;\n"
+                     for k in range(320))
+    ring = "".join(f"v r{k} {k % 7 - 3.25} {k // 7 * 0.1} -0.0;\n" for k in range(650))
+    faces = "".join(f"f (r{k} r{k + 1} r{k + 8}) (r{k + 2} r{k + 3} r{k + 4})"
+                    f"{f' colour_number_{k // 2}_with_a_long_name' if k % 10 else ''};\n"
+                    for k in range(0, 640, 2))
+    wires = "w (r0 r1 r2 r3);\nw (r5 r6) colour_number_7_with_a_long_name;\n"
+    return (colors + f"def ring;\n{ring}{faces}{wires}end;\n"
+            "i (ring);\ni (ring -mx);\ni (ring -sx 2 -sy -3 -tz 1e-9);\ni (ring -ry 90);\n"
+            "a (ring -tx 1) 12 -tx 0.25 -my;\ni (ring -sa 1e-20);\ni (ring -tx 1e12 -sa 1e5);\n")
+
+
+def test_the_frame_writers_agree_on_many_names(monkeypatch):
+    from bump_blender.core.engine import frame_writer
+
+    taken = []
+    real = frame_writer._geometry_text
+    monkeypatch.setattr(frame_writer, "_geometry_text",
+                        lambda *a: taken.append(r := real(*a)) or r)
+    texts = frame_texts(many_names_scene(), (0.0,))
+    assert len(taken) == 2 * 18 and all(t is not None for t in taken)
+    assert "V9 " in texts[0] and "V10 " in texts[0] and "V10000 " in texts[0]
+    assert "e-2" in texts[0] and "e+17" in texts[0] and "colour_number_319_with" in texts[0]
+    assert texts[0] == texts[1]
+
+
+def test_the_frame_writers_agree_where_the_fast_one_gives_up(monkeypatch):
+    """Names past the vectorised writer's digits: the pieces past them by the slow writer."""
+    from bump_blender.core.engine import frame_writer, geometry_text
+
+    taken = []
+    real = frame_writer._geometry_text
+    monkeypatch.setattr(frame_writer, "_geometry_text",
+                        lambda *a: taken.append(r := real(*a)) or r)
+    monkeypatch.setattr(geometry_text, "MAX_NAMES", 5000)
+    texts = frame_texts(many_names_scene(), (0.0,))
+    assert None in taken and any(t is not None for t in taken)
+    assert texts[0] == texts[1]
 
 
 @pytest.mark.parametrize("name", ["platonic.ufo", "planets.ufo", "leap_and_spin.ufo",

@@ -9,6 +9,7 @@ from typing import cast
 import numpy as np
 
 from ..ufo import model as m
+from . import geometry_text
 from .flatten import Frame, Piece
 from .scope import Geometry, Scope
 from .states import CameraState, TimedScene
@@ -141,16 +142,17 @@ def write_frame(frame: Frame, header: str | None = None) -> str:
         out.append(_camera(frame.camera.name, camera_options(frame.camera), num) + "\n")
     serial = 0
     for piece in frame.pieces:
-        world = piece.world_coords()
+        world: np.ndarray | None = None
         for geo, word in ((piece.scope.faces, "f"), (piece.scope.wires, "w")):
             if geo is None or geo.face_count == 0:
                 continue
-            seen = np.zeros(len(world), dtype=bool)
+            seen = np.zeros(len(piece.scope.coords), dtype=bool)
             seen[geo.loops] = True
             used = np.flatnonzero(seen)  # (np.unique, without its sort)
-            text = (_geometry_text(piece, geo, word, world, serial, used, seen)
+            text = (_geometry_text(piece, geo, word, serial, used, seen)
                     if _FAST_WRITER else None)
             if text is None:  # (or something the vectorised writer does not do)
+                world = piece.world_coords() if world is None else world
                 text = _geometry_text_slowly(piece, geo, word, world, serial, used)
             out.append(text)
             serial += len(used)
@@ -179,55 +181,61 @@ def _geometry_text_slowly(piece: Piece, geo: Geometry, word: str, world: np.ndar
     return "".join(out)
 
 
-def _geometry_text(piece: Piece, geo: Geometry, word: str, world: np.ndarray, serial: int,
-                   used: np.ndarray, seen: np.ndarray) -> str | None:
-    """The same text with a few whole-array passes: the numbers in one %-format (``%.9g`` is
-    :func:`num` for every finite value but -0.0, made 0, and whole numbers of 10 digits and
-    more, left to the slow writer), the statements joined from an array of their pieces."""
+def _geometry_text(piece: Piece, geo: Geometry, word: str, serial: int, used: np.ndarray,
+                   seen: np.ndarray) -> str | None:
+    """The same text in whole-array passes (:mod:`geometry_text`); None for what it does not
+    do (a face without contours or a contour without corners, a coordinate not finite, names
+    past nine digits, a colour name not Latin-1)."""
     cs, fs = geo.contour_start, geo.face_start
-    clen = np.diff(cs)
-    if not len(clen) or not clen.all():
+    if (not len(cs) > 1 or not np.diff(cs).all() or not np.diff(fs).all()
+            or serial + len(used) > geometry_text.MAX_NAMES):
         return None
-    xyz = world[used] + 0.0  # (-0.0 + 0.0 is 0.0)
-    big = np.abs(xyz) >= 1e9
-    if big.any() and (xyz[big] == np.trunc(xyz[big])).any():
+    xyz = _world_of_used(piece, used)
+    tails = _face_tails(piece, geo)
+    if tails is None or not np.isfinite(xyz).all():
         return None
-    n = len(used)
-    rows = np.empty((n, 4))
-    rows[:, 0] = np.arange(serial, serial + n)
-    rows[:, 1:] = xyz
-    verts = ("v V%d %.9g %.9g %.9g;\n" * n) % tuple(rows.ravel().tolist())
-    serials = tuple(range(serial, serial + n))
-    spaced = np.array(("V%d \0" * n % serials).split("\0")[:-1], dtype=object)
-    closed = np.array(("V%d)\0" * n % serials).split("\0")[:-1], dtype=object)
     jloops = (np.cumsum(seen) - 1)[geo.loops]  # each corner's vertex among the used ones
-    # per face: its word, each contour's '(' and vertices (the last with its ')'), its tail
-    nf, nc, nl = len(fs) - 1, len(cs) - 1, len(jloops)
-    contours_of_face = np.diff(fs)
-    tokens_of_face = 2 + contours_of_face + (cs[fs[1:]] - cs[fs[:-1]])
-    face_at = np.cumsum(tokens_of_face) - tokens_of_face
-    face_of = np.repeat(np.arange(nf), contours_of_face)
-    c = np.arange(nc)
-    first = fs[face_of]
-    open_at = face_at[face_of] + 1 + (c - first) + (cs[:-1] - cs[first])
-    contour_of = np.repeat(c, clen)
-    k = np.arange(nl)
-    vert_at = open_at[contour_of] + 1 + (k - cs[contour_of])
-    src = cs[contour_of] + cs[contour_of + 1] - 1 - k if piece.flip else k
-    j = jloops[src]
-    last = k == cs[contour_of + 1] - 1
-    out = np.empty(int(tokens_of_face.sum()), dtype=object)
-    out[face_at] = word + " "
-    out[open_at] = "("
-    out[open_at[c != first]] = " ("
-    out[vert_at] = spaced[j]
-    out[vert_at[last]] = closed[j[last]]
-    tails = {}
-    for name in dict.fromkeys(geo.colors):
+    if piece.flip:  # each contour's corners the other way round
+        cs_of = np.repeat(np.arange(len(cs) - 1), np.diff(cs))
+        jloops = jloops[cs[cs_of] + cs[cs_of + 1] - 1 - np.arange(len(jloops))]
+    text = (geometry_text.vertex_lines(xyz, serial, num)
+            + geometry_text.face_lines(word, cs, fs, serial + jloops, *tails))
+    return text.decode("latin-1")
+
+
+def _world_of_used(piece: Piece, used: np.ndarray) -> np.ndarray:
+    """``piece.world_coords()[used]`` but for the sign of zeros (:func:`num` writes both 0), and
+    without the matrix product when the matrix only scales and moves: then every product of
+    that sum but one is a product with an exact zero, so the sum is that one product, and the
+    move is added after it as :func:`transforms.apply` does."""
+    mtx = piece.matrix
+    linear = mtx[:3, :3]
+    scale = np.diag(linear)
+    if (mtx[3] == (0.0, 0.0, 0.0, 1.0)).all() and not (linear - np.diag(scale)).any():
+        with np.errstate(over="ignore", invalid="ignore"):  # (not finite: the slow writer)
+            moved: np.ndarray = piece.scope.coords[used] * scale + mtx[:3, 3]
+        return moved
+    world: np.ndarray = piece.world_coords()[used]
+    return world
+
+
+def _face_tails(piece: Piece, geo: Geometry) -> tuple[list[bytes], np.ndarray] | None:
+    """Each face's tail (`` red;\n`` or ``;\n``): the distinct ones and which each face has."""
+    index = {name: k for k, name in enumerate(dict.fromkeys(geo.colors))}
+    tails = []
+    for name in index:
         col = piece.inherited if name is None else piece.scope.lookup("colors", name)
-        tails[name] = f" {col.name};\n" if col is not None and col.name else ";\n"
-    out[face_at + tokens_of_face - 1] = list(map(tails.__getitem__, geo.colors))
-    return verts + "".join(out.tolist())
+        text = f" {col.name};\n" if col is not None and col.name else ";\n"
+        try:
+            tails.append(text.encode("latin-1"))
+        except UnicodeEncodeError:
+            return None
+    if len(index) == 1:
+        return tails, np.zeros(len(geo.colors), dtype=np.int64)
+    if len(index) <= 256:  # (one byte a face)
+        return tails, np.frombuffer(bytes(map(index.__getitem__, geo.colors)), dtype=np.uint8)
+    return tails, np.fromiter(map(index.__getitem__, geo.colors), dtype=np.int64,
+                              count=len(geo.colors))
 
 
 def camera_options(cs: CameraState) -> list[m.Transform]:

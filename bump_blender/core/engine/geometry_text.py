@@ -1,0 +1,105 @@
+"""A piece's vertices and faces as flattened-frame text (``bump -p``) in whole-array passes.
+
+The text of the statement-at-a-time writer (``frame_writer._geometry_text_slowly``, the
+reference the tests hold this to), built as rows of little-endian uint64 words: each row holds
+every character its statement (a vertex) or its part of one (a face corner) could need, with a
+mask of the bytes kept, and one compaction per block of rows keeps those (see
+:mod:`format_g` for the numbers). Rows are done :data:`BLOCK` at a time so that the temporaries
+stay in the cache.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from .format_g import FIELD_WORDS, digit_count, digit_words, mask_words, number_fields, word
+
+BLOCK = 8192  # rows per pass
+MAX_NAMES = 10**9  # V0 … V999999999: the names have at most nine digits
+_U = np.uint64
+
+# a vertex row: 'v V' and nine digit slots (bytes 3-11), three number fields, ';\n'
+_V_HEAD, _V_TAIL = _U(word(b"v V")), _U(word(b";\n"))
+_V_WORDS = 2 + 3 * FIELD_WORDS + 1
+_V_NAME_MASKS = mask_words([[0, 1, 2, *range(12 - k, 12)] for k in range(1, 10)], 2)
+_V_TAIL_MASK = _U(word(b"\1\1"))
+
+# a corner row: the face's word, ' ', '(' (each kept or not), 'V' and nine digit slots (bytes
+# 4-12), ' ' or ')', then the words of the face's tail (its last corner only)
+_FACE_START, _CONTOUR_START, _INSIDE = 0, 1, 2
+_PREFIX_BYTES = {_FACE_START: [0, 1, 2, 3], _CONTOUR_START: [1, 2, 3], _INSIDE: [3]}
+_CORNER_MASKS = mask_words([[*_PREFIX_BYTES[kind], *range(13 - k, 13), 13]
+                            for kind in (_FACE_START, _CONTOUR_START, _INSIDE)
+                            for k in range(1, 10)], 2)
+_LOW3 = _U(0xFFFFFF)
+
+
+def _compact(chars: np.ndarray, keep: np.ndarray) -> bytes:
+    """The kept bytes of rows of words (``keep``'s bytes are 1 or 0)."""
+    return bytes(chars.view(np.uint8)[keep.view(np.bool_)])
+
+
+def vertex_lines(xyz: np.ndarray, serial: int, num: Callable[[float], str]) -> bytes:
+    """``v V<serial + k> x y z;`` for each row k of ``xyz`` (finite), the numbers as ``num``."""
+    out = []
+    for start in range(0, len(xyz), BLOCK):
+        block = xyz[start:start + BLOCK]
+        n = len(block)
+        chars = np.empty((n, _V_WORDS), dtype=_U)
+        keep = np.empty((n, _V_WORDS), dtype=_U)
+        names = np.arange(serial + start, serial + start + n)
+        first, rest = digit_words(names)
+        chars[:, 0] = _V_HEAD | (first << _U(24)) | (rest << _U(32))
+        chars[:, 1] = rest >> _U(32)
+        keep[:, :2] = np.take(_V_NAME_MASKS, digit_count(names) - 1, axis=0)
+        number_chars, number_keep = number_fields(block, num)
+        chars[:, 2:-1] = number_chars.reshape(n, -1)
+        keep[:, 2:-1] = number_keep.reshape(n, -1)
+        chars[:, -1] = _V_TAIL
+        keep[:, -1] = _V_TAIL_MASK
+        out.append(_compact(chars, keep))
+    return b"".join(out)
+
+
+def _tail_table(tails: Sequence[bytes]) -> tuple[np.ndarray, np.ndarray]:
+    """The tails as rows of words and their masks, and after them an empty one."""
+    width = max(1, -(-max(map(len, tails)) // 8))
+    chars = np.frombuffer(b"".join(t.ljust(8 * width, b"\0") for t in tails)
+                          + bytes(8 * width), dtype=_U).reshape(-1, width)
+    return chars, mask_words([list(range(len(t))) for t in (*tails, b"")], width)
+
+
+def face_lines(word_char: str, contour_start: np.ndarray, face_start: np.ndarray,
+               names: np.ndarray, tails: Sequence[bytes], tail_of_face: np.ndarray) -> bytes:
+    """``<word> (V.. V..) (V..)<tail>`` for each face: its contours (``contour_start``, in
+    ``face_start``) of the vertex names ``V<names[k]>`` for its corners k, then its tail
+    (``tails[tail_of_face[f]]``, e.g. ``b" red;\\n"``). Every face has a contour and every
+    contour a corner."""
+    cs, fs = contour_start, face_start
+    kind = np.full(len(names), _INSIDE, dtype=np.int64)
+    kind[cs[:-1]] = _CONTOUR_START
+    kind[cs[fs[:-1]]] = _FACE_START
+    closing = np.zeros(len(names), dtype=bool)
+    closing[cs[1:] - 1] = True
+    tail_chars, tail_masks = _tail_table(tails)
+    tail_of = np.full(len(names), len(tails), dtype=np.int64)
+    tail_of[cs[fs[1:]] - 1] = tail_of_face
+    head = _U(ord(word_char) | ord(" ") << 8 | ord("(") << 16 | ord("V") << 24)
+    out = []
+    for start in range(0, len(names), BLOCK):
+        stop = start + BLOCK
+        block = names[start:stop]
+        first, rest = digit_words(block)
+        chars = np.empty((len(block), 2 + tail_chars.shape[1]), dtype=_U)
+        keep = np.empty_like(chars)
+        chars[:, 0] = head | (first << _U(32)) | ((rest & _LOW3) << _U(40))
+        chars[:, 1] = (rest >> _U(24)) | ((ord(" ") + 9 * closing[start:stop]).astype(_U)
+                                          << _U(40))  # ' ' + 9 is ')'
+        keep[:, :2] = np.take(_CORNER_MASKS, kind[start:stop] * 9 + digit_count(block) - 1,
+                              axis=0)
+        chars[:, 2:] = np.take(tail_chars, tail_of[start:stop], axis=0)
+        keep[:, 2:] = np.take(tail_masks, tail_of[start:stop], axis=0)
+        out.append(_compact(chars, keep))
+    return b"".join(out)
