@@ -11,18 +11,20 @@ character any number could need, in order::
               or 0 . 0 0 0 d0 (…)
 
 A fixed-point number keeps its integer digits from bytes 2-10, the point, and its fraction
-digits from 12-19; a number below 1e-4 in the exponent form keeps d0, the point, the rest from
-12-19 and the exponent; ``0.00ddd`` (bytes 2-10 then hold the prefix and d0) keeps the prefix,
-its zeros, d0 and the rest from 12-19; a whole number keeps the last of bytes 2-10. Which bytes
-are kept depends only on a small *layout* (the form, the sign, the exponent and the number of
-digits), looked up in a table of masks.
+digits from 12-19 (a whole number below 1e9 is one without a fraction: ``num`` and ``'%.9g'``
+agree on it, but for 0); a number in the exponent form keeps d0, the point, the rest from 12-19
+and the exponent; ``0.00ddd`` (bytes 2-10 then hold the prefix and d0) keeps the prefix, its
+zeros, d0 and the rest from 12-19; 0 keeps the prefix's '0'. Which bytes are kept depends only on
+a small *layout* (the form, the sign, the exponent and the number of digits), looked up in a
+table of masks, as is all that depends on the exponent alone.
 
 The digits of ``%.9g`` are found with one rounding: for decimal exponent ``e`` the nine
 significant digits are ``rint(|x| · 10^(8-e))`` (or ``|x| / 10^(e-8)``), and ``10^k`` is exact for
-``|k| <= 22``, so the scaled value is the exact one rounded once (error < 1.2e-7 below 1e9); where
-its fraction lies within :data:`TIE_BAND` of .5 the rounding could go either way, and that value
-(like those of exponent out of range, whole numbers from 1e9 to 1e15, and anything not finite)
-is written by ``num`` itself: exact, just not vectorised.
+``|k| <= 22``, so for -14 <= e <= 21 the exponent is exact and the scaled value is the exact one
+rounded once (error < 1.2e-7 below 1e9); where that lies within :data:`TIE_BAND` of a half the
+rounding could go either way, and that number (like those of other exponents, whole numbers
+from 1e9 to 1e15, and anything not finite) is written by ``num`` itself: exact, just not
+vectorised.
 """
 
 from __future__ import annotations
@@ -57,23 +59,8 @@ def _digit_words() -> np.ndarray:
     return words
 
 
-def _trailing_zero_table() -> np.ndarray:
-    i = np.arange(10_000)
-    tz = np.zeros(len(i), dtype=np.int64)
-    for p in range(1, 4):
-        tz[(i % 10**p) == 0] = p
-    tz[0] = 4
-    return tz
-
-
 DIGITS4 = _digit_words()
-_TRAILING_ZEROS = _trailing_zero_table()
-_WORD0 = _U(word(b" -"))
-_WORD0_SMALL = _U(word(b" -0.000"))
 _WORD1 = _U(ord(".") << 24)
-_WORD2 = _U(ord("e") << 32)
-_LOW5 = _U(2**40 - 1)
-_LOW4 = _U(2**32 - 1)
 
 
 def digit_words(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -81,7 +68,7 @@ def digit_words(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     eight as a little-endian word."""
     top, low = np.divmod(u, 10**8)
     hi, lo = np.divmod(low, 10_000)
-    words = np.take(DIGITS4, hi) | (np.take(DIGITS4, lo) << _U(32))
+    words = np.take(DIGITS4, hi, mode="clip") | (np.take(DIGITS4, lo, mode="clip") << _U(32))
     return (top + ord("0")).astype(_U), words
 
 
@@ -92,27 +79,28 @@ def digit_count(u: np.ndarray) -> np.ndarray:
 
 # --- layouts: which bytes of a field a number keeps ----------------------------------------------
 _E_LOW, _E_HIGH = -5, 9  # decimal exponents clipped to this: the two ends are the exponent form
-_LAYOUTS = (_E_HIGH - _E_LOW + 1) * 9 * 4
+_ZERO = _E_HIGH + 1  # the layout of 0 (and of the tiny numbers the fallback writes)
+_ZERO_E = -308  # the exponent :func:`_significant` gives 0
 
 
-def layout_index(e: int, nz: int, whole: bool, neg: bool) -> int:
-    """The layout of a number of (clipped) decimal exponent ``e`` with ``nz`` significant digits
-    after its first, whole (below 1e9) or not, negative or not."""
-    return ((e - _E_LOW) * 9 + nz) * 4 + 2 * whole + neg
+def layout_index(e: int, nz: int, neg: bool) -> int:
+    """The layout of a number of (clipped) decimal exponent ``e`` (or :data:`_ZERO`) with ``nz``
+    significant digits after its first, negative or not."""
+    return ((e - _E_LOW) * 9 + nz) * 2 + neg
 
 
-def layout_columns(e: int, nz: int, whole: bool, neg: bool) -> list[int]:
+def layout_columns(e: int, nz: int, neg: bool) -> list[int]:
     """The bytes of a field kept by the numbers of that layout, in order."""
     sign = [0] + [_SIGN] * neg
     rest = list(range(_REST, _REST + nz))  # d1 … d(nz)
-    if whole:  # e + 1 digits (0 has e < 0)
-        return sign + list(range(_DIGITS + 8 - max(e, 0), _DIGITS + 9))
+    if e == _ZERO:
+        return [0, _DIGITS]  # (the '0' of the prefix)
     if e in (_E_LOW, _E_HIGH):  # d.ddde±XX
         return sign + [_DIGITS] + ([_POINT, *rest] if nz else []) + list(range(_E, _END))
     if e < 0:  # 0.00ddd: '0', '.', -e - 1 zeros, d0, the rest
         return [*sign, _DIGITS, _DIGITS + 1, *range(_DIGITS + 2, _DIGITS + 1 - e), _DIGITS + 5,
                 *rest]
-    frac = [_POINT, *rest[e:]] if nz > e else []  # ddd.ddd
+    frac = [_POINT, *rest[e:]] if nz > e else []  # ddd.ddd (and whole numbers below 1e9)
     return sign + list(range(_DIGITS, _DIGITS + e + 1)) + frac
 
 
@@ -125,13 +113,8 @@ def mask_words(columns: list[list[int]], words: int) -> np.ndarray:
 
 
 def _layouts() -> list[list[int]]:
-    columns: list[list[int]] = [[] for _ in range(_LAYOUTS)]
-    for e in range(_E_LOW, _E_HIGH + 1):
-        for nz in range(9):
-            for whole in (False, True):
-                for neg in (False, True):
-                    columns[layout_index(e, nz, whole, neg)] = layout_columns(e, nz, whole, neg)
-    return columns
+    return [layout_columns(e, nz, neg) for e in range(_E_LOW, _ZERO + 1) for nz in range(9)
+            for neg in (False, True)]
 
 
 _MASKS = mask_words(_layouts(), FIELD_WORDS)
@@ -139,30 +122,45 @@ _PREFIX_MASKS = mask_words([list(range(k)) for k in range(8 * FIELD_WORDS + 1)],
 _ZEROS = _U(0x3030303030303030)
 
 
+def _by_exponent() -> dict[str, np.ndarray]:
+    """What depends on a number's decimal exponent alone, for each from -350 to 350: its first
+    word's prefix, where its first digit goes and which of the others that word takes, its
+    exponent bytes, and the start of its layouts."""
+    out: dict[str, list[int]] = {"prefix": [], "first_at": [], "rest_mask": [], "exponent": [],
+                                 "layout": []}
+    for e in range(_POWER_MIN, -_POWER_MIN + 1):
+        small = -4 <= e < 0 or e == _ZERO_E
+        out["prefix"].append(word(b" -0.000" if small else b" -"))
+        out["first_at"].append(56 if small else 16)
+        out["rest_mask"].append(0 if small else (2**40 - 1) << 24)
+        out["exponent"].append(word(f"\0\0\0\0e{'-' if e < 0 else '+'}{min(abs(e), 99):02d}"
+                                    .encode()))
+        clipped = _ZERO if e == _ZERO_E else min(max(e, _E_LOW), _E_HIGH)
+        out["layout"].append(layout_index(clipped, 0, False))
+    return {k: np.array(v, dtype=_U if k != "layout" else np.int64) for k, v in out.items()}
+
+
+_EXPONENT = _by_exponent()
+
+
 # --- the numbers ----------------------------------------------------------------------------------
-def _scaled(a: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``a · 10^(8-e)`` with one rounding (one of the two operations is by 1), and where that
-    was possible (|8 - e| <= 22: the power exact)."""
-    s = 8 - e
-    y = a * np.take(_P10, s, mode="clip") / np.take(_P10, -s, mode="clip")
-    return y, np.abs(s) <= 22
-
-
 def _significant(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """For each finite ``a >= 0``: the nine significant digits of ``'%.9g' % a`` as an integer,
     its decimal exponent (after rounding), and whether those could be wrong (then left to the
-    fallback)."""
+    fallback). The exponent is exact where ``10**(e + 1)`` is (|e + 1| <= 22), and then
+    ``a · 10^(8-e)`` is rounded once (the other operation is by 1): both hold for
+    -14 <= e <= 21, and there ``1e8 <= y <= 1e9``."""
     binary = (a.view(np.int64) >> 52) - 1023
     e = np.floor(binary * _LOG10_2).astype(np.int64)  # the exponent or one below it
     e += a >= np.take(_POWERS, e + (1 - _POWER_MIN), mode="clip")
-    y, exact = _scaled(a, e)
+    s = 8 - e
+    y = a * np.take(_P10, s, mode="clip") / np.take(_P10, -s, mode="clip")
     d = np.rint(y)
-    doubt = ~exact | (y < 1e8) | (d > 1e9) | (np.abs(y - np.floor(y) - 0.5) < TIE_BAND)
-    d[doubt] = 1e8
-    d = d.astype(np.int64)
-    carry = d == 10**9  # 9.999999996 -> 1.00000000e+01
-    d[carry] = 10**8
-    return d, e + carry, doubt
+    doubt = ((e + 14).view(_U) > _U(35)) | (np.abs(y - d) > 0.5 - TIE_BAND)
+    carry = d == 1e9  # 9.999999996 -> 1.00000000e+01
+    d[carry] = 1e8
+    e += carry
+    return d.astype(np.int64), e, doubt
 
 
 def _fraction_digits(rest: np.ndarray) -> np.ndarray:
@@ -178,26 +176,25 @@ def number_fields(x: np.ndarray,
     """``(chars, keep)``, each of shape ``(*x.shape, FIELD_WORDS)``: the field of each finite
     number (see above) and its mask, such that the kept bytes are ``' ' + fallback(x[i])``
     (that is, :func:`frame_writer.num`); the numbers the vectorised rounding cannot vouch for
-    are written by ``fallback`` itself."""
+    are written by ``fallback`` itself. A whole number below 1e9 is its ``'%.9g'`` (but 0, which
+    has its own layout)."""
     a = np.abs(x)
-    integral = x == np.trunc(x)
-    whole = integral & (a < 1e9)
     with np.errstate(over="ignore", under="ignore", invalid="ignore"):
         d, e, doubt = _significant(a)
-    odd = ~whole & (doubt | (integral & (a < 1e15)))  # (1e9 <= whole < 1e15 too)
-    d[whole] = a[whole]
+    odd = doubt & (a != 0)
+    big = (a >= 1e9) & (a < 1e15)
+    if big.any():  # whole ones: num writes every digit
+        odd |= big & (x == np.trunc(x))
     first, rest = digit_words(d)
+    at = e - _POWER_MIN
     chars = np.empty((*x.shape, FIELD_WORDS), dtype=_U)
-    normal = _WORD0 | (first << _U(16)) | ((rest & _LOW5) << _U(24))
-    small = ((e < 0) & (e >= -4) & ~whole).astype(_U)
-    chars[..., 0] = normal + small * (_WORD0_SMALL - normal + (first << _U(56)))  # (mod 2**64)
-    chars[..., 1] = (rest >> _U(40)) | _WORD1 | ((rest & _LOW4) << _U(32))
-    ae = np.minimum(np.abs(e), 99)
-    chars[..., 2] = (_WORD2 | (rest >> _U(32)) | ((ord("+") + 2 * (e < 0)).astype(_U) << _U(40))
-                     | ((ae // 10 + ord("0")).astype(_U) << _U(48))
-                     | ((ae % 10 + ord("0")).astype(_U) << _U(56)))
-    layout = ((np.minimum(np.maximum(e, _E_LOW), _E_HIGH) - _E_LOW) * 9
-              + _fraction_digits(rest)) * 4 + 2 * whole.view(np.uint8) + (x < 0).view(np.uint8)
+    chars[..., 0] = (np.take(_EXPONENT["prefix"], at, mode="clip")
+                     | (first << np.take(_EXPONENT["first_at"], at, mode="clip"))
+                     | ((rest << _U(24)) & np.take(_EXPONENT["rest_mask"], at, mode="clip")))
+    chars[..., 1] = (rest >> _U(40)) | _WORD1 | (rest << _U(32))
+    chars[..., 2] = (rest >> _U(32)) | np.take(_EXPONENT["exponent"], at, mode="clip")
+    layout = (np.take(_EXPONENT["layout"], at, mode="clip") + 2 * _fraction_digits(rest)
+              + (x < 0).view(np.uint8))
     keep = np.take(_MASKS, layout, axis=0)
     if odd.any():
         _write_slowly(x, chars, keep, odd, fallback)
