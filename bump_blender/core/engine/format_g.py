@@ -160,6 +160,7 @@ def _significant(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     carry = d == 1e9  # 9.999999996 -> 1.00000000e+01
     d[carry] = 1e8
     e += carry
+    doubt |= np.abs(d - 5.5e8) > 4.5e8  # (cannot be, but costs little: 1e8 <= d < 1e9)
     return d.astype(np.int64), e, doubt
 
 

@@ -198,8 +198,9 @@ def _geometry_text(piece: Piece, geo: Geometry, word: str, serial: int, used: np
     if piece.flip:  # each contour's corners the other way round
         cs_of = np.repeat(np.arange(len(cs) - 1), np.diff(cs))
         jloops = jloops[cs[cs_of] + cs[cs_of + 1] - 1 - np.arange(len(jloops))]
-    text = (geometry_text.vertex_lines(xyz, serial, num)
-            + geometry_text.face_lines(word, cs, fs, serial + jloops, *tails))
+    names = geometry_text.Names(serial, len(used))
+    text = (geometry_text.vertex_lines(xyz, names, num)
+            + geometry_text.face_lines(word, cs, fs, jloops, names, *tails))
     return text.decode("latin-1")
 
 
@@ -221,7 +222,8 @@ def _world_of_used(piece: Piece, used: np.ndarray) -> np.ndarray:
 
 def _face_tails(piece: Piece, geo: Geometry) -> tuple[list[bytes], np.ndarray] | None:
     """Each face's tail (`` red;\n`` or ``;\n``): the distinct ones and which each face has."""
-    index = {name: k for k, name in enumerate(dict.fromkeys(geo.colors))}
+    index = _FirstUse()
+    of_face = _ids_in_first_use_order(index, geo.colors)
     tails = []
     for name in index:
         col = piece.inherited if name is None else piece.scope.lookup("colors", name)
@@ -230,12 +232,23 @@ def _face_tails(piece: Piece, geo: Geometry) -> tuple[list[bytes], np.ndarray] |
             tails.append(text.encode("latin-1"))
         except UnicodeEncodeError:
             return None
-    if len(index) == 1:
-        return tails, np.zeros(len(geo.colors), dtype=np.int64)
-    if len(index) <= 256:  # (one byte a face)
-        return tails, np.frombuffer(bytes(map(index.__getitem__, geo.colors)), dtype=np.uint8)
-    return tails, np.fromiter(map(index.__getitem__, geo.colors), dtype=np.int64,
-                              count=len(geo.colors))
+    return tails, of_face
+
+
+class _FirstUse(dict[str | None, int]):
+    """Numbers for names, each new one the next: in the order of first use."""
+
+    def __missing__(self, name: str | None) -> int:
+        self[name] = k = len(self)
+        return k
+
+
+def _ids_in_first_use_order(index: _FirstUse, names: list[str | None]) -> np.ndarray:
+    try:  # one byte a name, while there are at most 256 of them
+        return np.frombuffer(bytes(map(index.__getitem__, names)), dtype=np.uint8)
+    except ValueError:  # (bytes must be in range(0, 256))
+        index.clear()
+        return np.fromiter(map(index.__getitem__, names), dtype=np.int64, count=len(names))
 
 
 def camera_options(cs: CameraState) -> list[m.Transform]:

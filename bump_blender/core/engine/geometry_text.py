@@ -41,19 +41,30 @@ def _compact(chars: np.ndarray, keep: np.ndarray) -> bytes:
     return bytes(chars.view(np.uint8)[keep.view(np.bool_)])
 
 
-def vertex_lines(xyz: np.ndarray, serial: int, num: Callable[[float], str]) -> bytes:
-    """``v V<serial + k> x y z;`` for each row k of ``xyz`` (finite), the numbers as ``num``."""
+class Names:
+    """The names ``V<serial>`` … of a piece's used vertices: the digits of each as a first
+    digit and a word of the other eight (zero-padded to nine), and their counts less one."""
+
+    def __init__(self, serial: int, n: int) -> None:
+        numbers = np.arange(serial, serial + n)
+        self.first, self.rest = digit_words(numbers)
+        self.count = digit_count(numbers) - 1
+
+
+def vertex_lines(xyz: np.ndarray, names: Names, num: Callable[[float], str]) -> bytes:
+    """``v V<name> x y z;`` for each row of ``xyz`` (finite), the numbers as ``num``."""
+    head0 = _V_HEAD | (names.first << _U(24)) | (names.rest << _U(32))
+    head1 = names.rest >> _U(32)
     out = []
     for start in range(0, len(xyz), BLOCK):
-        block = xyz[start:start + BLOCK]
+        rows = slice(start, start + BLOCK)
+        block = xyz[rows]
         n = len(block)
         chars = np.empty((n, _V_WORDS), dtype=_U)
         keep = np.empty((n, _V_WORDS), dtype=_U)
-        names = np.arange(serial + start, serial + start + n)
-        first, rest = digit_words(names)
-        chars[:, 0] = _V_HEAD | (first << _U(24)) | (rest << _U(32))
-        chars[:, 1] = rest >> _U(32)
-        keep[:, :2] = np.take(_V_NAME_MASKS, digit_count(names) - 1, axis=0)
+        chars[:, 0] = head0[rows]
+        chars[:, 1] = head1[rows]
+        keep[:, :2] = np.take(_V_NAME_MASKS, names.count[rows], axis=0)
         number_chars, number_keep = number_fields(block, num)
         chars[:, 2:-1] = number_chars.reshape(n, -1)
         keep[:, 2:-1] = number_keep.reshape(n, -1)
@@ -72,34 +83,34 @@ def _tail_table(tails: Sequence[bytes]) -> tuple[np.ndarray, np.ndarray]:
 
 
 def face_lines(word_char: str, contour_start: np.ndarray, face_start: np.ndarray,
-               names: np.ndarray, tails: Sequence[bytes], tail_of_face: np.ndarray) -> bytes:
+               corners: np.ndarray, names: Names, tails: Sequence[bytes],
+               tail_of_face: np.ndarray) -> bytes:
     """``<word> (V.. V..) (V..)<tail>`` for each face: its contours (``contour_start``, in
-    ``face_start``) of the vertex names ``V<names[k]>`` for its corners k, then its tail
+    ``face_start``) of the names of the vertices ``corners[k]`` at its corners k, then its tail
     (``tails[tail_of_face[f]]``, e.g. ``b" red;\\n"``). Every face has a contour and every
     contour a corner."""
     cs, fs = contour_start, face_start
-    kind = np.full(len(names), _INSIDE, dtype=np.int64)
-    kind[cs[:-1]] = _CONTOUR_START
-    kind[cs[fs[:-1]]] = _FACE_START
-    closing = np.zeros(len(names), dtype=bool)
-    closing[cs[1:] - 1] = True
+    layout = np.full(len(corners), _INSIDE * 9, dtype=np.int64)
+    layout[cs[:-1]] = _CONTOUR_START * 9
+    layout[cs[fs[:-1]]] = _FACE_START * 9
+    separator = np.full(len(corners), _U(ord(" ") << 40))
+    separator[cs[1:] - 1] = _U(ord(")") << 40)
     tail_chars, tail_masks = _tail_table(tails)
-    tail_of = np.full(len(names), len(tails), dtype=np.int64)
+    tail_of = np.full(len(corners), len(tails), dtype=np.int64)
     tail_of[cs[fs[1:]] - 1] = tail_of_face
     head = _U(ord(word_char) | ord(" ") << 8 | ord("(") << 16 | ord("V") << 24)
+    name0 = head | (names.first << _U(32)) | ((names.rest & _LOW3) << _U(40))
+    name1 = names.rest >> _U(24)
     out = []
-    for start in range(0, len(names), BLOCK):
-        stop = start + BLOCK
-        block = names[start:stop]
-        first, rest = digit_words(block)
+    for start in range(0, len(corners), BLOCK):
+        rows = slice(start, start + BLOCK)
+        block = corners[rows]
         chars = np.empty((len(block), 2 + tail_chars.shape[1]), dtype=_U)
         keep = np.empty_like(chars)
-        chars[:, 0] = head | (first << _U(32)) | ((rest & _LOW3) << _U(40))
-        chars[:, 1] = (rest >> _U(24)) | ((ord(" ") + 9 * closing[start:stop]).astype(_U)
-                                          << _U(40))  # ' ' + 9 is ')'
-        keep[:, :2] = np.take(_CORNER_MASKS, kind[start:stop] * 9 + digit_count(block) - 1,
-                              axis=0)
-        chars[:, 2:] = np.take(tail_chars, tail_of[start:stop], axis=0)
-        keep[:, 2:] = np.take(tail_masks, tail_of[start:stop], axis=0)
+        chars[:, 0] = np.take(name0, block)
+        chars[:, 1] = np.take(name1, block) | separator[rows]
+        keep[:, :2] = np.take(_CORNER_MASKS, layout[rows] + np.take(names.count, block), axis=0)
+        chars[:, 2:] = np.take(tail_chars, tail_of[rows], axis=0)
+        keep[:, 2:] = np.take(tail_masks, tail_of[rows], axis=0)
         out.append(_compact(chars, keep))
     return b"".join(out)
