@@ -19,7 +19,7 @@ def texts(values, fallback=num) -> bytes:
     """The formatter's text of the values, each after its ' ' (one compaction, as the writer)."""
     x = np.asarray(values, dtype=np.float64)
     chars, keep = format_g.number_fields(x, fallback)
-    return bytes(chars.view(np.uint8)[keep.view(np.bool_)])
+    return format_g.compact(chars, keep)
 
 
 def expected(values) -> bytes:
@@ -90,7 +90,7 @@ def test_shapes_and_the_fallback():
     chars, keep = format_g.number_fields(grid, counting)
     assert chars.shape == keep.shape == (300, 3, format_g.FIELD_WORDS)
     assert not calls  # nothing doubtful there: no number by the fallback
-    rows = [bytes(c.view(np.uint8)[k.view(np.bool_)]) for c, k in zip(chars, keep, strict=True)]
+    rows = [format_g.compact(c, k) for c, k in zip(chars, keep, strict=True)]
     assert rows == [expected(r) for r in grid]
     ties = [123456789.5, 123456788.5, 0.5e-3 * 3, 2.5e15, 1234567890.0, 5e-324]
     assert texts(ties, counting) == expected(ties)

@@ -2,8 +2,8 @@
 ``'%.9g'``) over a numpy array, byte for byte, without a Python string per number.
 
 Each number gets a *field* of 24 bytes (three little-endian uint64 words) and a mask of the
-bytes it keeps; the caller lays fields side by side with its other words and keeps the masked
-bytes in one compaction (``chars.view(np.uint8)[keep.view(bool)]``). The field holds every
+bytes it keeps (0xff, or 0); the caller lays fields side by side with its other words and keeps
+the masked bytes in one compaction (:func:`compact`). The field holds every
 character any number could need, in order::
 
     0    1    2-10                    11   12-19              20  21  22-23
@@ -105,11 +105,18 @@ def layout_columns(e: int, nz: int, neg: bool) -> list[int]:
 
 
 def mask_words(columns: list[list[int]], words: int) -> np.ndarray:
-    """Row k: the bytes ``columns[k]`` of ``words`` words kept (each 1), as words."""
+    """Row k: the bytes ``columns[k]`` of ``words`` words kept (each 0xff), as words."""
     table = np.zeros((len(columns), 8 * words), dtype=np.uint8)
     for k, cols in enumerate(columns):
-        table[k, cols] = 1
+        table[k, cols] = 0xFF
     return table.view(_U)
+
+
+def compact(chars: np.ndarray, keep: np.ndarray) -> bytes:
+    """The kept bytes of words of characters (none of them NUL) with their masks: the others
+    made NUL and deleted (one C loop; faster than numpy's boolean indexing of short runs)."""
+    kept: np.ndarray = chars & keep
+    return kept.tobytes().translate(None, b"\0")
 
 
 def _layouts() -> list[list[int]]:

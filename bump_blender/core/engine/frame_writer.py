@@ -185,7 +185,7 @@ def _geometry_text(piece: Piece, geo: Geometry, word: str, serial: int, used: np
                    seen: np.ndarray) -> str | None:
     """The same text in whole-array passes (:mod:`geometry_text`); None for what it does not
     do (a face without contours or a contour without corners, a coordinate not finite, names
-    past nine digits, a colour name not Latin-1)."""
+    past nine digits, a colour name not Latin-1 or with a NUL)."""
     cs, fs = geo.contour_start, geo.face_start
     if (not len(cs) > 1 or not np.diff(cs).all() or not np.diff(fs).all()
             or serial + len(used) > geometry_text.MAX_NAMES):
@@ -231,6 +231,8 @@ def _face_tails(piece: Piece, geo: Geometry) -> tuple[list[bytes], np.ndarray] |
         try:
             tails.append(text.encode("latin-1"))
         except UnicodeEncodeError:
+            return None
+        if b"\0" in tails[-1]:  # (the compaction deletes NULs)
             return None
     return tails, of_face
 

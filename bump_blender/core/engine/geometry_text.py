@@ -14,7 +14,15 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from .format_g import FIELD_WORDS, digit_count, digit_words, mask_words, number_fields, word
+from .format_g import (
+    FIELD_WORDS,
+    compact,
+    digit_count,
+    digit_words,
+    mask_words,
+    number_fields,
+    word,
+)
 
 BLOCK = 8192  # rows per pass
 MAX_NAMES = 10**9  # V0 … V999999999: the names have at most nine digits
@@ -24,7 +32,7 @@ _U = np.uint64
 _V_HEAD, _V_TAIL = _U(word(b"v V")), _U(word(b";\n"))
 _V_WORDS = 2 + 3 * FIELD_WORDS + 1
 _V_NAME_MASKS = mask_words([[0, 1, 2, *range(12 - k, 12)] for k in range(1, 10)], 2)
-_V_TAIL_MASK = _U(word(b"\1\1"))
+_V_TAIL_MASK = _U(0xFFFF)
 
 # a corner row: the face's word, ' ', '(' (each kept or not), 'V' and nine digit slots (bytes
 # 4-12), ' ' or ')', then the words of the face's tail (its last corner only)
@@ -34,11 +42,6 @@ _CORNER_MASKS = mask_words([[*_PREFIX_BYTES[kind], *range(13 - k, 13), 13]
                             for kind in (_FACE_START, _CONTOUR_START, _INSIDE)
                             for k in range(1, 10)], 2)
 _LOW3 = _U(0xFFFFFF)
-
-
-def _compact(chars: np.ndarray, keep: np.ndarray) -> bytes:
-    """The kept bytes of rows of words (``keep``'s bytes are 1 or 0)."""
-    return bytes(chars.view(np.uint8)[keep.view(np.bool_)])
 
 
 class Names:
@@ -70,7 +73,7 @@ def vertex_lines(xyz: np.ndarray, names: Names, num: Callable[[float], str]) -> 
         keep[:, 2:-1] = number_keep.reshape(n, -1)
         chars[:, -1] = _V_TAIL
         keep[:, -1] = _V_TAIL_MASK
-        out.append(_compact(chars, keep))
+        out.append(compact(chars, keep))
     return b"".join(out)
 
 
@@ -112,5 +115,5 @@ def face_lines(word_char: str, contour_start: np.ndarray, face_start: np.ndarray
         keep[:, :2] = np.take(_CORNER_MASKS, layout[rows] + np.take(names.count, block), axis=0)
         chars[:, 2:] = np.take(tail_chars, tail_of[rows], axis=0)
         keep[:, 2:] = np.take(tail_masks, tail_of[rows], axis=0)
-        out.append(_compact(chars, keep))
+        out.append(compact(chars, keep))
     return b"".join(out)
