@@ -205,10 +205,11 @@ def _geometry_text(piece: Piece, geo: Geometry, word: str, serial: int, used: np
 
 
 def _world_of_used(piece: Piece, used: np.ndarray) -> np.ndarray:
-    """``piece.world_coords()[used]`` but for the sign of zeros (:func:`num` writes both 0), and
-    without the matrix product when the matrix only scales and moves: then every product of
-    that sum but one is a product with an exact zero, so the sum is that one product, and the
-    move is added after it as :func:`transforms.apply` does."""
+    """``piece.world_coords()[used]`` (but for the sign of zeros, which :func:`num` writes
+    alike), without the matrix product where the matrix only scales and moves: each coordinate
+    of the product is then one product plus two products with an exact zero (each ±0, exact),
+    so whatever the order of the sum it is that one product; the move is added after it, as
+    :func:`transforms.apply` adds it."""
     mtx = piece.matrix
     linear = mtx[:3, :3]
     scale = np.diag(linear)
