@@ -228,3 +228,29 @@ def test_the_frame_writers_agree_on_numbers(values, tform):
     except UfoError:  # a frame whose coordinates overflow
         return
     assert texts[0] == texts[1]
+
+
+@FAST
+@given(st.lists(st.floats(min_value=-1e200, max_value=1e200), min_size=9, max_size=9),
+       st.lists(st.floats(min_value=-1e30, max_value=1e30).filter(lambda v: v != 0), min_size=3,
+                max_size=3),
+       st.lists(st.floats(min_value=-1e30, max_value=1e30), min_size=3, max_size=3))
+def test_scale_and_move_without_the_matrix_product(coords, scale, move):
+    """The writer's shortcut for matrices that only scale and move gives apply()'s numbers
+    (equal as numbers: -0.0 == 0.0, which num writes alike)."""
+    from bump_blender.core.engine import frame_writer
+
+    verts = "".join(f"v p{k} {coords[3 * k]!r} {coords[3 * k + 1]!r} {coords[3 * k + 2]!r};\n"
+                    for k in range(3))
+    flags = " ".join(f"-s{a} {s!r} -t{a} {t!r}" for a, s, t in zip("xyz", scale, move,
+                                                                 strict=True))
+    text = f"def d;\n{verts}f (p0 p1 p2);\nend;\ni (d {flags});\n"
+    try:
+        piece = CompiledScene(parse_text(text, "frame.ufo", search_path=[])).frame(0).pieces[0]
+    except UfoError:  # coordinates that overflow
+        return
+    used = np.arange(3)
+    with np.errstate(all="ignore"):
+        fast, reference = frame_writer._world_of_used(piece, used), piece.world_coords()
+    assert not (piece.matrix[:3, :3] - np.diag(np.diag(piece.matrix[:3, :3]))).any()
+    assert np.array_equal(fast, reference, equal_nan=True)
