@@ -12,11 +12,11 @@ from hypothesis import strategies as st
 from test_fuzz import BULK_SEED, FAST, mutants, outcome
 
 from bump_blender.core.engine import scope
-from bump_blender.core.ufo import bulk, lexer
+from bump_blender.core.ufo import bulk, bulk_runs, bulk_words, lexer
 
 
 def both(run: str):
-    return bulk.read_run(run), lexer._read_run_by_regex(run)
+    return bulk.read_run(run), bulk_runs.read_run_by_regex(run)
 
 
 def same(a: bulk.Run, b: bulk.Run) -> bool:
@@ -141,3 +141,92 @@ def test_the_tokenizer_takes_plain_runs(run):
 ])
 def test_the_tokenizer_refuses_the_unusual(run):
     assert bulk.read_run(run) is None
+
+
+# --- the number reader ----------------------------------------------------------------------------
+# every form of the accepted number syntax (patterns.NUMBER): signs, leading zeros, points first
+# and last, up to 15 characters (the lanes) and beyond (float() reads those), exponents
+DIGITS = st.text("0123456789", min_size=1, max_size=20)
+PLAIN_NUMBERS = st.builds(
+    lambda sign, whole, point, frac, exp: sign + whole + point + frac + exp,
+    st.sampled_from(["", "-", "+"]), st.one_of(st.just(""), DIGITS), st.sampled_from(["", "."]),
+    st.one_of(st.just(""), DIGITS),
+    st.one_of(st.just(""), st.builds(lambda e, s, d: e + s + d, st.sampled_from("eE"),
+                                     st.sampled_from(["", "-", "+"]), DIGITS)),
+).filter(lambda w: any(c.isdigit() for c in w.split("e")[0].split("E")[0]))
+
+
+def read_numbers(words: list[str]) -> np.ndarray | None:
+    text = " ".join(words)
+    b = np.frombuffer(text.encode("ascii"), dtype=np.uint8)
+    ends = np.cumsum([len(w) + 1 for w in words]) - 1
+    starts = ends - [len(w) for w in words]
+    return bulk_words.numbers(bulk_words.Windows(b), text.encode("ascii"), starts, ends,
+                              b[starts])
+
+
+@FAST
+@given(st.lists(PLAIN_NUMBERS, min_size=1, max_size=30))
+def test_the_lanes_read_numbers_as_float_does(words):
+    """Bit for bit float()'s value, or None where float() gives no finite number."""
+    want = [float(w) for w in words]
+    got = read_numbers(words)
+    if not all(np.isfinite(want)):
+        assert got is None
+    else:
+        assert got is not None and got.tobytes() == np.array(want).tobytes()
+
+
+@pytest.mark.parametrize("word", [
+    "0", "-0", "+0", "-0.0", "0.", ".0", "00012", "-00.0100", "123456789012345",
+    "1234567.89012345", "-.123456789012345", "+12345678901234.", "9007199254740993",
+    "0.30000000000000004", "4.9e-324", "2.4703282292062328e-324", "1e-400", "1.7976931348623157e308",
+    "99999999", "-9999999.", "12345678", "1.2345678", "123456789", ".00000001", "1234567.8",
+])
+def test_the_lanes_at_their_edges(word):
+    got = read_numbers([word, "1", word])
+    want = float(word)
+    if not np.isfinite(want):
+        assert got is None
+    else:
+        assert got is not None and got.tobytes() == np.array([want, 1.0, want]).tobytes()
+
+
+@pytest.mark.parametrize("word", ["1e999", "-1e400", "1.2.3", "--1", "1-2", "+", ".", "1e",
+                                  "1_0", "1x"])
+def test_the_lanes_refuse_what_float_refuses_or_overflows(word):
+    assert read_numbers(["1", word]) is None
+
+
+# --- long runs, read in pieces --------------------------------------------------------------------
+@pytest.fixture
+def tiny_pieces(monkeypatch):
+    """Runs longer than a few statements read in pieces of a few statements, growing."""
+    monkeypatch.setattr(bulk_runs, "_RUN_PROBE", 40)
+    monkeypatch.setattr(bulk_runs, "_PIECE_FIRST", 90)
+    monkeypatch.setattr(bulk_runs, "_PIECE_MAX", 400)
+    monkeypatch.setattr(lexer, "_BULK_MIN_STATEMENTS", 2)
+
+
+def test_a_long_run_is_read_in_pieces(tiny_pieces, monkeypatch):
+    pieces = []
+    real = bulk.read_piece
+    monkeypatch.setattr(bulk_runs, "read_piece", lambda p: pieces.append(p) or real(p))
+    text = BULK_SEED * 3 + "i (x);\n" + BULK_SEED.replace("p", "q")
+    text = text.replace("c c 1;\n", "") + "def x;\nend;\nc c 1;\n"
+    assert outcome(text, bulk=True) == outcome(text, bulk=False)
+    assert len(pieces) > 5 and max(map(len, pieces)) > 300
+
+
+@FAST
+@given(text=mutants([BULK_SEED, BULK_SEED * 2 + "i (d);\n" + BULK_SEED.replace("p", "q")]))
+def test_pieces_agree_on_mutants(tiny_pieces, text):
+    assert outcome(text, bulk=True) == outcome(text, bulk=False)
+
+
+@pytest.mark.parametrize("joint", [";\n", "; ", ";\x1c", ";\xa0", ";\n;", ";{c}", "; v", ";\nv(",
+                                   ";\nf;", ";f(", ";w\t(", "; x ", ";\n\n\n  c"])
+def test_pieces_end_where_the_regex_ends_runs(tiny_pieces, joint):
+    body = "".join(f"v p{k} {k} 0 0;\n" for k in range(30))
+    text = body.replace(";\n", joint, 1).replace("p1 1", "p1 2").replace(";\n", joint, 7)
+    assert outcome(text, bulk=True) == outcome(text, bulk=False)

@@ -9,13 +9,14 @@ outside it (the report calls the contrary a defect).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, NoReturn, TypeAlias, cast
 
 import numpy as np
 
 from ..ufo import model as m
+from ..ufo.bulk_text import LazyTexts
 
 IndexOf: TypeAlias = Callable[[str], int | None]  # a vertex name → its index in the scope
 
@@ -59,7 +60,7 @@ class Scope:
     block: m.Block
     parent: Scope | None
     name: str | None = None  # the def's name; None for the file
-    vertex_names: list[str] = field(default_factory=list)
+    vertex_names: Sequence[str] = field(default_factory=list)
     coords: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     _vertex_index: dict[str, int] | None = None  # (built from vertex_names when first asked)
     # the vertex names as numbers, sorted, and where each was (all the scope's vertex chunks
@@ -140,8 +141,7 @@ def declare(block: m.Block, parent: Scope | None, name: str | None = None) -> Sc
         elif isinstance(st, (m.Move, m.MApply)):
             sc.moves.append(st)
     if chunks:
-        sc.vertex_names = ([n for c in chunks for n in c.names] if len(chunks) > 1
-                           else chunks[0].names)
+        sc.vertex_names = _joined_names(chunks) if len(chunks) > 1 else chunks[0].names
         sc.coords = (np.concatenate([c.coords for c in chunks]) if len(chunks) > 1
                      else chunks[0].coords)
         if _KEYS and all(c.keys is not None for c in chunks):
@@ -157,6 +157,13 @@ def declare(block: m.Block, parent: Scope | None, name: str | None = None) -> Sc
 
 
 _KEYS = True  # look bulk contours up by their keys (False: by name; the tests compare)
+
+
+def _joined_names(chunks: list[m.VertexChunk]) -> LazyTexts:
+    """The chunks' vertex names one after another, made when first asked for (a long bulk run
+    comes in pieces whose names are looked up by their keys)."""
+    return LazyTexts(sum(len(c.names) for c in chunks),
+                     lambda: [n for c in chunks for n in c.names])
 
 
 def _duplicate_vertex(chunks: list[m.VertexChunk]) -> None:

@@ -11,30 +11,36 @@ matches too (so :func:`.patterns.bulk_statement_offsets` finds the same statemen
 needs a position). Anything else — another character, an empty statement, a word that is not a
 name where a name stands, a number :func:`float` would refuse — returns None and the run goes to
 the ordinary path, which reports what is wrong where it stands. Numbers are read exactly as
-:func:`float` reads them (see :func:`_numbers`).
+:func:`float` reads them (:func:`.bulk_words.numbers`).
+
+The bytes pass through numpy twice or so: once to class each byte (one ``bytes.translate``) and
+once to find where tokens start and end. Everything after works on the tokens (a word, or one
+of ``;``, ``(``, ``)``), in order: a statement is the tokens up to its ``;``, and a face's
+parentheses are the two punctuation tokens before it.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator, Sequence
-from typing import TypeAlias, cast, overload
+from collections.abc import Sequence
+from typing import TypeAlias
 
 import numpy as np
 
+from .bulk_text import contours, names, optional
+from .bulk_words import Windows, name_keys, numbers
+
 # byte classes
 _BLANK, _WORD, _SEMI, _OPEN, _CLOSE, _OTHER = 0, 1, 2, 3, 4, 5
-_CLASS = np.full(256, _OTHER, dtype=np.uint8)
-_CLASS[[9, 10, 11, 12, 13, 32]] = _BLANK  # (0x1c-0x1f split words too: left to the ordinary path)
-_WORD_CHARS = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_:#.-+"
-_CLASS[list(_WORD_CHARS)] = _WORD
-_CLASS[ord(";")] = _SEMI
-_CLASS[ord("(")] = _OPEN
-_CLASS[ord(")")] = _CLOSE
-# what may lead a name (patterns.NAME) and a number (patterns._NUM)
-_NAME_LEAD = np.zeros(256, dtype=bool)
-_NAME_LEAD[list(b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz_:#")] = True
-_NUM_LEAD = np.zeros(256, dtype=bool)
-_NUM_LEAD[list(b"+-.0123456789")] = True
+_CLASSES = bytearray([_OTHER]) * 256
+for _c in b"\t\n\x0b\x0c\r ":  # (0x1c-0x1f split words too: left to the ordinary path)
+    _CLASSES[_c] = _BLANK
+for _c in b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_:#.-+":
+    _CLASSES[_c] = _WORD
+_CLASSES[ord(";")], _CLASSES[ord("(")], _CLASSES[ord(")")] = _SEMI, _OPEN, _CLOSE
+_CLASS_TABLE = bytes(_CLASSES)
+# a word's first byte leads a number (patterns._NUM) if it is one of + , - . / 0 … 9 (43 … 57;
+# ',' and '/' are no word bytes), else a name (patterns.NAME); ( ) ; are 40, 41, 59
+_NUM_LEAD_FROM, _NUM_LEAD_SPAN = 43, 14
 
 
 # a run's faces (or wires): their names, contour texts and colours
@@ -46,8 +52,8 @@ class Run:
 
     __slots__ = ("coords", "faces", "keys", "names", "word_keys")
 
-    def __init__(self, names: list[str], coords: np.ndarray | None, faces: dict[str, FaceLists],
-                 keys: np.ndarray | None = None,
+    def __init__(self, names: Sequence[str], coords: np.ndarray | None,
+                 faces: dict[str, FaceLists], keys: np.ndarray | None = None,
                  word_keys: dict[str, tuple[np.ndarray, np.ndarray] | None] | None = None) -> None:
         self.names = names
         self.coords = coords
@@ -59,250 +65,220 @@ class Run:
         self.word_keys: dict[str, tuple[np.ndarray, np.ndarray] | None] = word_keys or {}
 
 
+class _Tokens:
+    """A run's tokens in order: token k is ``raw[start[k]:end[k]]``, of class ``cls[k]`` (a word,
+    or one byte of punctuation or of anything else), led by the byte ``lead[k]``."""
+
+    __slots__ = ("b", "byte_cls", "cls", "end", "lead", "raw", "start", "win")
+    raw: bytes
+    b: np.ndarray  # the bytes
+    byte_cls: np.ndarray  # each byte's class
+    start: np.ndarray
+    end: np.ndarray
+    cls: np.ndarray
+    lead: np.ndarray
+    win: Windows
+
+    @staticmethod
+    def of(text: str) -> _Tokens | None:
+        """The tokens of an ASCII text (None for any other)."""
+        if not text.isascii():
+            return None
+        tok = _Tokens()
+        tok.raw = raw = text.encode("ascii")
+        tok.b = b = np.frombuffer(raw, dtype=np.uint8)
+        tok.byte_cls = cls = np.frombuffer(raw.translate(_CLASS_TABLE), dtype=np.uint8)
+        n = len(b)
+        change = np.empty(n + 1, dtype=bool)  # [k]: byte k starts a token or blank (k = n: end)
+        change[0] = change[n] = True
+        np.not_equal(cls[1:], cls[:-1], out=change[1:n])
+        change[1:n] |= cls[1:] >= _SEMI  # (no two punctuation bytes make one token)
+        filled = cls != _BLANK
+        tok.start = np.flatnonzero(change[:n] & filled)
+        tok.end = np.flatnonzero(change[1:] & filled) + 1
+        tok.cls = cls[tok.start]
+        tok.lead = b[tok.start]
+        tok.win = Windows(b)
+        return tok
+
+    def head(self, k: int) -> _Tokens:
+        """The first k tokens."""
+        tok = _Tokens()
+        tok.raw, tok.b, tok.byte_cls, tok.win = self.raw, self.b, self.byte_cls, self.win
+        tok.start, tok.end, tok.cls, tok.lead = (self.start[:k], self.end[:k], self.cls[:k],
+                                                 self.lead[:k])
+        return tok
+
+    def run_length(self) -> int:
+        """How many tokens the run at the start takes: up to the ';' after which the first
+        statement starts that does not start as a v (``v`` and a blank) or a face or wire
+        (``f`` or ``w`` and a blank or '(') does, as RUN_END_RE reads the text (a statement
+        this calls a run end, the regex may not: white space beyond ASCII blanks); all the
+        tokens if none does."""
+        semi = np.flatnonzero(self.cls == _SEMI)
+        at = semi[:-1] + 1  # the first token of each statement after the first
+        lead = self.lead[at]
+        # the byte after each first byte (the last byte, a ';', stands for it at the end: that
+        # first token is the last ';', no word)
+        after = self.byte_cls[np.minimum(self.start[at] + 1, len(self.byte_cls) - 1)]
+        face = (lead == ord("f")) | (lead == ord("w"))
+        word = self.cls[at] == _WORD
+        fits = word & (after == _BLANK) & ((lead == ord("v")) | face)
+        fits |= word & (after == _OPEN) & face
+        bad = np.flatnonzero(~fits)
+        return int(semi[bad[0]]) + 1 if len(bad) else len(self.cls)
+
+
 def read_run(run: str) -> Run | None:
     """Read a run (it ends with the ';' of its last statement), or None to fall back."""
-    if not run.isascii():
-        return None
-    raw = run.encode("ascii")
-    b = np.frombuffer(raw, dtype=np.uint8)
-    cls = _CLASS[b]
-    if (cls == _OTHER).any():
-        return None
-    isw = np.empty(len(b) + 2, dtype=bool)
-    isw[0] = isw[-1] = False
-    np.equal(cls, _WORD, out=isw[1:-1])
-    edges = np.flatnonzero(isw[1:] != isw[:-1])
-    del isw
-    starts, ends = edges[0::2], edges[1::2]  # word k is raw[starts[k]:ends[k]]
-    semis = np.flatnonzero(cls == _SEMI)
-    opens, closes = np.flatnonzero(cls == _OPEN), np.flatnonzero(cls == _CLOSE)
-    del cls
-    n_stmts = len(semis)
-    if n_stmts == 0 or semis[-1] != len(b) - 1:
-        return None
-    # statement j is the words after the j-th ';' up to the next: a statement with none (two
-    # ';' with no word between) is empty
-    before_at = np.zeros(len(b) + 1, dtype=np.int32)  # [p]: how many words start before p
-    before_at[starts + 1] = 1
-    np.cumsum(before_at, out=before_at)
-    first = np.zeros(n_stmts, dtype=np.int64)  # each statement's first word
-    first[1:] = before_at[semis[:-1]]
-    counts = np.diff(first, append=len(starts))
-    if not counts.all():  # an empty statement
-        return None
-    kw_start = starts[first]
-    if ((ends[first] - kw_start) != 1).any():  # every keyword is one letter
-        return None
-    kw = b[kw_start]
-    n_open = np.bincount(np.searchsorted(semis, opens), minlength=n_stmts)
-    n_close = np.bincount(np.searchsorted(semis, closes), minlength=n_stmts)
-    is_v = kw == ord("v")
-    is_face = (kw == ord("f")) | (kw == ord("w"))
-    if not (is_v | is_face).all():
-        return None
-    if (counts[is_v] != 5).any() or n_open[is_v].any() or n_close[is_v].any():
-        return None
-    if (n_open[is_face] != 1).any() or (n_close[is_face] != 1).any():
-        return None
-    # the paren of each face statement (one each, in statement order)
-    face_stmts = np.flatnonzero(is_face)
-    op, cp = opens, closes
-    if len(op) != len(face_stmts) or (op > cp).any():
-        return None
-    before = before_at[op] - first[face_stmts]  # keyword [+ name]
-    after = first[face_stmts] + counts[face_stmts] - before_at[cp]  # [colour]
-    inside = counts[face_stmts] - before - after
-    if (before < 1).any() or (before > 2).any() or (after > 1).any() or (inside < 1).any():
-        return None
-    # every word but the keywords and the numbers is a name
-    role = np.zeros(len(starts), dtype=np.uint8)  # 0 name, 1 keyword, 2 number
-    role[first] = 1
-    v_first = first[is_v]
-    for k in (2, 3, 4):
-        role[v_first + k] = 2
-    lead = b[starts]
-    names = role == 0
-    if not _NAME_LEAD[lead[names]].all() or not _NUM_LEAD[lead[role == 2]].all():
-        return None
-    plus = np.flatnonzero(b == ord("+"))
-    if len(plus) and (role[np.searchsorted(starts, plus, side="right") - 1] != 2).any():
-        return None
-    coords = None
-    if len(v_first):
-        num = role == 2
-        ns, ne = starts[num], ends[num]
-        coords = _numbers(b, raw, ns, ne)
-        if coords is None:
-            return None
-        coords = coords.reshape(-1, 3)
+    tok = _Tokens.of(run)
+    return None if tok is None else _read(tok)
 
-        vnames = _words(b, starts[v_first + 1], ends[v_first + 1])
-        keys = name_keys(b, starts[v_first + 1], ends[v_first + 1])
-    else:
-        vnames, keys = [], None
+
+def read_piece(piece: str) -> tuple[int, Run | None] | None:
+    """Read the run at the start of ``piece`` (which ends with a ';'): how many characters it
+    takes (see :meth:`_Tokens.run_length`) and what :func:`read_run` reads there; None for a
+    piece beyond ASCII (let the run-end regex tell where its run ends)."""
+    tok = _Tokens.of(piece)
+    if tok is None:
+        return None
+    k = tok.run_length()
+    if k < len(tok.cls):
+        tok = tok.head(k)
+    return int(tok.end[k - 1]), _read(tok)
+
+
+def _read(tok: _Tokens) -> Run | None:
+    if not len(tok.cls) or (tok.cls == _OTHER).any():
+        return None
+    st = _Statements.of(tok)
+    if st is None or not st.words_fit(tok):
+        return None
+    vertices = _vertices(tok, st.first[st.is_v])
+    if vertices is None:
+        return None
     faces: dict[str, FaceLists] = {}
     word_keys: dict[str, tuple[np.ndarray, np.ndarray] | None] = {}
     for letter in "fw":
-        mine = kw[face_stmts] == ord(letter)
-        if not mine.any():
-            continue
-        sel = face_stmts[mine]
-        o, c = op[mine], cp[mine]
-        contours = Contours(b, o, c)  # (split into names later)
-        fnames = _optional(b, starts, ends, first[sel] + 1, before[mine] == 2)
-        colors = _optional(b, starts, ends, first[sel] + counts[sel] - 1, after[mine] == 1)
-        faces[letter] = (fnames, contours, colors)
-        # the contours' words: those after each '(' up to its ')'
-        marks = np.zeros(len(starts) + 1, dtype=np.int8)
-        marks[before_at[o]] = 1
-        marks[before_at[c]] = -1
-        inner = np.cumsum(marks[:-1], dtype=np.int8).view(bool)
-        wk = name_keys(b, starts[inner], ends[inner])
-        word_keys[letter] = None if wk is None else (wk, inside[mine])
+        mine = st.kw[st.faces] == ord(letter)
+        if mine.any():
+            faces[letter], word_keys[letter] = st.face_lists(tok, mine)
+    vnames, coords, keys = vertices
     return Run(vnames, coords, faces, keys, word_keys)
 
 
-def name_keys(b: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> np.ndarray | None:
-    """Each word of at most 8 bytes as one number, its bytes in order and zeros after (a name
-    holds no zero byte, so two names have the same number only if they are the same); None if
-    a word is longer."""
-    lens = ends - starts
-    if not len(lens) or lens.max() > 8:
-        return None
-    key = _windows(b, 8)[starts].view(">u8").reshape(-1).astype(np.uint64)
-    shift = (8 * (8 - lens)).astype(np.uint64)  # the bytes after the word: cleared
-    out: np.ndarray = (key >> shift) << shift
-    return out
+class _Statements:
+    """The statements of a run: each one's first token and ';', keyword, and for the faces
+    (and wires) their parentheses."""
 
+    __slots__ = ("after", "before", "close", "faces", "first", "is_v", "kw", "open", "semi")
+    first: np.ndarray  # each statement's first token (its keyword) and its ';'
+    semi: np.ndarray
+    kw: np.ndarray  # each one's keyword letter
+    is_v: np.ndarray
+    faces: np.ndarray  # the face and wire statements, and their tokens '(' and ')'
+    open: np.ndarray
+    close: np.ndarray
+    before: np.ndarray  # tokens before the '(' (keyword [+ name]) and after the ')' ([colour])
+    after: np.ndarray
 
-def _windows(b: np.ndarray, width: int) -> np.ndarray:
-    """Row k: the ``width`` bytes from ``b[k]`` on (zeros past the end), a view."""
-    padded = np.zeros(len(b) + width, dtype=np.uint8)
-    padded[: len(b)] = b
-    return np.lib.stride_tricks.sliding_window_view(padded, width)[: len(b)]
-
-
-class Contours(Sequence[str]):
-    """The contour texts of a bulk run's faces (the text between each face's parentheses),
-    made into strings only when first asked for: resolution reads the keys instead."""
-
-    __slots__ = ("_args", "_n", "_texts")
-
-    def __init__(self, b: np.ndarray, opens: np.ndarray, closes: np.ndarray) -> None:
-        self._args: tuple[np.ndarray, np.ndarray, np.ndarray] | None = (b, opens, closes)
-        self._n = len(opens)
-        self._texts: list[str] | None = None
-
-    def _list(self) -> list[str]:
-        if self._texts is None:
-            assert self._args is not None  # dropped only once the texts are made
-            b, o, c = self._args
-            texts = _pick(b, o + 1, c, ord(")")).decode("ascii").split(")")
-            texts.pop()
-            self._texts, self._args = texts, None
-        return self._texts
-
-    def __len__(self) -> int:
-        return self._n
-
-    @overload
-    def __getitem__(self, k: int) -> str: ...
-    @overload
-    def __getitem__(self, k: slice) -> list[str]: ...
-    def __getitem__(self, k: int | slice) -> str | list[str]:
-        return self._list()[k]
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._list())
-
-    def __eq__(self, other: object) -> bool:
-        return list(self) == list(cast("Iterable[object]", other))  # (a TypeError if not)
-
-    # unhashable, as a list is: typeshed types list's __hash__ with the same ignore
-    __hash__ = None  # type: ignore[assignment]
-
-
-def _pick(b: np.ndarray, starts: np.ndarray, ends: np.ndarray, sep: int) -> bytes:
-    """The ranges ``b[starts[k]:ends[k]]``, each followed by the byte ``sep``, one after the
-    other (each range's next byte, ``b[ends[k]]``, must exist; it is replaced by ``sep``)."""
-    lens = ends - starts + 1
-    offs = np.cumsum(lens) - lens  # where each range starts in the result
-    idx = np.repeat(starts - offs, lens)
-    idx += np.arange(len(idx))
-    out: np.ndarray = b[idx]
-    out[offs + lens - 1] = sep
-    return out.tobytes()
-
-
-def _words(b: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> list[str]:
-    """The words ``b[starts[k]:ends[k]]`` as strings, in order."""
-    if not len(starts):
-        return []
-    return _pick(b, starts, ends, 32).decode("ascii").split()
-
-
-def _optional(b: np.ndarray, starts: np.ndarray, ends: np.ndarray, word: np.ndarray,
-              present: np.ndarray) -> list[str | None]:
-    """Per statement, the word at index ``word`` where ``present``, else None."""
-    n = len(present)
-    if not present.any():
-        return [None] * n
-    found = _words(b, starts[word[present]], ends[word[present]])
-    if present.all():
-        return cast("list[str | None]", found)  # (not changed after)
-    out: list[str | None] = [None] * n
-    for k, w in zip(np.flatnonzero(present).tolist(), found, strict=True):
-        out[k] = w
-    return out
-
-
-_P10 = 10.0 ** np.arange(23)  # exact doubles
-
-
-def _numbers(b: np.ndarray, raw: bytes, starts: np.ndarray, ends: np.ndarray) -> np.ndarray | None:
-    """The numbers ``raw[starts[k]:ends[k]]`` as :func:`float` reads them, or None if one is not a
-    number or is out of range.
-
-    A word of at most 15 digits with an optional sign and point and no exponent is read here
-    with a few vectorised passes: its digits make an integer M < 2**53 and its decimals k <= 15,
-    and M / 10**k (two exact doubles, one correctly rounded division) is the correctly rounded
-    value float() gives too (Clinger's fast path). Any other word is read by float() itself."""
-    lens = ends - starts
-    width = min(int(lens.max()), 17)
-    n = len(starts)
-    mant = np.zeros(n, dtype=np.int64)
-    decimals = np.zeros(n, dtype=np.int32)
-    digits = np.zeros(n, dtype=np.int32)
-    dots = np.zeros(n, dtype=np.int32)
-    odd = lens > 17  # a character that is no digit or point (a sign after the first)
-    chars = _windows(b, width)[starts]  # (n, width): each word's bytes
-    for col in range(width):
-        inword = lens > col
-        ch = chars[:, col]
-        value = ch - np.uint8(48)
-        digit = inword & (value <= 9)
-        dot = inword & (ch == 46)
-        other = inword & ~digit & ~dot
-        if col == 0:
-            neg = ch == 45
-            other &= ~(neg | (ch == 43))
-        odd |= other
-        mant *= 1 + 9 * digit.astype(np.int64)  # (10 at a digit, else 1)
-        mant += value * digit
-        decimals += digit & (dots > 0)
-        digits += digit
-        dots += dot
-    odd |= (digits == 0) | (digits > 15) | (dots > 1)
-    out = mant / _P10[decimals]
-    np.negative(out, out=out, where=neg)
-    for k in np.flatnonzero(odd).tolist():
-        word = raw[starts[k] : ends[k]]
-        if word.translate(None, b"+-.0123456789eE"):  # float() would take 1_0 and inf
+    @staticmethod
+    def of(tok: _Tokens) -> _Statements | None:
+        """The statements, or None unless each is a v or a face (wire) statement in form."""
+        cls = tok.cls
+        semi = np.flatnonzero(cls == _SEMI)
+        if not len(semi) or semi[-1] != len(cls) - 1:
             return None
-        try:
-            out[k] = float(word)
-        except ValueError:
+        first = np.empty_like(semi)
+        first[0] = 0
+        first[1:] = semi[:-1] + 1
+        if (first == semi).any():  # an empty statement
             return None
-    if not np.isfinite(out).all():
+        if (cls[first] != _WORD).any() or ((tok.end[first] - tok.start[first]) != 1).any():
+            return None  # every keyword is one letter
+        return _Statements._shaped(tok, first, semi, np.flatnonzero(cls >= _SEMI))
+
+    @staticmethod
+    def _shaped(tok: _Tokens, first: np.ndarray, semi: np.ndarray,
+                punct: np.ndarray) -> _Statements | None:
+        kw = tok.lead[first]
+        is_v = kw == ord("v")
+        is_face = (kw == ord("f")) | (kw == ord("w"))
+        if not (is_v | is_face).all():
+            return None
+        # the punctuation before each ';' in its statement: none in a v, '(' ')' in a face
+        semi_at = np.flatnonzero(tok.cls[punct] == _SEMI)
+        n_punct = np.diff(semi_at, prepend=-1) - 1
+        if (n_punct[is_v] != 0).any() or ((semi - first)[is_v] != 5).any():
+            return None
+        faces = np.flatnonzero(is_face)
+        if (n_punct[faces] != 2).any():
+            return None
+        opens, closes = punct[semi_at[faces] - 2], punct[semi_at[faces] - 1]
+        if (tok.cls[opens] != _OPEN).any() or (tok.cls[closes] != _CLOSE).any():
+            return None
+        st = _Statements()
+        st.first, st.semi, st.kw, st.is_v, st.faces = first, semi, kw, is_v, faces
+        st.open, st.close = opens, closes
+        st.before = opens - first[faces]  # keyword [+ name]
+        st.after = semi[faces] - closes - 1  # [colour]
+        inside = closes - opens - 1
+        if (st.before > 2).any() or (st.after > 1).any() or (inside < 1).any():
+            return None
+        return st
+
+    def words_fit(self, tok: _Tokens) -> bool:
+        """Whether a number stands where one must (a v's last three words) and a name at every
+        other word (keywords are letters): count the words led as numbers are."""
+        led = (tok.lead - np.uint8(_NUM_LEAD_FROM)) <= _NUM_LEAD_SPAN
+        at = self.first[self.is_v]
+        if np.count_nonzero(led) != 3 * len(at):
+            return False
+        if not (led[at + 2].all() and led[at + 3].all() and led[at + 4].all()):
+            return False
+        if tok.raw.find(b"+") < 0:
+            return True
+        # a '+' stands in a number only (no name holds one)
+        plus = np.flatnonzero(tok.b == ord("+"))
+        in_word = np.searchsorted(tok.start, plus, side="right") - 1
+        return bool(led[in_word].all())
+
+    def face_lists(self, tok: _Tokens,
+                   mine: np.ndarray) -> tuple[FaceLists, tuple[np.ndarray, np.ndarray] | None]:
+        """The names, contours and colours of the faces (or wires) ``mine``, and the keys of
+        their contours' words with each face's count of them."""
+        sel = self.faces[mine]
+        o, c = self.open[mine], self.close[mine]
+        start, end = tok.start, tok.end
+        texts = contours(tok.b, start[o], start[c])
+        fnames = optional(tok.b, start, end, self.first[sel] + 1, self.before[mine] == 2)
+        colors = optional(tok.b, start, end, self.semi[sel] - 1, self.after[mine] == 1)
+        inside = c - o - 1
+        inner = _ranges(o + 1, inside)
+        wk = name_keys(tok.win, start[inner], end[inner])
+        return (fnames, texts, colors), (None if wk is None else (wk, inside))
+
+
+def _vertices(tok: _Tokens, at: np.ndarray) -> tuple[Sequence[str], np.ndarray | None,
+                                                     np.ndarray | None] | None:
+    """The names, coordinates and name keys of the v statements whose first tokens are ``at``
+    (None if a number is not one)."""
+    if not len(at):
+        return [], None, None
+    nums = (at[:, None] + np.arange(2, 5)).ravel()
+    coords = numbers(tok.win, tok.raw, tok.start[nums], tok.end[nums], tok.lead[nums])
+    if coords is None:
         return None
+    vs, ve = tok.start[at + 1], tok.end[at + 1]
+    return names(tok.b, vs, ve), coords.reshape(-1, 3), name_keys(tok.win, vs, ve)
+
+
+def _ranges(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """``starts[k], starts[k] + 1, … starts[k] + counts[k] - 1`` for each k, one after another."""
+    if len(counts) and (counts == counts[0]).all():  # (all triangles, say)
+        out: np.ndarray = (starts[:, None] + np.arange(counts[0])).ravel()
+        return out
+    offs = np.cumsum(counts) - counts
+    out = np.repeat(starts - offs, counts)
+    out += np.arange(len(out))
     return out

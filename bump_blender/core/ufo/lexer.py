@@ -23,22 +23,14 @@ from dataclasses import dataclass, field
 from sys import intern
 from typing import cast
 
-import numpy as np
 from lark import Token
 from lark.common import LexerConf
 from lark.lexer import Lexer
 
 from ..errors import LimitError, UfoError
-from .bulk import FaceLists, Run, read_run
+from .bulk_runs import RunFinder
 from .model import FaceChunk, Instance, Source, Transform, VertexChunk
-from .patterns import (
-    BULK_F_RE,
-    BULK_V_RE,
-    BULK_W_RE,
-    NAME,
-    NUMBER,
-    RUN_END_RE,
-)
+from .patterns import NAME, NUMBER
 from .transform_flags import ARITY, problem
 
 _NUMBER_RE = re.compile(NUMBER + r"\Z")
@@ -60,8 +52,7 @@ STATEMENT_KEYWORDS = frozenset(
 BUMP_KEYWORDS = frozenset(("move", "mdef", "mapply"))
 TEXT_KEYWORDS = frozenset(("meval", "mexecute"))
 
-# --- the bulk path (its patterns: patterns.py) -------------------------------------------------
-_BULK_STOPS = ("{", "}", "$", '"')  # what a run never holds: comments, fields, quoted names
+# --- the bulk path (bulk_runs.py finds the runs, bulk.py reads them) ----------------------------
 _BULK_MIN_STATEMENTS = 16  # below this the ordinary path is as fast and simpler
 _BULK_TOKENIZER = True  # numpy's reading of a run (bulk.py); False: the regexes' (tests compare)
 
@@ -117,9 +108,7 @@ class _Scanner:
         self.no_bulk_before = 0
         self.no_instances_before = 0
         self.open_defs = 0  # defs opened and not yet ended
-        # the last run-end search: from run_from, the first run end is at run_stop (its ';')
-        self.run_from = self.run_stop = self.run_end = -1
-        self.stop_at = [-2] * len(_BULK_STOPS)  # next offset of each stop character, -1: none
+        self.runs = RunFinder(self.text)
 
     def error(self, message: str, offset: int) -> UfoError:
         return self.src.error(message, offset)
@@ -301,46 +290,11 @@ class _Scanner:
         raise self.error("'(' is never closed", open_at)
 
     # --- the bulk path ----------------------------------------------------------------------------
-    def next_stop(self, pos: int) -> int:
-        """The offset of the first stop character at or after ``pos`` (len(text) if none).
-
-        Each one's next offset is kept until the scanner (which only moves forward) passes it,
-        so the text is searched for each about once, however many runs are tried."""
-        text, at = self.text, self.stop_at
-        first = len(text)
-        for j, ch in enumerate(_BULK_STOPS):
-            k = at[j]
-            if k < pos and k != -1:
-                k = at[j] = text.find(ch, pos)
-            if 0 <= k < first:
-                first = k
-        return first
-
     def bulk(self, pos: int) -> int:
         """Read a run of plain v/f statements at ``pos``; return its end, or 0 to fall back."""
-        text = self.text
-        if not self.run_from <= pos <= self.run_stop:
-            # Searching again from any pos up to run_stop would find the same run end: keep
-            # it, so that a run whose statements are read one by one is not scanned again at
-            # each (which made lexing quadratic in the run's length).
-            m = RUN_END_RE.search(text, pos)
-            self.run_from = pos
-            self.run_stop = m.start() if m else len(text)
-            self.run_end = m.start() + 1 if m else text.rfind(";") + 1
-        end = self.run_end
-        stop = self.next_stop(pos)  # never inside a comment or anything unusual
-        if stop < end:
-            end = text.rfind(";", pos, stop) + 1
-        if end <= pos:
-            self.no_bulk_before = pos + 1
-            return 0
-        run = text[pos:end]
-        if run.count(";") < _BULK_MIN_STATEMENTS:
-            self.no_bulk_before = end
-            return 0
-        got = read_run(run) if _BULK_TOKENIZER else _read_run_by_regex(run)
+        end, got = self.runs.read(pos, _BULK_MIN_STATEMENTS, _BULK_TOKENIZER)
         if got is None:  # something unusual: let the ordinary path find it
-            self.no_bulk_before = end
+            self.no_bulk_before = max(end, pos + 1)
             return 0
         chunks: list[VertexChunk | FaceChunk] = []
         if got.names:
@@ -395,56 +349,6 @@ def _transforms(text: str) -> list[Transform] | None:
             return None
         out.append(Transform(op, tuple(args)))
     return out
-
-
-def _read_run_by_regex(run: str) -> Run | None:
-    """The bulk regexes' reading of a run (the reference :func:`.bulk.read_run` is tested
-    against; the lexer used it before the bulk tokenizer)."""
-    run = ";" + run
-    count = run.count(";") - 1
-    vs = BULK_V_RE.findall(run)
-    fs = BULK_F_RE.findall(run)
-    ws = BULK_W_RE.findall(run) if "w" in run else []
-    if len(vs) + len(fs) + len(ws) != count:
-        return None
-    names, coords = [], None
-    if vs:
-        words = " ".join(vs).split()  # name x y z, name x y z, ...
-        names = words[0::4]
-        del words[0::4]
-        try:
-            coords = np.array(words, dtype=float).reshape(-1, 3)
-        except ValueError:  # a malformed number: the ordinary path names it
-            return None
-        if not np.isfinite(coords).all():  # or 1e999
-            return None
-    faces: dict[str, FaceLists] = {}
-    for kind, found in (("f", fs), ("w", ws)):
-        if found:
-            fnames, contours, colors = zip(*found, strict=True)
-            if not _names_only(contours):
-                return None
-            faces[kind] = (_none_for_empty(fnames), list(contours), _none_for_empty(colors))
-    return Run(names, coords, faces)
-
-
-def _names_only(contours: tuple[str, ...]) -> bool:
-    """Whether no word after the first of a contour is led by a digit, '.', '+' or '-'."""
-    text = " ".join(contours)
-    if not text.isascii():  # white space beyond ASCII: the ordinary path judges it
-        return False
-    b = np.frombuffer(text.encode("ascii"), dtype=np.uint8)
-    # ASCII white space is all <= 32 and a contour holds no other control character;
-    # '+' ... '9' (43 ... 57) holds ',' and '/' too, which a contour never does
-    lead = b[1:][b[:-1] <= 32]
-    return not ((lead >= 43) & (lead <= 57)).any()
-
-
-def _none_for_empty(words: tuple[str, ...]) -> list[str | None]:
-    """Optional names as captured ('' when absent) with None for the absent ones."""
-    if not any(words):
-        return [None] * len(words)
-    return [w or None for w in words]
 
 
 def _blank_comments(text: str) -> str:

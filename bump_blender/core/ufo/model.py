@@ -112,10 +112,11 @@ class VertexChunk(Node):
 
     ``offsets`` gives each statement's offset, or is None for a bulk chunk (its positions are
     found again by scanning ``span`` only when an error needs one). A bulk chunk may carry its
-    names as numbers too (``keys``: :func:`.bulk.name_keys`), which resolution looks up in bulk.
+    names as numbers too (``keys``: :func:`.bulk_words.name_keys`), which resolution looks up
+    in bulk.
     """
 
-    names: list[str]
+    names: Sequence[str]  # a list, or a bulk run's lazily made .bulk_text.LazyTexts
     coords: np.ndarray
     offsets: list[int] | None = None
     span: tuple[int, int] = (0, 0)
@@ -138,11 +139,11 @@ class FaceChunk(Node):
 
     kind: str  # "f" or "w"
     names: list[str | None]
-    contours: Sequence[list[list[str]] | str]  # a list, or a bulk run's .bulk.Contours
+    contours: Sequence[list[list[str]] | str]  # a list, or a bulk run's .bulk_text.LazyTexts
     colors: list[str | None]
     offsets: list[int] | None = None
     span: tuple[int, int] = (0, 0)
-    # a bulk chunk's contour words as numbers (.bulk.name_keys) and each face's count of them
+    # a bulk chunk's contour words as numbers (.bulk_words.name_keys), each face's count of them
     word_keys: tuple[np.ndarray, np.ndarray] | None = None
 
     def contour_names(self, k: int) -> list[list[str]]:
