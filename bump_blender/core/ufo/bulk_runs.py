@@ -15,6 +15,8 @@ tokenizer is tested against.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 from .bulk import FaceLists, Run, read_piece, read_run
@@ -35,6 +37,7 @@ class RunFinder:
         # the last run-end search: from run_from, the first run end is at run_stop (its ';')
         self.run_from = self.run_stop = self.run_end = -1
         self.piece_end, self.piece_size = -1, 0  # where the last piece of a long run ended
+        self.clear_from = self.clear_to = -1  # no run ends in between (as far as seen)
         self.stop_at = [-2] * len(_BULK_STOPS)  # next offset of each stop character, -1: none
 
     def read(self, pos: int, min_statements: int, tokenizer: bool) -> tuple[int, Run | None]:
@@ -72,24 +75,30 @@ class RunFinder:
         """Where the run at ``pos`` ends (after its last ';'), if the run-end regex finds that
         within _RUN_PROBE characters or before ``stop``; else -1."""
         text = self.text
+        if self.clear_from <= pos and stop < self.clear_to:  # no run end before stop
+            return text.rfind(";", pos, stop) + 1
         if not self.run_from <= pos <= self.run_stop:
-            # Searching again from any pos up to run_stop would find the same run end: keep
-            # it, so that a run whose statements are read one by one is not scanned again at
-            # each (which made lexing quadratic in the run's length).
             probe = pos + _RUN_PROBE
             m = RUN_END_RE.search(text, pos, probe)
-            if m and (m.end() + 2 <= probe or probe >= len(text)):  # (its look-ahead all seen)
-                self.run_from, self.run_stop, self.run_end = pos, m.start(), m.start() + 1
-            elif probe >= len(text):
-                self.run_from, self.run_stop = pos, len(text)
-                self.run_end = text.rfind(";") + 1
-            elif stop < probe - 2:  # (every ';' before it was seen with its look-ahead)
-                return text.rfind(";", pos, stop) + 1
-            else:
-                return -1
+            if probe < len(text) and not (m and m.end() + 2 <= probe):
+                # no run end (its look-ahead all seen) in the probe: none before the match
+                # found (seen only in part), or else before the probe's last non-blank
+                self.clear_from = pos
+                self.clear_to = m.start() if m else pos + len(text[pos:probe].rstrip())
+                return text.rfind(";", pos, stop) + 1 if stop < self.clear_to else -1
+            self.keep(pos, m)
+        return self.run_end_before(pos, stop)
+
+    def keep(self, pos: int, m: re.Match[str] | None) -> None:
+        """Keep the run end the regex found searching on from ``pos``, to the text's end."""
+        self.run_from, self.run_stop = pos, m.start() if m else len(self.text)
+        self.run_end = m.start() + 1 if m else self.text.rfind(";") + 1
+
+    def run_end_before(self, pos: int, stop: int) -> int:
+        """The kept run end, or the end of the last statement before ``stop``."""
         end = self.run_end
         if stop < end:
-            end = text.rfind(";", pos, stop) + 1
+            end = self.text.rfind(";", pos, stop) + 1
         return end
 
     def piece(self, pos: int, stop: int, min_statements: int,
@@ -100,9 +109,12 @@ class RunFinder:
         end = text.rfind(";", pos, min(stop, pos + self.piece_size)) + 1
         got = read_piece(text[pos:end]) if end > pos and tokenizer else None
         self.piece_end = -1
-        if got is None:  # (beyond ASCII, or no ';': the regex and the ordinary path tell)
-            m = RUN_END_RE.search(text, pos)
-            return min(m.start() + 1 if m else len(text), end if end > pos else stop), None
+        if got is None:  # (no ';', or beyond ASCII: the regex and the ordinary path tell)
+            if end <= pos:
+                return pos, None
+            if not self.run_from <= pos <= self.run_stop:
+                self.keep(pos, RUN_END_RE.search(text, pos))
+            return self.run_end_before(pos, stop), None
         length, run = got
         if length < end - pos and not RUN_END_RE.match(text, pos + length - 1):
             # the piece's run ends where the regex does not (white space beyond ASCII blanks
