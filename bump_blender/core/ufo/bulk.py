@@ -69,7 +69,7 @@ class _Tokens:
     """A run's tokens in order: token k is ``raw[start[k]:end[k]]``, of class ``cls[k]`` (a word,
     or one byte of punctuation or of anything else), led by the byte ``lead[k]``."""
 
-    __slots__ = ("b", "byte_cls", "cls", "end", "lead", "raw", "start", "win")
+    __slots__ = ("b", "byte_cls", "cls", "end", "lead", "raw", "semi", "start", "win")
     raw: bytes
     b: np.ndarray  # the bytes
     byte_cls: np.ndarray  # each byte's class
@@ -77,6 +77,7 @@ class _Tokens:
     end: np.ndarray
     cls: np.ndarray
     lead: np.ndarray
+    semi: np.ndarray  # the tokens that are ';'
     win: Windows
 
     @staticmethod
@@ -98,6 +99,7 @@ class _Tokens:
         tok.end = np.flatnonzero(change[1:] & filled) + 1
         tok.cls = cls[tok.start]
         tok.lead = b[tok.start]
+        tok.semi = np.flatnonzero(tok.cls == _SEMI)
         tok.win = Windows(b)
         return tok
 
@@ -107,6 +109,7 @@ class _Tokens:
         tok.raw, tok.b, tok.byte_cls, tok.win = self.raw, self.b, self.byte_cls, self.win
         tok.start, tok.end, tok.cls, tok.lead = (self.start[:k], self.end[:k], self.cls[:k],
                                                  self.lead[:k])
+        tok.semi = self.semi[: np.searchsorted(self.semi, k)]
         return tok
 
     def run_length(self) -> int:
@@ -115,7 +118,7 @@ class _Tokens:
         (``f`` or ``w`` and a blank or '(') does, as RUN_END_RE reads the text (a statement
         this calls a run end, the regex may not: white space beyond ASCII blanks); all the
         tokens if none does."""
-        semi = np.flatnonzero(self.cls == _SEMI)
+        semi = self.semi
         at = semi[:-1] + 1  # the first token of each statement after the first
         lead = self.lead[at]
         # the byte after each first byte (the last byte, a ';', stands for it at the end: that
@@ -185,8 +188,7 @@ class _Statements:
     @staticmethod
     def of(tok: _Tokens) -> _Statements | None:
         """The statements, or None unless each is a v or a face (wire) statement in form."""
-        cls = tok.cls
-        semi = np.flatnonzero(cls == _SEMI)
+        cls, semi = tok.cls, tok.semi
         if not len(semi) or semi[-1] != len(cls) - 1:
             return None
         first = np.empty_like(semi)
@@ -196,35 +198,36 @@ class _Statements:
             return None
         if (cls[first] != _WORD).any() or ((tok.end[first] - tok.start[first]) != 1).any():
             return None  # every keyword is one letter
-        return _Statements._shaped(tok, first, semi, np.flatnonzero(cls >= _SEMI))
+        return _Statements._shaped(tok, first, semi)
 
     @staticmethod
-    def _shaped(tok: _Tokens, first: np.ndarray, semi: np.ndarray,
-                punct: np.ndarray) -> _Statements | None:
+    def _shaped(tok: _Tokens, first: np.ndarray, semi: np.ndarray) -> _Statements | None:
         kw = tok.lead[first]
         is_v = kw == ord("v")
         is_face = (kw == ord("f")) | (kw == ord("w"))
-        if not (is_v | is_face).all():
-            return None
-        # the punctuation before each ';' in its statement: none in a v, '(' ')' in a face
-        semi_at = np.flatnonzero(tok.cls[punct] == _SEMI)
-        n_punct = np.diff(semi_at, prepend=-1) - 1
-        if (n_punct[is_v] != 0).any() or ((semi - first)[is_v] != 5).any():
+        if not (is_v | is_face).all() or ((semi - first)[is_v] != 5).any():
             return None
         faces = np.flatnonzero(is_face)
-        if (n_punct[faces] != 2).any():
+        at, end = first[faces], semi[faces]
+        if (end - at < 3).any():  # (keyword ( name ) ; at least)
             return None
-        opens, closes = punct[semi_at[faces] - 2], punct[semi_at[faces] - 1]
-        if (tok.cls[opens] != _OPEN).any() or (tok.cls[closes] != _CLOSE).any():
+        # a face's '(' follows its keyword or a name, its ')' comes before its ';' or a colour;
+        # with no other parenthesis in the run, every other token but the ';' is a word
+        cls = tok.cls
+        opens = at + 1 + (cls[at + 1] != _OPEN)
+        closes = end - 1 - (cls[end - 1] != _CLOSE)
+        if (cls[opens] != _OPEN).any() or (cls[closes] != _CLOSE).any():
+            return None
+        if np.count_nonzero(cls == _OPEN) != len(faces) or (np.count_nonzero(cls == _CLOSE)
+                                                             != len(faces)):
+            return None
+        if (closes - opens < 2).any():  # a contour holds a name at least
             return None
         st = _Statements()
         st.first, st.semi, st.kw, st.is_v, st.faces = first, semi, kw, is_v, faces
         st.open, st.close = opens, closes
-        st.before = opens - first[faces]  # keyword [+ name]
-        st.after = semi[faces] - closes - 1  # [colour]
-        inside = closes - opens - 1
-        if (st.before > 2).any() or (st.after > 1).any() or (inside < 1).any():
-            return None
+        st.before = opens - at  # keyword [+ name]
+        st.after = end - closes - 1  # [colour]
         return st
 
     def words_fit(self, tok: _Tokens) -> bool:
