@@ -8,8 +8,9 @@ Why hand-written: UFO is context-sensitive in three ways a regular lexer cannot 
 3. Comments ``{ … }`` nest and may stand between any two tokens.
 
 And for speed: the bulk of a big file is plain ``v`` and ``f`` statements. A run of them is
-recognised and read with a few whole-run regex passes and numpy, and handed to the parser as
-one BULK token, so a 10 MB mesh costs no parse-tree node (and no Python loop) per token.
+found (:mod:`.bulk_runs`; a long one in pieces) and read with a few whole-run numpy passes
+(:mod:`.bulk`), and handed to the parser as one BULK token, so a 10 MB mesh costs no parse-tree
+node (and no Python loop) per token.
 Plain instance statements (``i (cube -tx 3);``) are read the same way, one regex match each,
 and handed over as finished Instances in a BULK token.
 """
