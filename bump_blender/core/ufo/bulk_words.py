@@ -23,45 +23,37 @@ def _lanes(byte: int) -> np.uint64:
 
 
 class Windows:
-    """Every 8-byte window of a run's bytes ``b`` as an integer, without a copy per window:
-    ``at(k)`` is the window of ``b[k:k + 8]`` (zeros past either end) read big-endian (its
-    first byte the most significant), ``native_at(k)`` the same read in the machine's order."""
+    """Every 8-byte window of a run's bytes ``b`` as a big-endian integer, without a copy per
+    window: ``at(k)`` is the window of ``b[k:k + 8]`` (zeros past either end)."""
 
-    __slots__ = ("_big", "_native")
+    __slots__ = ("_view",)
 
     def __init__(self, b: np.ndarray) -> None:
         padded = np.zeros(len(b) + 2 * _PAD, dtype=np.uint8)
         padded[_PAD : _PAD + len(b)] = b
-        # (views of the padded bytes one byte apart: numpy reads the unaligned windows itself)
-        self._big = np.ndarray((len(b) + _PAD,), dtype=">u8", buffer=padded, strides=(1,))
-        self._native = np.ndarray((len(b),), dtype=np.uint64, buffer=padded, offset=_PAD,
-                                  strides=(1,))
+        # (a view of the padded bytes one byte apart: numpy reads the unaligned windows itself)
+        self._view = np.ndarray((len(b) + _PAD,), dtype=">u8", buffer=padded, strides=(1,))
 
     def at(self, offsets: np.ndarray) -> np.ndarray:
-        """The windows starting at ``offsets`` (which may be down to -16), big-endian, as
-        native integers."""
-        out: np.ndarray = self._big[offsets + _PAD].astype(np.uint64)
+        """The windows starting at ``offsets`` (which may be down to -16), as native integers."""
+        out: np.ndarray = self._view[offsets + _PAD].astype(np.uint64)
         return out
-
-    def native_at(self, offsets: np.ndarray) -> np.ndarray:
-        """The windows starting at ``offsets`` (0 or more), read in the machine's order."""
-        out: np.ndarray = self._native[offsets]
-        return out
-
-
-_KEEP = _LOW if np.little_endian else _HIGH  # a word's bytes, read in the machine's order
 
 
 def name_keys(win: Windows, starts: np.ndarray, ends: np.ndarray) -> np.ndarray | None:
-    """Each word of at most 8 bytes as one number: its bytes, zeros after, read in the
-    machine's order (a name holds no zero byte, so two names have the same number only if they
-    are the same; the numbers are only compared); None if a word is longer (or there is
-    none)."""
+    """Each word of at most 8 bytes as one number, its bytes in order and zeros after (a name
+    holds no zero byte, so two names have the same number only if they are the same); None if
+    a word is longer (or there is none).
+
+    Big-endian, so the numbers sort as the names do: resolution looks a face's names up in the
+    sorted vertex keys, and names written near each other (p500, p501) are then near each other
+    there too, which keeps those look-ups in the cache (read in the machine's order they were
+    ten times slower)."""
     lens = ends - starts
     if not len(lens) or lens.max() > 8:
         return None
-    keys = win.native_at(starts)
-    keys &= _KEEP[lens]
+    keys = win.at(starts)
+    keys &= _HIGH[lens]
     return keys
 
 
