@@ -146,7 +146,7 @@ def declare(block: m.Block, parent: Scope | None, name: str | None = None) -> Sc
                      else chunks[0].coords)
         if _KEYS and all(c.keys is not None for c in chunks):
             keys = np.concatenate([c.keys for c in chunks])
-            order = np.argsort(keys, kind="stable")  # (radix: much faster here)
+            order = np.argsort(keys, kind="stable")  # (timsort: names come nearly sorted)
             keys = keys[order]
             if (keys[1:] == keys[:-1]).any():
                 _duplicate_vertex(chunks)
