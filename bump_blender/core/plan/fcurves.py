@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 
@@ -30,7 +31,7 @@ from ..engine import styles
 from .framemap import FrameMap
 from .object_plan import Slot
 
-__all__ = ["ChannelKeys", "FrameMap", "handle_types", "slot_keys"]
+__all__ = ["ChannelKeys", "FrameMap", "handle_types", "kinks", "slot_keys"]
 
 _INTERP = {"step": "CONSTANT", "linear": "LINEAR", "cspline": "BEZIER", "bspline": "BEZIER"}
 
@@ -162,11 +163,16 @@ rounding of equal slopes, not a visible kink."""
 def handle_types(co: np.ndarray, left: np.ndarray, right: np.ndarray) -> list[str]:
     """ALIGNED for each key whose two handles lie on one line through it (the slopes on its
     two sides agree), FREE for the others (a real kink)."""
+    return ["FREE" if kink else "ALIGNED" for kink in kinks(co, left, right).tolist()]
+
+
+def kinks(co: np.ndarray, left: np.ndarray, right: np.ndarray) -> np.ndarray:
+    """True for each key whose handles need to be FREE (see :func:`handle_types`), key by key,
+    so one call serves any number of curves concatenated."""
     a = co - left
     b = right - co
     with np.errstate(divide="ignore", invalid="ignore"):
         s_left = np.where(a[:, 0] > 0, a[:, 1] / a[:, 0], np.nan)
         s_right = np.where(b[:, 0] > 0, b[:, 1] / b[:, 0], np.nan)
     bound = SLOPE_TOLERANCE * np.maximum(np.abs(s_left), np.abs(s_right)) + 1e-12
-    agree = np.abs(s_left - s_right) <= bound
-    return ["ALIGNED" if ok else "FREE" for ok in agree.tolist()]
+    return cast(np.ndarray, ~(np.abs(s_left - s_right) <= bound))
