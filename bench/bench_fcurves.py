@@ -14,7 +14,8 @@ The scene (generated): 1,000 instances of a triangle, each with its own ``move``
   curves like ours (exact Bézier handles, flat outer handles);
 * **frame change**: the mean ``scene.frame_set`` time of the imported scene over its frames.
 
-Best of three each; prints a table and the ratio, writes ``bench/results/bench_fcurves.json``.
+Best of ``--repeat`` runs each (5), the three alternating; prints a table and the ratio,
+writes ``bench/results/bench_fcurves.json``.
 Run it with a bpy venv:
 
     .venv-bpy45/bin/python bench/bench_fcurves.py [--objects N] [--keys N]
@@ -126,7 +127,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--objects", type=int, default=1000)
     ap.add_argument("--keys", type=int, default=10)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--profile", action="store_true", help="print a cProfile of one animate")
     ap.add_argument("--results", type=Path,
                     default=ROOT / "bench" / "results" / "bench_fcurves.json")
@@ -140,10 +141,14 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "keys.ufo"
         path.write_text(scene_text(args.objects, args.keys))
-        runs = [ours(bpy, importer, motion_to_fcurves, path) for _ in range(args.repeat)]
+        runs, plain, exact = [], [], []
+        for _ in range(args.repeat):  # alternating, so a burst of load hits all three alike
+            runs.append(ours(bpy, importer, motion_to_fcurves, path))
+            plain.append(baseline(bpy, args.objects, args.keys))
+            exact.append(baseline(bpy, args.objects, args.keys, True))
         animate_s = min(r[0] for r in runs)
         import_s = min(r[1] for r in runs)
-        keys = runs[-1][2]
+        ours(bpy, importer, motion_to_fcurves, path)  # the imported scene, for frame changes
         per_frame = min(frame_change(bpy, args.keys) for _ in range(args.repeat))
         if args.profile:
             import cProfile
@@ -162,8 +167,8 @@ def main() -> int:
             finally:
                 motion_to_fcurves.animate = real
             pstats.Stats(prof).sort_stats("tottime").print_stats(22)
-    base_s = min(baseline(bpy, args.objects, args.keys) for _ in range(args.repeat))
-    exact_s = min(baseline(bpy, args.objects, args.keys, True) for _ in range(args.repeat))
+    keys = runs[-1][2]
+    base_s, exact_s = min(plain), min(exact)
     # each curve also has its identity key a frame before the motion acts (nothing before),
     # except where the track starts at the identity (core/plan/fcurves.py): object k's first
     # value is (k % 11) / 2, so every 11th object has none (1,000 objects: 10,909 keys)
@@ -185,6 +190,8 @@ def main() -> int:
         "ratio_keyframe_insert_with_handles_over_ours": round(exact_s / animate_s, 2),
         "frame_change_ms": round(per_frame * 1e3, 3),
         "ours_animate_all_seconds": [round(r[0], 4) for r in runs],
+        "keyframe_insert_all_seconds": [round(t, 4) for t in plain],
+        "keyframe_insert_with_handles_all_seconds": [round(t, 4) for t in exact],
         "floor": "ours at most keyframe_insert with handles (ratio >= 1)",
         "floor_met": bool(exact_s / animate_s >= 1),
         "goal": "ours at most a third of plain keyframe_insert (ratio >= 3)",

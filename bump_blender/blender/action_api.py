@@ -21,13 +21,15 @@ Typical use::
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import bpy
 import numpy as np
 
-__all__ = ["Keys", "channelbag_for", "chord_handles", "ensure_action", "fcurves_of", "new_fcurve"]
+__all__ = ["CurveSpec", "KeyBlock", "Keys", "channelbag_for", "chord_handles", "ensure_action",
+           "ensure_slot", "fcurves_of", "new_fcurve", "new_fcurves", "share_action"]
 
 EnumValues = str | int | Sequence[str] | Sequence[int] | np.ndarray
 
@@ -156,6 +158,119 @@ def new_fcurve(
     fcurve.extrapolation = keys.extrapolation
     fcurve.update()
     return fcurve
+
+
+def share_action(ids: Sequence[bpy.types.ID], name: str) -> bpy.types.Action | None:
+    """Assign one new action called ``name`` to each of ``ids`` that has no assigned slot yet,
+    and return it (None: every ID had one). Their slots come with their first curves
+    (:func:`new_fcurves`), or from :func:`ensure_slot`. Assigned while the action has no slot,
+    an ID costs Blender no search for one."""
+    bare = [i for i in ids if i.animation_data is None or i.animation_data.action is None
+            or i.animation_data.action_slot is None]
+    if not bare:
+        return None
+    action = bpy.data.actions.new(name)
+    for id_data in bare:
+        (id_data.animation_data or id_data.animation_data_create()).action = action
+    return action
+
+
+def ensure_slot(id_data: bpy.types.ID) -> None:
+    """Give ``id_data``, whose action is assigned, a slot if it has none yet."""
+    anim = id_data.animation_data
+    if anim.action_slot is None:
+        anim.action_slot = anim.action.slots.new(id_type=id_data.id_type, name=id_data.name)
+
+
+@dataclass
+class KeyBlock:
+    """The keys of many F-curves concatenated, as Blender stores them: float32 (n, 2) points
+    and enum integers (the handle types both sides alike), for ``foreach_set`` of row ranges.
+    Enum lists are Python lists: ``foreach_set`` reads a short list faster than an array."""
+
+    co: np.ndarray
+    handle_left: np.ndarray
+    handle_right: np.ndarray
+    interpolation: list[int]
+    handle_type: list[int]
+
+    @classmethod
+    def of(cls, co: np.ndarray, handle_left: np.ndarray, handle_right: np.ndarray,
+           interpolation: np.ndarray, names: Sequence[str], free: np.ndarray) -> KeyBlock:
+        """From float64 points, interpolation codes into ``names``, and FREE (else ALIGNED)
+        handles per key."""
+        ipo = np.array(_enum_values("interpolation", names, len(names)), dtype=np.int64)
+        kind = np.array(_enum_values("handle_left_type", ["ALIGNED", "FREE"], 2), dtype=np.int64)
+        def single(a: np.ndarray) -> np.ndarray:
+            return np.ascontiguousarray(a, dtype=np.float32)
+
+        return cls(single(co), single(handle_left), single(handle_right),
+                   ipo[interpolation].tolist(), kind[free.astype(np.intp)].tolist())
+
+
+@dataclass(frozen=True)
+class CurveSpec:
+    """One F-curve of a :class:`KeyBlock`: ``data_path[index]``, keys ``rows`` (start, stop),
+    in the channel group ``group`` (None: none)."""
+
+    data_path: str
+    index: int
+    group: str | None
+    rows: tuple[int, int]
+
+
+def new_fcurves(id_data: bpy.types.ID, specs: Sequence[CurveSpec], block: KeyBlock) -> int:
+    """Write the F-curves ``specs`` of ``id_data`` (its action assigned), each holding its rows
+    of ``block``; return how many. Each curve comes from ``Action.fcurve_ensure_for_datablock``,
+    which also makes the ID's slot, the layer, the strip and the channelbag where they are
+    missing (and on 5.x the group), all in C, unlike ``slots.new``, which looks at every ID of
+    the file; an existing curve of that channel loses its keys. Then one ``foreach_set`` per
+    attribute (handle types first, as :func:`new_fcurve`) and one ``update()``. Extrapolation
+    stays CONSTANT, Blender's default."""
+    action = id_data.animation_data.action
+    ensure = action.fcurve_ensure_for_datablock
+    groups: dict[str, bpy.types.ActionGroup] = {}
+    for spec in specs:
+        if _ensure_takes_group():
+            fcurve = ensure(id_data, spec.data_path, index=spec.index,
+                            group_name=spec.group or "")
+        else:  # 4.5: no group_name; the group goes in by hand
+            fcurve = ensure(id_data, spec.data_path, index=spec.index)
+            if spec.group and (fcurve.group is None or fcurve.group.name != spec.group):
+                fcurve.group = groups.get(spec.group) or _group(id_data, spec.group, groups)
+        _fill(fcurve, block, *spec.rows)
+    return len(specs)
+
+
+def _group(id_data: bpy.types.ID, name: str, groups: dict[str, bpy.types.ActionGroup]
+           ) -> bpy.types.ActionGroup:
+    """The channel group ``name`` of the slot assigned to ``id_data`` (made if missing)."""
+    bag = channelbag_for(id_data)
+    group = groups[name] = bag.groups.get(name) or bag.groups.new(name)
+    return group
+
+
+def _fill(fcurve: bpy.types.FCurve, block: KeyBlock, start: int, stop: int) -> None:
+    """The keys ``start:stop`` of ``block`` as the keys of ``fcurve``."""
+    points = fcurve.keyframe_points
+    if len(points):
+        points.clear()
+    points.add(stop - start)
+    kinds = block.handle_type[start:stop]
+    points.foreach_set("handle_left_type", kinds)
+    points.foreach_set("handle_right_type", kinds)
+    points.foreach_set("interpolation", block.interpolation[start:stop])
+    points.foreach_set("co", block.co[start:stop].ravel())
+    points.foreach_set("handle_left", block.handle_left[start:stop].ravel())
+    points.foreach_set("handle_right", block.handle_right[start:stop].ravel())
+    fcurve.update()
+
+
+@functools.cache
+def _ensure_takes_group() -> bool:
+    """Whether ``fcurve_ensure_for_datablock`` takes a group name (Blender 5.0 on)."""
+    params = bpy.types.Action.bl_rna.functions["fcurve_ensure_for_datablock"].parameters
+    return "group_name" in params.keys()
 
 
 def fcurves_of(id_data: bpy.types.ID) -> list[bpy.types.FCurve]:

@@ -1,13 +1,13 @@
 """bump motions as keyframed F-curves on the objects the importer made from the plan.
 
-The keys come from :mod:`.core.plan.fcurves` (exact, the source's keys); this module only
-writes them
-through :mod:`.action_api`. A file's objects share one action, each with its own slot; each
-slot's curves are grouped under the statement and component they come from (``mapply planet2:
-spin linear -ry``), so the Graph Editor shows where every curve was written. Matrix
-transformations that no F-curve form carries (an animated ``-M3``/``-M4``/``-sv``/``-mv``/
-``-tv``) are sampled once per frame instead, which is exact on frames only. Visibility is
-CONSTANT keys on ``hide_viewport`` and ``hide_render`` of every object that shows geometry,
+The keys come from :mod:`.core.plan.fcurve_batch` (exact, the source's keys, as
+:mod:`.core.plan.fcurves` defines them, for the whole file in one pass); this module only
+writes them through :mod:`.action_api`, in bulk. A file's objects share one action, each with
+its own slot; each slot's curves are grouped under the statement and component they come from
+(``mapply planet2: spin linear -ry``), so the Graph Editor shows where every curve was written.
+Matrix transformations that no F-curve form carries (an animated ``-M3``/``-M4``/``-sv``/
+``-mv``/``-tv``) are sampled once per frame instead, which is exact on frames only. Visibility
+is CONSTANT keys on ``hide_viewport`` and ``hide_render`` of every object that shows geometry,
 since Blender does not hide children with their parent.
 """
 
@@ -17,7 +17,8 @@ import bpy
 import numpy as np
 
 from ..core.plan import object_plan as rig
-from ..core.plan.fcurves import FrameMap, handle_types, slot_keys
+from ..core.plan.fcurve_batch import INTERPOLATIONS, FileKeys, file_keys
+from ..core.plan.fcurves import FrameMap, handle_types
 from . import action_api
 
 SAMPLED_PATHS = ("location", "rotation_quaternion", "scale")
@@ -31,49 +32,61 @@ def animate(
     frame_range: tuple[int, int] | None = None,
 ) -> int:
     """Key every moving object and every object whose visibility changes; return the number of
-    F-curves written. ``frame_range`` bounds the per-frame samples of matrix motions."""
-    count = 0
-    shared = _SharedAction(f"{root.name} motion")
+    F-curves written. ``frame_range`` bounds the per-frame samples of matrix motions.
+
+    The keys of every channel motion of the file are computed in one pass
+    (:func:`.core.plan.fcurve_batch.file_keys`) and written per object in bulk
+    (:func:`.action_api.new_fcurves`, which makes each object's slot with its first curve)."""
+    moving = {p: p.segment for p in objects if p.segment is not None and p.segment.animated}
+    shown = {p: co for p in objects if p.has_geometry
+             and (co := _visibility_points(anim, p, fmap)) is not None}
+    action_api.share_action([o for p, o in objects.items() if p in moving or p in shown],
+                            f"{root.name} motion")
+    keys = file_keys([s for p, seg in moving.items() if p.matrix_part is None
+                      for s in seg.slots if s.animated], fmap)
+    block = action_api.KeyBlock.of(keys.co, keys.handle_left, keys.handle_right,
+                                   keys.interpolation, INTERPOLATIONS, keys.free)
+    count, curve, slots_seen = 0, 0, 0
     for plan_obj, obj in objects.items():
         seg = plan_obj.segment
         if seg is not None and seg.animated:
-            shared.assign(obj)
             if plan_obj.matrix_part is not None:
+                action_api.ensure_slot(obj)
                 count += _sampled(plan_obj, obj, fmap, frame_range)
             else:
-                for slot in seg.slots:
-                    if slot.animated:
-                        count += _slot(slot, obj, fmap)
+                slots_seen += sum(s.animated for s in seg.slots)
+                specs, curve = _specs(keys, curve, slots_seen)
+                count += action_api.new_fcurves(obj, specs, block)
             obj["bump_motion"] = plan_obj.label
-        if plan_obj.has_geometry:
-            count += _visibility(anim, plan_obj, obj, fmap, shared)
+        if plan_obj in shown:
+            count += _visibility(obj, shown[plan_obj])
+        if plan_obj in moving or plan_obj in shown:
+            action_api.ensure_slot(obj)  # (one whose motions never act has no curve)
     return count
 
 
-class _SharedAction:
-    """One action for a whole import, with a slot per animated object: the file's motion is one
-    datablock in the Action editor, and a thousand objects do not make a thousand actions."""
+def _specs(keys: FileKeys, first: int, stop: int) -> tuple[list[action_api.CurveSpec], int]:
+    """The curves of ``keys`` from ``first`` on whose slots came before ``stop`` in the list
+    given to ``file_keys`` (an object's: the list is in object order; array steps share their
+    slots, so it is the place that tells), and the curve after them."""
+    groups: dict[rig.Slot, str] = {}
+    specs = []
+    c = first
+    while c < len(keys.curves) and keys.curves[c].source < stop:
+        cv = keys.curves[c]
+        group = groups.get(cv.slot)
+        if group is None:
+            group = groups[cv.slot] = _group(cv.slot)
+        specs.append(action_api.CurveSpec(cv.data_path, cv.index, group,
+                                          (int(keys.start[c]), int(keys.start[c + 1]))))
+        c += 1
+    return specs, c
 
-    def __init__(self, name: str) -> None:
-        self.name = name
-        self.action: bpy.types.Action | None = None
 
-    def assign(self, obj: bpy.types.Object) -> None:
-        """Give ``obj`` its slot (once: an object that has one keeps it)."""
-        self.action = action_api.ensure_action(obj, self.name, self.action, reuse_slot=False)
-
-
-def _slot(slot: rig.Slot, obj: bpy.types.Object, fmap: FrameMap) -> int:
-    n = 0
+def _group(slot: rig.Slot) -> str:
+    """The channel group of a slot's curves: its statement and component, and its line."""
     line = slot.node.source.where(slot.node.offset)[1] if slot.node is not None else 0
-    group = f"{slot.label} (line {line})" if line else slot.label
-    for ck in slot_keys(slot, fmap):
-        keys = action_api.Keys(ck.co, ck.handle_left, ck.handle_right, ck.interpolation,
-                               handle_left_type=ck.handle_type,
-                               handle_right_type=ck.handle_type)
-        action_api.new_fcurve(obj, ck.data_path, ck.index, keys, group_name=group)
-        n += 1
-    return n
+    return f"{slot.label} (line {line})" if line else slot.label
 
 
 def _sampled(plan_obj: rig.ObjectPlan, obj: bpy.types.Object, fmap: FrameMap,
@@ -107,11 +120,11 @@ def _polyline(co: np.ndarray) -> action_api.Keys:
                            handle_right_type=kinds)
 
 
-def _visibility(anim, plan_obj: rig.ObjectPlan, obj: bpy.types.Object, fmap: FrameMap,
-                shared: _SharedAction) -> int:
+def _visibility_points(anim, plan_obj: rig.ObjectPlan, fmap: FrameMap) -> np.ndarray | None:
+    """(frame, hidden) where an object's visibility changes (None: visible throughout)."""
     times = rig.visibility_times(anim, plan_obj.path)
     if not times:
-        return 0
+        return None
 
     def hidden(t: float) -> float:
         return 0.0 if all(anim.instance_state(i, t).visible for i in plan_obj.path) else 1.0
@@ -122,16 +135,21 @@ def _visibility(anim, plan_obj: rig.ObjectPlan, obj: bpy.types.Object, fmap: Fra
         if h != points[-1][1]:
             points.append((t, h))
     if len(points) == 1 and points[0][1] == 0.0:
-        return 0  # visible throughout
-    shared.assign(obj)
-    co = np.array([(fmap.frame(t), h) for t, h in points], dtype=float)
+        return None  # visible throughout
+    return np.array([(fmap.frame(t), h) for t, h in points], dtype=float)
+
+
+def _visibility(obj: bpy.types.Object, co: np.ndarray) -> int:
+    """CONSTANT keys ``co`` on hide_viewport and hide_render (the object's action assigned)."""
     # a step curve: flat handles (nothing reads them), so ALIGNED, never a kink
     reach = np.array([1.0 / 3.0, 0.0])
-    keys = action_api.Keys(co, co - reach, co + reach, interpolation="CONSTANT",
-                           handle_left_type="ALIGNED", handle_right_type="ALIGNED")
-    for path in ("hide_viewport", "hide_render"):
-        action_api.new_fcurve(obj, path, 0, keys, group_name="appear/disappear")
-    obj.hide_viewport = obj.hide_render = bool(points[0][1])
+    n = len(co)
+    block = action_api.KeyBlock.of(co, co - reach, co + reach, np.zeros(n, dtype=np.intp),
+                                   ("CONSTANT",), np.zeros(n, dtype=bool))
+    specs = [action_api.CurveSpec(path, 0, "appear/disappear", (0, n))
+             for path in ("hide_viewport", "hide_render")]
+    action_api.new_fcurves(obj, specs, block)
+    obj.hide_viewport = obj.hide_render = bool(co[0, 1])
     return 2
 
 

@@ -207,3 +207,59 @@ def test_errors(action_api):
         action_api.new_fcurve(
             obj, "location", 0, action_api.Keys(np.zeros((3, 2)), interpolation=["LINEAR"] * 2)
         )
+
+
+def bulk_block(action_api):
+    """Two curves in one block: the Hermite keys (BEZIER, FREE), then three LINEAR keys."""
+    keys = hermite_keys(action_api)
+    line = np.c_[[0.0, 5.0, 10.0], [1.0, 2.0, 4.0]]
+    left, right = action_api.chord_handles(line)
+    co = np.vstack([keys.co, line])
+    interp = np.array([2, 2, 2, 0, 1, 1, 0])  # codes into the names below
+    free = np.array([True] * 4 + [False, True, False])
+    block = action_api.KeyBlock.of(co, np.vstack([keys.handle_left, left]),
+                                   np.vstack([keys.handle_right, right]), interp,
+                                   ("CONSTANT", "LINEAR", "BEZIER"), free)
+    return keys, line, block
+
+
+def test_new_fcurves_write_a_block_and_make_the_slot(action_api):
+    obj, other = new_object("A"), new_object("B")
+    action = action_api.share_action([obj, other], "shared")
+    assert obj.animation_data.action == other.animation_data.action == action
+    assert obj.animation_data.action_slot is None  # the slot comes with the first curve
+    keys, _, block = bulk_block(action_api)
+    specs = [action_api.CurveSpec("location", 0, "move A (line 1)", (0, 4)),
+             action_api.CurveSpec("rotation_euler", 2, None, (4, 7))]
+    assert action_api.new_fcurves(obj, specs, block) == 2
+    slot = obj.animation_data.action_slot
+    assert slot is not None and slot.name_display == "A" and len(action.slots) == 1
+    loc, rot = action_api.fcurves_of(obj)
+    assert (loc.data_path, loc.array_index, rot.data_path, rot.array_index) == (
+        "location", 0, "rotation_euler", 2)
+    assert loc.group.name == "move A (line 1)" and rot.group is None
+    np.testing.assert_allclose(evaluate(loc, samples()), hermite(samples()), atol=TOL)
+    for attr in ("co", "handle_left", "handle_right"):
+        np.testing.assert_array_equal(read_keys(loc, attr), getattr(keys, attr).astype(np.float32))
+    assert [k.interpolation for k in rot.keyframe_points] == ["LINEAR", "LINEAR", "CONSTANT"]
+    assert [k.handle_left_type for k in rot.keyframe_points] == ["ALIGNED", "FREE", "ALIGNED"]
+    assert [k.handle_right_type for k in loc.keyframe_points] == ["FREE"] * 4
+    assert (loc.extrapolation, rot.extrapolation) == ("CONSTANT", "CONSTANT")
+    # a second object of the action: a slot of its own; a curve written again is replaced
+    action_api.new_fcurves(other, specs[1:], block)
+    action_api.new_fcurves(other, [action_api.CurveSpec("rotation_euler", 2, "g", (4, 6))],
+                           block)
+    (again,) = action_api.fcurves_of(other)
+    assert len(action.slots) == 2 and len(again.keyframe_points) == 2
+    assert again.group.name == "g"
+
+
+def test_share_action_keeps_an_assigned_slot_and_ensure_slot_makes_one(action_api):
+    keeps, bare = new_object("K"), new_object("N")
+    mine = action_api.ensure_action(keeps, "mine")
+    shared = action_api.share_action([keeps, bare], "shared")
+    assert keeps.animation_data.action == mine and bare.animation_data.action == shared
+    assert action_api.share_action([keeps], "none") is None
+    action_api.ensure_slot(bare)  # an object whose motions never act: a slot, no curve
+    assert bare.animation_data.action_slot.name_display == "N"
+    assert action_api.fcurves_of(bare) == []

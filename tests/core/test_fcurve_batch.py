@@ -134,3 +134,14 @@ def test_evaluate_packed_equals_evaluate_many(track_list, xs):
     want = np.concatenate([styles.evaluate_many(s, t, v[:, None], np.array(xs))[1][:, 0]
                            for s, t, v in ones])
     assert _bytes(got) == _bytes(want)
+
+
+def test_a_slot_listed_twice_gives_its_curves_twice():
+    """Array steps share their slots: each place in the list has curves of its own."""
+    tr = Track("-ta", "linear", np.array([0.0, 1.0]), np.array([[1.0, 2.0, 3.0], [0.0, 0.0, 0.0]]),
+               None)
+    slot = Slot("-ta", track=tr, label="move a")
+    keys = file_keys([slot, slot], fcurves.FrameMap())
+    assert [c.source for c in keys.curves] == [0, 0, 0, 1, 1, 1]
+    assert [c.slot for c in keys.curves] == [slot] * 6
+    check_file([slot, slot], fcurves.FrameMap())

@@ -35,6 +35,7 @@ class Curve:
     """One F-curve of a :class:`FileKeys`: the slot it carries and which of its channels."""
 
     slot: Slot
+    source: int  # where the slot is in the list given to file_keys (a slot may be there twice)
     data_path: str
     index: int
     param: int  # the track's value column, -1 for a mirror's constant -1
@@ -73,6 +74,7 @@ class _Window:
     between too), or at ``lo`` alone (``frame`` given) when its window is a single time."""
 
     slot: Slot
+    source: int
     track: Track
     lo: float
     top: float
@@ -81,7 +83,7 @@ class _Window:
     frame: float | None  # the one key's frame, for a single time
 
 
-def _window(slot: Slot, fmap: FrameMap) -> _Window | None:
+def _window(slot: Slot, source: int, fmap: FrameMap) -> _Window | None:
     """As :func:`.fcurves.slot_keys` places the keys (None: the slot never acts)."""
     tr = slot.track
     assert tr is not None, "only animated slots have keys"
@@ -95,12 +97,12 @@ def _window(slot: Slot, fmap: FrameMap) -> _Window | None:
         single = fmap.frame((lo - tm.a) / tm.b) if top <= lo else None
     else:  # local time stands still
         single = fmap.frame(t_on)
-    return _Window(slot, tr, lo, top, tm.a, tm.b, single)
+    return _Window(slot, source, tr, lo, top, tm.a, tm.b, single)
 
 
 def file_keys(slots: Sequence[Slot], fmap: FrameMap) -> FileKeys:
     """The F-curves of animated ``slots``: :func:`.fcurves.slot_keys` of each, in order."""
-    wins = [w for w in (_window(s, fmap) for s in slots) if w is not None]
+    wins = [w for w in (_window(s, k, fmap) for k, s in enumerate(slots)) if w is not None]
     x_slot, f_slot, first_slot, rows_slot = _slot_times(wins, fmap)
     curves, owner, identity = _curves(wins)
     pack = _pack(wins, curves, owner)
@@ -158,7 +160,7 @@ def _curves(wins: list[_Window]) -> tuple[list[Curve], np.ndarray, np.ndarray]:
     identity: list[float] = []
     for k, w in enumerate(wins):
         for path, index, param, factor, ident in _channels(w.slot.op, w.track.values.shape[1]):
-            curves.append(Curve(w.slot, path, index, param, factor))
+            curves.append(Curve(w.slot, w.source, path, index, param, factor))
             owner.append(k)
             identity.append(math.nan if ident is None else ident)
     return curves, np.array(owner, dtype=np.intp), np.array(identity, dtype=float)
