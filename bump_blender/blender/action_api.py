@@ -24,6 +24,7 @@ from __future__ import annotations
 import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import bpy
 import numpy as np
@@ -208,13 +209,12 @@ class KeyBlock:
                    ipo[interpolation].tolist(), kind[free.astype(np.intp)].tolist())
 
 
-@dataclass(frozen=True)
-class CurveSpec:
-    """One F-curve of a :class:`KeyBlock`: ``data_path[index]``, keys ``rows`` (start, stop),
-    in the channel group ``group`` (None: none)."""
+class CurveSpec(NamedTuple):
+    """One F-curve of a :class:`KeyBlock`: ``data_path[array_index]``, keys ``rows`` (start,
+    stop), in the channel group ``group`` (None: none)."""
 
     data_path: str
-    index: int
+    array_index: int
     group: str | None
     rows: tuple[int, int]
 
@@ -229,16 +229,20 @@ def new_fcurves(id_data: bpy.types.ID, specs: Sequence[CurveSpec], block: KeyBlo
     stays CONSTANT, Blender's default."""
     action = id_data.animation_data.action
     ensure = action.fcurve_ensure_for_datablock
+    in_c = _ensure_takes_group()  # 5.x makes the group too
     groups: dict[str, bpy.types.ActionGroup] = {}
     for spec in specs:
-        if _ensure_takes_group():
-            fcurve = ensure(id_data, spec.data_path, index=spec.index,
+        if in_c:
+            fcurve = ensure(id_data, spec.data_path, index=spec.array_index,
                             group_name=spec.group or "")
         else:  # 4.5: no group_name; the group goes in by hand
-            fcurve = ensure(id_data, spec.data_path, index=spec.index)
-            if spec.group and (fcurve.group is None or fcurve.group.name != spec.group):
-                fcurve.group = groups.get(spec.group) or _group(id_data, spec.group, groups)
-        _fill(fcurve, block, *spec.rows)
+            fcurve = ensure(id_data, spec.data_path, index=spec.array_index)
+        points = fcurve.keyframe_points
+        old = len(points)  # a curve written before: ensure leaves its group as it was
+        if spec.group and (old or not in_c) and (fcurve.group is None
+                                                 or fcurve.group.name != spec.group):
+            fcurve.group = groups.get(spec.group) or _group(id_data, spec.group, groups)
+        _fill(fcurve, points, old, block, *spec.rows)
     return len(specs)
 
 
@@ -250,10 +254,11 @@ def _group(id_data: bpy.types.ID, name: str, groups: dict[str, bpy.types.ActionG
     return group
 
 
-def _fill(fcurve: bpy.types.FCurve, block: KeyBlock, start: int, stop: int) -> None:
-    """The keys ``start:stop`` of ``block`` as the keys of ``fcurve``."""
-    points = fcurve.keyframe_points
-    if len(points):
+def _fill(fcurve: bpy.types.FCurve, points: bpy.types.FCurveKeyframePoints, old: int,
+          block: KeyBlock, start: int, stop: int) -> None:
+    """The keys ``start:stop`` of ``block`` as the keys of ``fcurve`` (``points``, of which
+    there are ``old`` to drop)."""
+    if old:
         points.clear()
     points.add(stop - start)
     kinds = block.handle_type[start:stop]

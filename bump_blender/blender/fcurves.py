@@ -77,7 +77,7 @@ def _specs(keys: FileKeys, first: int, stop: int) -> tuple[list[action_api.Curve
         group = groups.get(cv.slot)
         if group is None:
             group = groups[cv.slot] = _group(cv.slot)
-        specs.append(action_api.CurveSpec(cv.data_path, cv.index, group,
+        specs.append(action_api.CurveSpec(cv.data_path, cv.array_index, group,
                                           (int(keys.start[c]), int(keys.start[c + 1]))))
         c += 1
     return specs, c

@@ -52,18 +52,17 @@ def pack_components(style: Sequence[str], count: np.ndarray, knots: np.ndarray,
 
 def searchsorted_packed(pack: PackedComponents, comp: np.ndarray, x: np.ndarray) -> np.ndarray:
     """For each row, how many keys of component ``comp`` lie at or before ``x``
-    (``np.searchsorted(knots, x, side="right")`` within the component), for all rows in one
-    stable sort: keys before queries at equal times, so a key at x counts."""
+    (``np.searchsorted(knots, x, side="right")`` within the component), in one search: every
+    time becomes its rank among all the times (equal times one rank, as they compare equal),
+    and ``component · (ranks + 1) + rank`` orders the keys of all the components at once."""
     n_knots = pack.knots.size
+    values, rank = np.unique(np.concatenate([pack.knots, x]), return_inverse=True)
+    rank = rank.reshape(-1)
+    width = values.size + 1
     knot_comp = np.repeat(np.arange(pack.style.size), pack.count)
-    order = np.lexsort((np.concatenate([np.zeros(n_knots, np.int8), np.ones(x.size, np.int8)]),
-                        np.concatenate([pack.knots, x]),
-                        np.concatenate([knot_comp, comp])))
-    is_key = order < n_knots
-    keys_before = np.cumsum(is_key)[~is_key]  # for the queries, in sorted order
-    out = np.empty(x.size, dtype=np.intp)
-    out[order[~is_key] - n_knots] = keys_before - pack.start[comp[order[~is_key] - n_knots]]
-    return out
+    keys = knot_comp * width + rank[:n_knots]
+    found = np.searchsorted(keys, comp * width + rank[n_knots:], side="right")
+    return cast(np.ndarray, found - pack.start[comp])
 
 
 def _basis_by_style(style: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -80,6 +79,8 @@ def evaluate_packed(pack: PackedComponents, comp: np.ndarray, x: np.ndarray) -> 
     """Component ``comp``'s value at ``x`` for each row, NaN where it is not active: row r is
     ``styles.evaluate_many(style, times, values[:, None], [x[r]])[1][0, 0]`` of its component, with
     the same operations in the same order."""
+    if np.isnan(x).any():
+        raise ValueError("times must not be NaN")
     n = pack.count[comp]
     base = pack.start[comp]
     i = searchsorted_packed(pack, comp, x)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -30,14 +31,13 @@ _CODE = {name: k for k, name in enumerate(INTERPOLATIONS)}
 _REACH = 1.0 / 3.0  # the frames a flat handle reaches out
 
 
-@dataclass(frozen=True, eq=False)
-class Curve:
+class Curve(NamedTuple):
     """One F-curve of a :class:`FileKeys`: the slot it carries and which of its channels."""
 
     slot: Slot
     source: int  # where the slot is in the list given to file_keys (a slot may be there twice)
     data_path: str
-    index: int
+    array_index: int
     param: int  # the track's value column, -1 for a mirror's constant -1
     factor: float  # degrees to radians, or 1
 
@@ -61,15 +61,14 @@ class FileKeys:
         tr = cv.slot.track
         assert tr is not None
         vals = tr.values[:, cv.param] if cv.param >= 0 else np.full(len(tr.times), -1.0)
-        return ChannelKeys(cv.data_path, cv.index, self.co[rows], self.handle_left[rows],
+        return ChannelKeys(cv.data_path, cv.array_index, self.co[rows], self.handle_left[rows],
                            self.handle_right[rows],
                            [INTERPOLATIONS[k] for k in self.interpolation[rows].tolist()],
                            cv.slot.label, np.column_stack([tr.times, vals * cv.factor]),
                            ["FREE" if f else "ALIGNED" for f in self.free[rows].tolist()])
 
 
-@dataclass(frozen=True)
-class _Window:
+class _Window(NamedTuple):
     """Where a slot's keys lie in its track's local time: from ``lo`` to ``top`` (the keys in
     between too), or at ``lo`` alone (``frame`` given) when its window is a single time."""
 
