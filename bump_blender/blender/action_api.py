@@ -29,8 +29,9 @@ from typing import NamedTuple
 import bpy
 import numpy as np
 
-__all__ = ["CurveSpec", "KeyBlock", "Keys", "channelbag_for", "chord_handles", "ensure_action",
-           "ensure_slot", "fcurves_of", "new_fcurve", "new_fcurves", "share_action"]
+__all__ = ["CurveSpec", "CurveWriter", "KeyBlock", "Keys", "channelbag_for", "chord_handles",
+           "ensure_action", "ensure_slot", "fcurves_of", "new_fcurve", "new_fcurves",
+           "share_action"]
 
 EnumValues = str | int | Sequence[str] | Sequence[int] | np.ndarray
 
@@ -221,37 +222,55 @@ class CurveSpec(NamedTuple):
 
 def new_fcurves(id_data: bpy.types.ID, specs: Sequence[CurveSpec], block: KeyBlock) -> int:
     """Write the F-curves ``specs`` of ``id_data`` (its action assigned), each holding its rows
-    of ``block``; return how many. Each curve comes from ``Action.fcurve_ensure_for_datablock``,
-    which also makes the ID's slot, the layer, the strip and the channelbag where they are
-    missing (and on 5.x the group), all in C, unlike ``slots.new``, which looks at every ID of
-    the file; an existing curve of that channel loses its keys. Then one ``foreach_set`` per
-    attribute (handle types first, as :func:`new_fcurve`) and one ``update()``. Extrapolation
-    stays CONSTANT, Blender's default."""
-    action = id_data.animation_data.action
-    ensure = action.fcurve_ensure_for_datablock
-    in_c = _ensure_takes_group()  # 5.x makes the group too
-    groups: dict[str, bpy.types.ActionGroup] = {}
-    for spec in specs:
-        if in_c:
-            fcurve = ensure(id_data, spec.data_path, index=spec.array_index,
-                            group_name=spec.group or "")
-        else:  # 4.5: no group_name; the group goes in by hand
-            fcurve = ensure(id_data, spec.data_path, index=spec.array_index)
-        points = fcurve.keyframe_points
-        old = len(points)  # a curve written before: ensure leaves its group as it was
-        if spec.group and (old or not in_c) and (fcurve.group is None
-                                                 or fcurve.group.name != spec.group):
-            fcurve.group = groups.get(spec.group) or _group(id_data, spec.group, groups)
-        _fill(fcurve, points, old, block, *spec.rows)
-    return len(specs)
+    of ``block``; return how many (:class:`CurveWriter`, for one ID)."""
+    return CurveWriter(block).write(id_data, specs)
 
 
-def _group(id_data: bpy.types.ID, name: str, groups: dict[str, bpy.types.ActionGroup]
-           ) -> bpy.types.ActionGroup:
-    """The channel group ``name`` of the slot assigned to ``id_data`` (made if missing)."""
-    bag = channelbag_for(id_data)
-    group = groups[name] = bag.groups.get(name) or bag.groups.new(name)
-    return group
+class CurveWriter:
+    """Writes F-curves of many IDs from one :class:`KeyBlock`. Each curve comes from
+    ``Action.fcurve_ensure_for_datablock``, which also makes the ID's slot, the layer, the
+    strip and the channelbag where they are missing (and on 5.x the group), all in C, unlike
+    ``slots.new``, which looks at every ID of the file; an existing curve of that channel loses
+    its keys. Then one ``foreach_set`` per attribute (handle types first, as
+    :func:`new_fcurve`) and one ``update()``. Extrapolation stays CONSTANT, Blender's
+    default."""
+
+    def __init__(self, block: KeyBlock) -> None:
+        self.block = block
+        self.in_c = _ensure_takes_group()  # 5.x makes the group too
+        self.strips: dict[bpy.types.Action, bpy.types.ActionKeyframeStrip] = {}
+
+    def write(self, id_data: bpy.types.ID, specs: Sequence[CurveSpec]) -> int:
+        """The curves ``specs`` of ``id_data``, whose action is assigned; returns how many."""
+        action = id_data.animation_data.action
+        ensure = action.fcurve_ensure_for_datablock
+        groups: dict[str, bpy.types.ActionGroup] = {}
+        for spec in specs:
+            if self.in_c:
+                fcurve = ensure(id_data, spec.data_path, index=spec.array_index,
+                                group_name=spec.group or "")
+            else:  # 4.5: no group_name; the group goes in by hand
+                fcurve = ensure(id_data, spec.data_path, index=spec.array_index)
+            points = fcurve.keyframe_points
+            old = len(points)  # a curve written before: ensure leaves its group as it was
+            if spec.group and (old or not self.in_c) and (
+                    not old or fcurve.group is None or fcurve.group.name != spec.group):
+                fcurve.group = groups.get(spec.group) or self._group(id_data, spec.group,
+                                                                     groups)
+            _fill(fcurve, points, old, self.block, *spec.rows)
+        return len(specs)
+
+    def _group(self, id_data: bpy.types.ID, name: str,
+               groups: dict[str, bpy.types.ActionGroup]) -> bpy.types.ActionGroup:
+        """The channel group ``name`` of the slot assigned to ``id_data`` (made if missing),
+        through the action's strip, found once (the ensure call made it)."""
+        anim = id_data.animation_data
+        strip = self.strips.get(anim.action)
+        if strip is None:
+            strip = self.strips[anim.action] = anim.action.layers[0].strips[0]
+        bag = strip.channelbag(anim.action_slot)
+        group = groups[name] = bag.groups.get(name) or bag.groups.new(name)
+        return group
 
 
 def _fill(fcurve: bpy.types.FCurve, points: bpy.types.FCurveKeyframePoints, old: int,

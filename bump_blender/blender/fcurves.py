@@ -13,6 +13,8 @@ since Blender does not hide children with their parent.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import bpy
 import numpy as np
 
@@ -46,6 +48,8 @@ def animate(
                       for s in seg.slots if s.animated], fmap)
     block = action_api.KeyBlock.of(keys.co, keys.handle_left, keys.handle_right,
                                    keys.interpolation, INTERPOLATIONS, keys.free)
+    writer = action_api.CurveWriter(block)
+    runs = _runs(keys)
     count, curve, slots_seen = 0, 0, 0
     for plan_obj, obj in objects.items():
         seg = plan_obj.segment
@@ -55,8 +59,8 @@ def animate(
                 count += _sampled(plan_obj, obj, fmap, frame_range)
             else:
                 slots_seen += sum(s.animated for s in seg.slots)
-                specs, curve = _specs(keys, curve, slots_seen)
-                count += action_api.new_fcurves(obj, specs, block)
+                specs, curve = runs(curve, slots_seen)
+                count += writer.write(obj, specs)
             obj["bump_motion"] = plan_obj.label
         if plan_obj in shown:
             count += _visibility(obj, shown[plan_obj])
@@ -65,22 +69,28 @@ def animate(
     return count
 
 
-def _specs(keys: FileKeys, first: int, stop: int) -> tuple[list[action_api.CurveSpec], int]:
-    """The curves of ``keys`` from ``first`` on whose slots came before ``stop`` in the list
-    given to ``file_keys`` (an object's: the list is in object order; array steps share their
-    slots, so it is the place that tells), and the curve after them."""
+def _runs(keys: FileKeys) -> Callable[[int, int], tuple[list[action_api.CurveSpec], int]]:
+    """``runs(first, stop)``: the curves of ``keys`` from ``first`` on whose slots came before
+    ``stop`` in the list given to ``file_keys`` (an object's: the list is in object order;
+    array steps share their slots, so it is the place that tells), and the curve after them."""
+    starts = keys.start.tolist()
+    sources = [cv.source for cv in keys.curves]
     groups: dict[rig.Slot, str] = {}
-    specs = []
-    c = first
-    while c < len(keys.curves) and keys.curves[c].source < stop:
-        cv = keys.curves[c]
-        group = groups.get(cv.slot)
-        if group is None:
-            group = groups[cv.slot] = _group(cv.slot)
-        specs.append(action_api.CurveSpec(cv.data_path, cv.array_index, group,
-                                          (int(keys.start[c]), int(keys.start[c + 1]))))
-        c += 1
-    return specs, c
+
+    def runs(first: int, stop: int) -> tuple[list[action_api.CurveSpec], int]:
+        specs = []
+        c = first
+        while c < len(sources) and sources[c] < stop:
+            cv = keys.curves[c]
+            group = groups.get(cv.slot)
+            if group is None:
+                group = groups[cv.slot] = _group(cv.slot)
+            specs.append(action_api.CurveSpec(cv.data_path, cv.array_index, group,
+                                              (starts[c], starts[c + 1])))
+            c += 1
+        return specs, c
+
+    return runs
 
 
 def _group(slot: rig.Slot) -> str:

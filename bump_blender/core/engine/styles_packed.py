@@ -75,15 +75,17 @@ def _basis_by_style(style: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, ...]:
     return out
 
 
-def evaluate_packed(pack: PackedComponents, comp: np.ndarray, x: np.ndarray) -> np.ndarray:
+def evaluate_packed(pack: PackedComponents, comp: np.ndarray, x: np.ndarray,
+                    found: np.ndarray | None = None) -> np.ndarray:
     """Component ``comp``'s value at ``x`` for each row, NaN where it is not active: row r is
     ``styles.evaluate_many(style, times, values[:, None], [x[r]])[1][0, 0]`` of its component, with
-    the same operations in the same order."""
+    the same operations in the same order. ``found``: :func:`searchsorted_packed` of the rows,
+    if the caller has it."""
     if np.isnan(x).any():
         raise ValueError("times must not be NaN")
     n = pack.count[comp]
     base = pack.start[comp]
-    i = searchsorted_packed(pack, comp, x)
+    i = searchsorted_packed(pack, comp, x) if found is None else found
     mask = i > 0
     i = np.maximum(i, 1)
     t = np.where(mask, x, pack.knots[base])
@@ -116,11 +118,13 @@ def _coefficients(style: np.ndarray, rows: np.ndarray, alone: np.ndarray) -> np.
 
 
 def segment_bezier_packed(pack: PackedComponents, comp: np.ndarray, x0: np.ndarray,
-                          x1: np.ndarray, alone: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                          x1: np.ndarray, alone: np.ndarray, found: np.ndarray | None = None
+                          ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`.styles.segment_bezier_many` of each row's component over [x0, x1], bit for bit; a row
-    is ``alone`` where the one-component call would have had that row only."""
+    is ``alone`` where the one-component call would have had that row only. ``found``:
+    :func:`searchsorted_packed` of the x0, if the caller has it."""
     n = pack.count[comp]
-    i = searchsorted_packed(pack, comp, x0)
+    i = searchsorted_packed(pack, comp, x0) if found is None else found
     if np.any(i == 0):
         raise ValueError("segment_bezier_many: x0 is before the first key")
     hold = i >= n

@@ -110,8 +110,9 @@ def file_keys(slots: Sequence[Slot], fmap: FrameMap) -> FileKeys:
     comp = np.repeat(np.arange(len(curves)), n)
     src = np.repeat(first_slot[owner] - start[:-1], n) + np.arange(int(start[-1]))
     x = x_slot[src]
-    co = np.column_stack([f_slot[src], packed.evaluate_packed(pack, comp, x)])
-    left, right, free = _handles(pack, comp, x, co, start)
+    found = packed.searchsorted_packed(pack, comp, x)
+    co = np.column_stack([f_slot[src], packed.evaluate_packed(pack, comp, x, found)])
+    left, right, free = _handles(pack, comp, x, found, co, start)
     interp = np.repeat(np.array([_CODE[_INTERP[STYLES[k]]] for k in pack.style.tolist()],
                                 dtype=np.int8), n)
     interp[start[1:] - 1] = _CODE["CONSTANT"]  # the hold after the last key
@@ -180,9 +181,11 @@ def _pack(wins: list[_Window], curves: list[Curve], owner: np.ndarray
     return packed.pack_components(style, count, knots, values)
 
 
-def _handles(pack: packed.PackedComponents, comp: np.ndarray, x: np.ndarray, co: np.ndarray,
-             start: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(handle_left, handle_right, FREE) of every key, as ``fcurves._track_keys`` makes them."""
+def _handles(pack: packed.PackedComponents, comp: np.ndarray, x: np.ndarray,
+             found: np.ndarray, co: np.ndarray, start: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(handle_left, handle_right, FREE) of every key, as ``fcurves._track_keys`` makes them
+    (``found``: how many track keys lie at or before each key's local time)."""
     n = np.diff(start)
     first, last = start[:-1], start[1:] - 1
     left, right = co.copy(), co.copy()
@@ -198,7 +201,7 @@ def _handles(pack: packed.PackedComponents, comp: np.ndarray, x: np.ndarray, co:
     left[j + 1, 0] = f[j + 1] - third
     bez = j[pack.style[comp[j]] != STYLES.index("step")]
     p1, p2 = packed.segment_bezier_packed(pack, comp[bez], x[bez], x[bez + 1],
-                                          n[comp[bez]] == 2)
+                                          n[comp[bez]] == 2, found[bez])
     right[bez, 1] = p1
     left[bez + 1, 1] = p2
     head, tail = first[n > 1], last[n > 1]  # outer handles continue the inner ones
