@@ -52,20 +52,22 @@ def animate(
     runs = _runs(keys)
     count, curve, slots_seen = 0, 0, 0
     for plan_obj, obj in objects.items():
-        seg = plan_obj.segment
-        if seg is not None and seg.animated:
+        seg = moving.get(plan_obj)
+        written = 0
+        if seg is not None:
             if plan_obj.matrix_part is not None:
                 action_api.ensure_slot(obj)
                 count += _sampled(plan_obj, obj, fmap, frame_range)
             else:
                 slots_seen += sum(s.animated for s in seg.slots)
                 specs, curve = runs(curve, slots_seen)
-                count += writer.write(obj, specs)
+                written = writer.write(obj, specs)
             obj["bump_motion"] = plan_obj.label
         if plan_obj in shown:
-            count += _visibility(obj, shown[plan_obj])
-        if plan_obj in moving or plan_obj in shown:
-            action_api.ensure_slot(obj)  # (one whose motions never act has no curve)
+            written += _visibility(obj, shown[plan_obj])
+        elif seg is not None and not written:
+            action_api.ensure_slot(obj)  # one whose motions never act: a slot, no curve
+        count += written
     return count
 
 
