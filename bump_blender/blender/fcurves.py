@@ -21,6 +21,7 @@ import numpy as np
 from ..core.plan import object_plan as rig
 from ..core.plan.fcurve_batch import INTERPOLATIONS, FileKeys, file_keys
 from ..core.plan.fcurves import FrameMap, handle_types
+from ..core.ufo import model as m
 from . import action_api
 
 SAMPLED_PATHS = ("location", "rotation_quaternion", "scale")
@@ -40,8 +41,9 @@ def animate(
     (:func:`.core.plan.fcurve_batch.file_keys`) and written per object in bulk
     (:func:`.action_api.new_fcurves`, which makes each object's slot with its first curve)."""
     moving = {p: p.segment for p in objects if p.segment is not None and p.segment.animated}
+    visible = _Visible(anim)
     shown = {p: co for p in objects if p.has_geometry
-             and (co := _visibility_points(anim, p, fmap)) is not None}
+             and (co := _visibility_points(anim, visible, p, fmap)) is not None}
     action_api.share_action([o for p, o in objects.items() if p in moving or p in shown],
                             f"{root.name} motion")
     keys = file_keys([s for p, seg in moving.items() if p.matrix_part is None
@@ -132,14 +134,30 @@ def _polyline(co: np.ndarray) -> action_api.Keys:
                            handle_right_type=kinds)
 
 
-def _visibility_points(anim, plan_obj: rig.ObjectPlan, fmap: FrameMap) -> np.ndarray | None:
+class _Visible:
+    """Whether an instance is visible at a time, each instance and time looked up once: the
+    objects inside a def all ask about the instances above them, at the same times."""
+
+    def __init__(self, anim) -> None:
+        self.anim = anim
+        self.known: dict[tuple[m.Instance, float], bool] = {}
+
+    def __call__(self, inst: m.Instance, t: float) -> bool:
+        seen = self.known.get((inst, t))
+        if seen is None:
+            seen = self.known[(inst, t)] = self.anim.instance_state(inst, t).visible
+        return seen
+
+
+def _visibility_points(anim, visible: _Visible, plan_obj: rig.ObjectPlan, fmap: FrameMap
+                       ) -> np.ndarray | None:
     """(frame, hidden) where an object's visibility changes (None: visible throughout)."""
     times = rig.visibility_times(anim, plan_obj.path)
     if not times:
         return None
 
     def hidden(t: float) -> float:
-        return 0.0 if all(anim.instance_state(i, t).visible for i in plan_obj.path) else 1.0
+        return 0.0 if all(visible(i, t) for i in plan_obj.path) else 1.0
 
     points = [(times[0] - fmap.time_increment, hidden(times[0] - fmap.time_increment))]
     for t in times:
