@@ -19,6 +19,10 @@ writes ``bench/results/bench_fcurves.json``.
 Run it with a bpy venv:
 
     .venv-bpy45/bin/python bench/bench_fcurves.py [--objects N] [--keys N]
+        [--profile [--profile-sort cumulative]] [--results PATH]
+
+(the README's row is bpy 4.5's, in bench_fcurves.json; bpy 5.2's goes to
+bench_fcurves_bpy52.json with ``--results``).
 """
 
 from __future__ import annotations
@@ -129,6 +133,7 @@ def main() -> int:
     ap.add_argument("--keys", type=int, default=10)
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--profile", action="store_true", help="print a cProfile of one animate")
+    ap.add_argument("--profile-sort", default="tottime", help="cProfile sort key (cumulative …)")
     ap.add_argument("--results", type=Path,
                     default=ROOT / "bench" / "results" / "bench_fcurves.json")
     args = ap.parse_args()
@@ -166,7 +171,7 @@ def main() -> int:
                 importer.import_ug(path)
             finally:
                 motion_to_fcurves.animate = real
-            pstats.Stats(prof).sort_stats("tottime").print_stats(22)
+            pstats.Stats(prof).sort_stats(args.profile_sort).print_stats(22)
     keys = runs[-1][2]
     base_s, exact_s = min(plain), min(exact)
     # each curve also has its identity key a frame before the motion acts (nothing before),
