@@ -11,6 +11,12 @@ Nothing here imports ``bpy``.
   with its includes), the times, engine, resolution, samples, format and mexecute, and the
   frames written under those settings. A re-run keeps a frame only if the settings match,
   the manifest lists it and the file is whole; everything else is rendered again.
+* :class:`FrameBatch` — frames rendered whole under their temporary names, given their own
+  names together once ``seconds`` have passed since the last batch: each fsync'd, then
+  listed in the manifest (one durable write for the batch), then renamed, then the folder
+  fsync'd. A kill or power cut loses at most the batch (at most ``seconds`` of rendering,
+  and the frame in flight), never leaves a torn frame under its name, and every frame under
+  its name is listed.
 """
 
 from __future__ import annotations
@@ -20,13 +26,15 @@ import json
 import math
 import os
 import struct
-from collections.abc import Iterable
+import time
+from collections.abc import Callable, Iterable
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, BinaryIO
 
-__all__ = ["MANIFEST_NAME", "FrameWriteError", "Manifest", "commit", "discard", "is_whole",
-           "scene_digest", "unwritable", "why"]
+__all__ = ["MANIFEST_NAME", "FrameBatch", "FrameWriteError", "Manifest", "commit", "discard",
+           "is_whole", "scene_digest", "unwritable", "why"]
 
 MANIFEST_NAME = "bump-render.json"
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -34,6 +42,7 @@ PNG_IEND = b"\x00\x00\x00\x00IEND\xaeB`\x82"  # length 0, type, CRC
 EXR_MAGIC = b"\x76\x2f\x31\x01"
 EXR_MAX_HEADER = 1 << 20  # bytes of header attributes read at most
 EXR_MAX_CHUNKS = 1 << 24  # scanline blocks in one image at most (a damaged header says more)
+MAX_BATCHES_IN_FLIGHT = 2  # FrameBatch: batches handed to the naming thread, not yet named
 MANIFEST_MAX_BYTES = 64 << 20  # a bigger manifest is damaged: its frames are rendered again
 # scanlines per chunk for each OpenEXR compression (NONE RLE ZIPS ZIP PIZ PXR24 B44 B44A DWAA
 # DWAB)
@@ -241,3 +250,125 @@ class Manifest:
         except OSError:
             discard(tmp)
             raise
+
+
+@dataclass
+class FrameBatch:
+    """Frames rendered whole under temporary names (:meth:`add`), given their own names
+    together (:meth:`commit`) once ``seconds`` have passed since the last batch.
+
+    With ``seconds`` > 0 a batch is named on a thread of its own (the disk waits while the
+    next frames render), in order, at most ``MAX_BATCHES_IN_FLIGHT`` batches behind; a batch
+    it could not name stops the run at the next :meth:`add` (FrameWriteError naming the
+    frame). With 0 each frame is named at once, on the caller's thread. Used as a context
+    manager, the frames still waiting get their names however the block ends (a frame that
+    failed, Ctrl-C), and it returns when every batch is named."""
+
+    manifest: Manifest
+    seconds: float
+    clock: Callable[[], float] = time.monotonic
+    named: set[int] = field(default_factory=set)  # the frames given their names so far
+    waiting: list[tuple[int, Path, Path]] = field(default_factory=list)  # (frame, tmp, path)
+    since: float = field(default=0.0, init=False)
+    _namer: ThreadPoolExecutor | None = field(default=None, init=False)
+    _in_flight: list[Future[None]] = field(default_factory=list, init=False)
+
+    def __post_init__(self) -> None:
+        self.since = self.clock()
+        if self.seconds > 0:
+            self._namer = ThreadPoolExecutor(1, thread_name_prefix="bump-render-frames")
+
+    def __enter__(self) -> FrameBatch:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, *rest: object) -> None:
+        try:
+            self.finish()
+        except FrameWriteError:
+            if kind is None:
+                raise
+            # else the error that ended the block is the one to report
+
+    def add(self, frame: int, tmp: Path, path: Path) -> None:
+        """Take frame ``frame``, whole at ``tmp``, for ``path``."""
+        self._raise_failure(block=False)
+        self.waiting.append((frame, tmp, path))
+        if self.clock() - self.since >= self.seconds:
+            self.commit()
+
+    def commit(self) -> None:
+        """Give the waiting frames their names (on the naming thread, if there is one)."""
+        batch, self.waiting = self.waiting, []
+        self.since = self.clock()
+        if not batch:
+            return
+        if self._namer is None:
+            _name(batch, self.manifest, self.named)
+            return
+        self._in_flight.append(self._namer.submit(_name, batch, self.manifest, self.named))
+        if len(self._in_flight) > MAX_BATCHES_IN_FLIGHT:
+            self._raise_failure(block=True)
+
+    def finish(self) -> None:
+        """Name the waiting frames and wait until every batch is named (FrameWriteError for
+        the first that could not be)."""
+        try:
+            self.commit()
+        finally:
+            if self._namer is not None:
+                self._namer.shutdown(wait=True)
+        while self._in_flight:
+            self._raise_failure(block=True)
+
+    def _raise_failure(self, block: bool) -> None:
+        """Forget the batches named; the error of the first that failed (``block``: wait for
+        the oldest first)."""
+        while self._in_flight and (block or self._in_flight[0].done()):
+            self._in_flight.pop(0).result()
+            block = False
+
+
+def _name(batch: list[tuple[int, Path, Path]], manifest: Manifest, named: set[int]) -> None:
+    """Each frame's data on disk (a crash leaves no torn frame), then the manifest lists the
+    batch, then each frame takes its name."""
+    for frame, tmp, path in batch:
+        try:
+            fsync_file(tmp)
+        except OSError as e:
+            _drop(batch)
+            raise _write_failed(frame, path, e) from None
+    new = {f for f, _tmp, _path in batch} - manifest.frames
+    manifest.frames.update(new)
+    _list_and_rename(batch, manifest, new)
+    named.update(f for f, _tmp, _path in batch)
+
+
+def _list_and_rename(batch: list[tuple[int, Path, Path]], manifest: Manifest,
+                     new: set[int]) -> None:
+    """An earlier file of each name goes, the manifest lists the batch (durably), then each
+    frame takes its name and the folder is fsync'd: a frame under its name is listed."""
+    at = batch[0]  # the frame being written, for the message
+    try:
+        for at in batch:
+            discard(at[2])
+        at = batch[0]
+        manifest.save()
+        for at in batch:
+            os.replace(at[1], at[2])
+        fsync_dir(manifest.folder)
+    except (OSError, FrameWriteError) as e:
+        manifest.frames.difference_update(new)
+        _drop(batch)
+        if isinstance(e, FrameWriteError):
+            raise
+        raise _write_failed(at[0], at[2], e) from None
+
+
+def _drop(batch: list[tuple[int, Path, Path]]) -> None:
+    for _frame, tmp, _path in batch:
+        discard(tmp)
+
+
+def _write_failed(frame: int, path: Path, e: OSError) -> FrameWriteError:
+    return FrameWriteError(f"frame {frame}: writing {path.name} failed: "
+                           f"{why(path.parent, e)}")

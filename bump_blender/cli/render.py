@@ -36,6 +36,9 @@ from pathlib import Path
 from .output import frame_path, run_settings, split_output
 
 ENGINES = {"eevee": None, "cycles": "CYCLES", "workbench": "BLENDER_WORKBENCH"}
+# frames rendered within this long of the last batch get their names together (one manifest
+# write, one folder fsync): what a crash can cost besides the frame in flight
+BATCH_SECONDS = 0.25
 
 
 def _eevee_id(bpy) -> str:
@@ -194,7 +197,7 @@ def _run(bpy, args: argparse.Namespace) -> int:
     from ..core.errors import UfoError
     from ..record import JOURNAL_NAME, RecordError
     from . import frames as frame_files
-    from .record import InOrder, recorder_for_render
+    from .record import recorder_for_render
 
     width, height = (int(x) for x in str(args.resolution).lower().split("x"))
     _register_extension()
@@ -229,28 +232,53 @@ def _run(bpy, args: argparse.Namespace) -> int:
         return 1
     frames = [args.frame_start + k for k in range(args.number)]
     paths = {f: frame_path(output, f, args.format, pattern) for f in frames}
-    written: set[int] = set()
-    order = InOrder(recorder, frames, paths.__getitem__, written.__contains__)
+    try:
+        code = render_frames(bpy, scene, args, output, (width, height), paths, recorder)
+    finally:
+        if recorder is not None:
+            recorder.close()
+    if code:
+        return code
+    if args.video:
+        from .video import encode_video
+
+        encode_video(bpy, list(paths.values()), Path(args.video), args.fps, width, height)
+    return 0
+
+
+def render_frames(bpy, scene, args: argparse.Namespace, output: Path, size: tuple[int, int],
+                  paths: dict[int, Path], recorder=None) -> int:
+    """bump-render's frames of the imported, set-up ``scene``: the run manifest, then each frame
+    of ``paths`` (frame → file) the manifest does not keep, in order, with progress and the
+    recorder; the exit status (0, 1 a frame or the recorder failed, 130 Ctrl-C)."""
+    from ..record import RecordError
+    from . import frames as frame_files
+    from .record import InOrder
+
+    frames = list(paths)
     start = time.monotonic()
     rendered = 0
     try:
         with _interrupt_between_frames() as interrupted:
-            manifest = _start_manifest(output, args, width, height, paths)
-            for n, frame in enumerate(frames, 1):
-                path = paths[frame]
-                if not manifest.keeps(frame, path, args.format):
-                    _render_frame(bpy, scene, frame, path, args.format, manifest, interrupted)
-                    rendered += 1
-                if interrupted():
-                    raise KeyboardInterrupt
-                written.add(frame)
-                if recorder is not None:
-                    order.advance()
-                if not args.quiet:
-                    elapsed = time.monotonic() - start
-                    left = elapsed / max(rendered, 1) * (len(frames) - n) if rendered else 0.0
-                    print(f"bump-render: frame {frame} ({n}/{len(frames)}) {path.name}, "
-                          f"{left:.0f} s left", file=sys.stderr, flush=True)
+            manifest = _start_manifest(output, args, *size, paths)
+            # with a recorder each frame is named (and recorded) as soon as it is rendered
+            batch = frame_files.FrameBatch(manifest, 0.0 if recorder else BATCH_SECONDS)
+            order = InOrder(recorder, frames, paths.__getitem__, batch.named.__contains__)
+            with batch:
+                for n, frame in enumerate(frames, 1):
+                    path = paths[frame]
+                    if manifest.keeps(frame, path, args.format):
+                        batch.named.add(frame)
+                    else:
+                        _render_frame(bpy, scene, frame, path, args.format, batch,
+                                      interrupted)
+                        rendered += 1
+                    if interrupted():
+                        raise KeyboardInterrupt
+                    if recorder is not None:
+                        order.advance()
+                    if not args.quiet:
+                        _progress(frame, n, len(frames), path, start, rendered)
     except KeyboardInterrupt:
         print("bump-render: interrupted; rerun to resume", file=sys.stderr)
         return 130
@@ -260,15 +288,14 @@ def _run(bpy, args: argparse.Namespace) -> int:
     except RecordError as e:
         print(f"bump-render: {e}", file=sys.stderr)
         return 1
-    finally:
-        if recorder is not None:
-            recorder.close()
-    if args.video:
-        from .video import encode_video
-
-        encode_video(bpy, list(paths.values()), Path(args.video), args.fps, width, height)
     return 0
 
+
+def _progress(frame: int, n: int, total: int, path: Path, start: float, rendered: int) -> None:
+    elapsed = time.monotonic() - start
+    left = elapsed / max(rendered, 1) * (total - n) if rendered else 0.0
+    print(f"bump-render: frame {frame} ({n}/{total}) {path.name}, {left:.0f} s left",
+          file=sys.stderr, flush=True)
 
 @contextlib.contextmanager
 def _interrupt_between_frames():
@@ -354,21 +381,44 @@ def _start_manifest(output: Path, args: argparse.Namespace, width: int, height: 
     return manifest
 
 
-def _render_frame(bpy, scene, frame: int, path: Path, fmt: str, manifest,
+def _render_frame(bpy, scene, frame: int, path: Path, fmt: str, batch,
                   interrupted=lambda: False, tmp: Path | None = None) -> bool:
-    """Render one frame to ``path`` through a temporary name, checked whole and fsync'd; the
-    manifest lists it before it takes its name, and an earlier file of that name goes first,
-    so a kill at any point leaves either no listed frame or a whole one. Interrupted while it
-    rendered, the frame is discarded (KeyboardInterrupt).
+    """Render one frame for ``path`` to a temporary name and check it whole; ``batch`` (a
+    :class:`.frames.FrameBatch`) then gives it its name with the others of its batch: fsync'd,
+    listed in the manifest, renamed, so a kill at any point leaves either no listed frame or
+    a whole one. Interrupted while it rendered, the frame is discarded (KeyboardInterrupt).
 
-    A farm task (``manifest`` None, the client keeps the manifest) writes through a
-    temporary name of its own (``tmp``) and renames it over ``path`` in one atomic step,
+    A farm task (``batch`` None, the client keeps the manifest) writes through a temporary
+    name of its own (``tmp``), fsyncs it and renames it over ``path`` in one atomic step,
     unless another attempt of its task made ``path`` whole meanwhile: then nothing is
     replaced and the result is False (True: the frame was written)."""
     from . import frames as frame_files
 
-    scene.frame_set(frame)
     tmp = tmp or _part_path(path)
+    _render_whole(bpy, scene, frame, path, tmp, fmt, interrupted)
+    if batch is not None:
+        batch.add(frame, tmp, path)
+        return True
+    try:
+        frame_files.fsync_file(tmp)
+        if frame_files.is_whole(path, fmt):
+            frame_files.discard(tmp)
+            return False
+        frame_files.rename(tmp, path)
+    except OSError as e:
+        frame_files.discard(tmp)
+        why = frame_files.why(path.parent, e)
+        raise frame_files.FrameWriteError(
+            f"frame {frame}: writing {path.name} failed: {why}") from None
+    return True
+
+
+def _render_whole(bpy, scene, frame: int, path: Path, tmp: Path, fmt: str,
+                  interrupted) -> None:
+    """Render frame ``frame`` to ``tmp``, whole (else FrameWriteError, nothing of it kept)."""
+    from . import frames as frame_files
+
+    scene.frame_set(frame)
     scene.render.filepath = str(tmp)
     try:
         bpy.ops.render.render(write_still=True)
@@ -384,22 +434,6 @@ def _render_frame(bpy, scene, frame: int, path: Path, fmt: str, manifest,
         raise frame_files.FrameWriteError(
             f"frame {frame}: Blender did not write {path.name} whole ({why}); nothing of it "
             f"is kept")
-    try:
-        frame_files.fsync_file(tmp)
-        if manifest is None:
-            if frame_files.is_whole(path, fmt):
-                frame_files.discard(tmp)
-                return False
-        else:
-            frame_files.discard(path)
-            manifest.add(frame)
-        frame_files.rename(tmp, path)
-    except OSError as e:
-        frame_files.discard(tmp)
-        why = frame_files.why(path.parent, e)
-        raise frame_files.FrameWriteError(
-            f"frame {frame}: writing {path.name} failed: {why}") from None
-    return True
 
 
 def _script_main() -> int:
