@@ -119,15 +119,16 @@ def import_scene(args: argparse.Namespace, width: int, height: int) -> Any:
     return scene
 
 
-def run_ours(scene: Any, args: argparse.Namespace, out: Path,
-             size: tuple[int, int]) -> tuple[float, float]:
-    """(seconds for bump-render's frame loop, seconds of it inside the render operator)."""
+def run_ours(scene: Any, args: argparse.Namespace, out: Path, size: tuple[int, int],
+             loop: Any = render) -> tuple[float, float]:
+    """(seconds for bump-render's frame loop, seconds of it inside the render operator);
+    ``loop``: the module whose ``render_frames`` runs (another commit's, with --before)."""
     paths = {f: frame_path(out, f, "png") for f in range(1, args.number + 1)}
     assert frame_files.unwritable(out) is None  # makes the folder, as bump-render does
     timed = TimedRender()
     start = time.perf_counter()
     with quiet():
-        code = render.render_frames(timed, scene, args, out, size, paths)
+        code = loop.render_frames(timed, scene, args, out, size, paths)
     seconds = time.perf_counter() - start
     assert code == 0, code
     return seconds, timed.seconds
@@ -156,7 +157,8 @@ def check_same_frames(ours: Path, base: Path, frames: int) -> None:
     assert not [p for p in ours.iterdir() if ".part" in p.name]
 
 
-def bench_scene(name: str, frames: int, repeat: int, size: str, work: Path) -> dict[str, Any]:
+def bench_scene(name: str, frames: int, repeat: int, size: str, work: Path,
+                before: Any = None) -> dict[str, Any]:
     width, height = (int(x) for x in size.split("x"))
     args = bump_args(ROOT / "examples" / f"{name}.ufo", frames, size)
     scene = import_scene(args, width, height)
@@ -164,12 +166,15 @@ def bench_scene(name: str, frames: int, repeat: int, size: str, work: Path) -> d
     best: dict[str, tuple[float, float]] = {}
     for rep in range(repeat):
         order = ("ours", "baseline") if rep % 2 == 0 else ("baseline", "ours")
+        if before is not None:
+            order = ("before", *order) if rep % 2 == 0 else (*order, "before")
         outs = {kind: work / f"{name}_{kind}_{rep}" for kind in order}
         for kind in order:
-            if kind == "ours":
-                took = run_ours(scene, args, outs[kind], (width, height))
-            else:
+            if kind == "baseline":
                 took = run_baseline(scene, frames, outs[kind])
+            else:
+                took = run_ours(scene, args, outs[kind], (width, height),
+                                before if kind == "before" else render)
             if kind not in best or took[0] < best[kind][0]:
                 best[kind] = took
         check_same_frames(outs["ours"], outs["baseline"], frames)
@@ -178,7 +183,13 @@ def bench_scene(name: str, frames: int, repeat: int, size: str, work: Path) -> d
     (ours_s, ours_in), (base_s, base_in) = best["ours"], best["baseline"]
     ms = 1000 / frames
     overhead = (ours_s - ours_in) - (base_s - base_in)
+    row: dict[str, Any] = {}
+    if before is not None:
+        before_s, before_in = best["before"]
+        row = {"before_ms_per_frame": before_s * ms, "before_ratio": before_s / base_s,
+               "before_ratio_direct": (before_s - before_in + base_in) / base_s}
     return {
+        **row,
         "scene": f"examples/{name}.ufo",
         "meval": name == "quadrilateral",
         "ours_ms_per_frame": ours_s * ms,
@@ -199,7 +210,18 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--scenes", default="turning_cube,quadrilateral")
     p.add_argument("--dir", type=Path, default=HERE / "results",
                    help="where the frame folders go (its file system matters)")
+    p.add_argument("--before", type=Path, default=None, metavar="DIR",
+                   help="also time DIR/bump_blender_before/cli/render.py's render_frames (a "
+                        "copy of the package at an earlier commit, renamed), alternating")
+    p.add_argument("--before-label", default="an earlier commit",
+                   help="what --before is, for the JSON")
     args = p.parse_args(argv)
+    before = None
+    if args.before is not None:
+        import importlib
+
+        sys.path.insert(0, str(args.before))
+        before = importlib.import_module("bump_blender_before.cli.render")
 
     os.environ.pop("BUMP_CONFIG", None)
     os.environ["XDG_CONFIG_HOME"] = tempfile.mkdtemp(prefix="bench_cfg_")  # no user bumprc
@@ -207,7 +229,7 @@ def main(argv: list[str] | None = None) -> int:
     args.dir.mkdir(parents=True, exist_ok=True)
     work = Path(tempfile.mkdtemp(prefix="bench_render_", dir=args.dir))
     try:
-        rows = [bench_scene(name.strip(), args.frames, args.repeat, args.size, work)
+        rows = [bench_scene(name.strip(), args.frames, args.repeat, args.size, work, before)
                 for name in args.scenes.split(",") if name.strip()]
     finally:
         shutil.rmtree(work, ignore_errors=True)
@@ -220,6 +242,7 @@ def main(argv: list[str] | None = None) -> int:
         "size": args.size,
         "engine": "workbench",
         "load_average_1min": os.getloadavg()[0],
+        "before": None if args.before is None else args.before_label,
         "results": rows,
     }
     write_results(run)
@@ -231,6 +254,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{Path(r['scene']).stem:16} {r['ours_ms_per_frame']:8.2f} "
               f"{r['baseline_ms_per_frame']:8.2f} {r['ratio']:6.3f} "
               f"{r['overhead_ms_per_frame_direct']:10.3f} {r['ratio_direct']:12.3f}")
+        if "before_ratio" in r:
+            print(f"{'  before':16} {r['before_ms_per_frame']:8.2f} {'':8} "
+                  f"{r['before_ratio']:6.3f} {'':10} {r['before_ratio_direct']:12.3f}")
     print(f"wrote {RESULTS.relative_to(ROOT)}")
     return 0
 

@@ -12,11 +12,11 @@ Nothing here imports ``bpy``.
   frames written under those settings. A re-run keeps a frame only if the settings match,
   the manifest lists it and the file is whole; everything else is rendered again.
 * :class:`FrameBatch` — frames rendered whole under their temporary names, given their own
-  names together once ``seconds`` have passed since the last batch: each fsync'd, then
-  listed in the manifest (one durable write for the batch), then renamed, then the folder
-  fsync'd. A kill or power cut loses at most the batch (at most ``seconds`` of rendering,
-  and the frame in flight), never leaves a torn frame under its name, and every frame under
-  its name is listed.
+  names together once ``seconds`` have passed since the last batch, on a thread of their own:
+  each fsync'd, then listed in the manifest (one durable write for the batch), then renamed,
+  then the folder fsync'd. A kill or power cut loses at most the frame in flight and the
+  batches not yet named (about ``seconds`` of rendering), never leaves a torn frame under its
+  name, and every frame under its name is listed.
 """
 
 from __future__ import annotations
@@ -43,6 +43,10 @@ EXR_MAGIC = b"\x76\x2f\x31\x01"
 EXR_MAX_HEADER = 1 << 20  # bytes of header attributes read at most
 EXR_MAX_CHUNKS = 1 << 24  # scanline blocks in one image at most (a damaged header says more)
 MAX_BATCHES_IN_FLIGHT = 2  # FrameBatch: batches handed to the naming thread, not yet named
+# FrameBatch batches frames only while the disk has this much free, and room for this many
+# frames of the size of the last (the manifest must still fit when the disk fills)
+BATCH_MIN_FREE = 64 << 20
+BATCH_FREE_FRAMES = 16
 MANIFEST_MAX_BYTES = 64 << 20  # a bigger manifest is damaged: its frames are rendered again
 # scanlines per chunk for each OpenEXR compression (NONE RLE ZIPS ZIP PIZ PXR24 B44 B44A DWAA
 # DWAB)
@@ -260,7 +264,8 @@ class FrameBatch:
     With ``seconds`` > 0 a batch is named on a thread of its own (the disk waits while the
     next frames render), in order, at most ``MAX_BATCHES_IN_FLIGHT`` batches behind; a batch
     it could not name stops the run at the next :meth:`add` (FrameWriteError naming the
-    frame). With 0 each frame is named at once, on the caller's thread. Used as a context
+    frame). With 0, or while the disk is nearly full (:func:`_roomy`), each frame is named at
+    once, on the caller's thread. Used as a context
     manager, the frames still waiting get their names however the block ends (a frame that
     failed, Ctrl-C), and it returns when every batch is named."""
 
@@ -293,16 +298,20 @@ class FrameBatch:
         """Take frame ``frame``, whole at ``tmp``, for ``path``."""
         self._raise_failure(block=False)
         self.waiting.append((frame, tmp, path))
-        if self.clock() - self.since >= self.seconds:
+        if not _roomy(self.manifest.folder, tmp):
+            self.commit(at_once=True)
+        elif self.clock() - self.since >= self.seconds:
             self.commit()
 
-    def commit(self) -> None:
-        """Give the waiting frames their names (on the naming thread, if there is one)."""
+    def commit(self, at_once: bool = False) -> None:
+        """Give the waiting frames their names: on the naming thread if there is one, else
+        or ``at_once`` here and now (after the batches handed over)."""
         batch, self.waiting = self.waiting, []
         self.since = self.clock()
         if not batch:
             return
-        if self._namer is None:
+        if self._namer is None or at_once:
+            self.settle()
             _name(batch, self.manifest, self.named)
             return
         self._in_flight.append(self._namer.submit(_name, batch, self.manifest, self.named))
@@ -317,6 +326,11 @@ class FrameBatch:
         finally:
             if self._namer is not None:
                 self._namer.shutdown(wait=True)
+        self.settle()
+
+    def settle(self) -> None:
+        """Wait until every batch handed over is named (FrameWriteError for the first that
+        could not be)."""
         while self._in_flight:
             self._raise_failure(block=True)
 
@@ -326,6 +340,18 @@ class FrameBatch:
         while self._in_flight and (block or self._in_flight[0].done()):
             self._in_flight.pop(0).result()
             block = False
+
+
+def _roomy(folder: Path, tmp: Path) -> bool:
+    """Whether the disk has room to spare for batches: a full disk must not keep a batch of
+    frames written whole from being listed (then each frame is named at once, and a full disk
+    keeps every frame that fit)."""
+    try:
+        st = os.statvfs(folder)
+        need = max(BATCH_MIN_FREE, BATCH_FREE_FRAMES * os.stat(tmp).st_size)
+    except (OSError, AttributeError):  # no statvfs (Windows): no batches
+        return False
+    return st.f_bavail * st.f_frsize >= need
 
 
 def _name(batch: list[tuple[int, Path, Path]], manifest: Manifest, named: set[int]) -> None:

@@ -6,9 +6,13 @@
 It imports the scene with the extension's importer (motions as F-curves, meval/mexecute
 geometry rebuilt per frame), then renders frame k at T = initial + k·increment into
 ``OUTPUT/frame_NNNN.png`` (Blender frame numbers, frame_start + k), showing progress with an
-estimate of the time left. Each file is written under a temporary name, checked whole, fsync'd
-and renamed, so a crash or Ctrl-C loses at most the frame in flight, and a frame Blender could
-not write whole (a full disk) stops the run with status 1, naming it, and leaves nothing of it.
+estimate of the time left. Each file is written under a temporary name and checked whole; the
+frames rendered within ``BATCH_SECONDS`` of each other are then fsync'd, listed in the run
+manifest and renamed together, on a thread of their own while the next frames render
+(:class:`.frames.FrameBatch`; each frame on its own with ``--record`` or on a nearly full
+disk). So Ctrl-C loses at most the frame in flight, a crash at most that and the last batch,
+no frame is ever torn under its name, and a frame Blender could not write whole (a full disk)
+stops the run with status 1, naming it, and leaves nothing of it.
 A re-run keeps a frame only if the run manifest in OUTPUT (:mod:`.frames`) has the same scene
 and settings and lists it, and its file is whole; the rest is rendered again (all of it with
 ``--overwrite``). An OUTPUT that is a file or cannot be written into is an error (status 2).
@@ -370,8 +374,7 @@ def _start_manifest(output: Path, args: argparse.Namespace, width: int, height: 
     manifest = frame_files.Manifest.resume(output, run_settings(args, width, height))
     if args.overwrite:
         manifest.forget(list(paths))
-    for path in paths.values():  # a run killed while saving leaves its frame in flight half-written
-        frame_files.discard(_part_path(path))
+    _discard_parts(output, paths)
     try:
         manifest.save()
     except OSError as e:
@@ -379,6 +382,18 @@ def _start_manifest(output: Path, args: argparse.Namespace, width: int, height: 
         raise frame_files.FrameWriteError(
             f"cannot write the run manifest into {output}: {why}") from None
     return manifest
+
+
+def _discard_parts(output: Path, paths: dict[int, Path]) -> None:
+    """A run killed while saving leaves its frames in flight half-written: those go (the
+    folder read once, not a removal tried per frame)."""
+    from . import frames as frame_files
+
+    parts = {_part_path(path).name for path in paths.values()}
+    with os.scandir(output) as entries:
+        leftovers = [entry.name for entry in entries if entry.name in parts]
+    for name in leftovers:
+        frame_files.discard(output / name)
 
 
 def _render_frame(bpy, scene, frame: int, path: Path, fmt: str, batch,
