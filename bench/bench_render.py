@@ -164,6 +164,7 @@ def bench_scene(name: str, frames: int, repeat: int, size: str, work: Path,
     scene = import_scene(args, width, height)
     run_baseline(scene, min(frames, 5), work / f"{name}_warmup")  # GPU context, caches
     best: dict[str, tuple[float, float]] = {}
+    every: dict[str, list[float]] = {}
     for rep in range(repeat):
         order = ("ours", "baseline") if rep % 2 == 0 else ("baseline", "ours")
         if before is not None:
@@ -175,6 +176,7 @@ def bench_scene(name: str, frames: int, repeat: int, size: str, work: Path,
             else:
                 took = run_ours(scene, args, outs[kind], (width, height),
                                 before if kind == "before" else render)
+            every.setdefault(kind, []).append(round(1000 * took[0] / frames, 2))
             if kind not in best or took[0] < best[kind][0]:
                 best[kind] = took
         check_same_frames(outs["ours"], outs["baseline"], frames)
@@ -199,6 +201,7 @@ def bench_scene(name: str, frames: int, repeat: int, size: str, work: Path,
         "baseline_outside_render_ms_per_frame": (base_s - base_in) * ms,
         "overhead_ms_per_frame_direct": overhead * ms,
         "ratio_direct": (base_s + overhead) / base_s,
+        "every_run_ms_per_frame": every,
     }
 
 

@@ -28,10 +28,10 @@ import os
 import struct
 import time
 from collections.abc import Callable, Iterable
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import Any, BinaryIO, NamedTuple
 
 __all__ = ["MANIFEST_NAME", "FrameBatch", "FrameWriteError", "Manifest", "commit", "discard",
            "is_whole", "scene_digest", "unwritable", "why"]
@@ -43,6 +43,7 @@ EXR_MAGIC = b"\x76\x2f\x31\x01"
 EXR_MAX_HEADER = 1 << 20  # bytes of header attributes read at most
 EXR_MAX_CHUNKS = 1 << 24  # scanline blocks in one image at most (a damaged header says more)
 MAX_BATCHES_IN_FLIGHT = 2  # FrameBatch: batches handed to the naming thread, not yet named
+SYNC_THREADS = 4  # FrameBatch: frames fsync'd at once
 # FrameBatch batches frames only while the disk has this much free, and room for this many
 # frames of the size of the last (the manifest must still fit when the disk fills)
 BATCH_MIN_FREE = 64 << 20
@@ -261,27 +262,33 @@ class FrameBatch:
     """Frames rendered whole under temporary names (:meth:`add`), given their own names
     together (:meth:`commit`) once ``seconds`` have passed since the last batch.
 
-    With ``seconds`` > 0 a batch is named on a thread of its own (the disk waits while the
-    next frames render), in order, at most ``MAX_BATCHES_IN_FLIGHT`` batches behind; a batch
-    it could not name stops the run at the next :meth:`add` (FrameWriteError naming the
-    frame). With 0, or while the disk is nearly full (:func:`_roomy`), each frame is named at
-    once, on the caller's thread. Used as a context
-    manager, the frames still waiting get their names however the block ends (a frame that
-    failed, Ctrl-C), and it returns when every batch is named."""
+    With ``seconds`` > 0 each frame's fsync starts when it is added, on one of
+    ``SYNC_THREADS`` threads (the disk waits while the next frames render, and syncs that
+    meet share a journal commit), and a batch is named on a thread of its own, in order, at
+    most ``MAX_BATCHES_IN_FLIGHT`` batches behind, once its frames are synced; a batch it
+    could not name stops the run at the next :meth:`add` (FrameWriteError naming the frame).
+    With 0, or while the disk is nearly full (:func:`_roomy`), each frame is named at once, on
+    the caller's thread. Used as a context manager, the frames still waiting get their names
+    however the block ends (a frame that failed, Ctrl-C), and it returns when every batch is
+    named."""
 
     manifest: Manifest
     seconds: float
     clock: Callable[[], float] = time.monotonic
     named: set[int] = field(default_factory=set)  # the frames given their names so far
-    waiting: list[tuple[int, Path, Path]] = field(default_factory=list)  # (frame, tmp, path)
+    waiting: list[Rendered] = field(default_factory=list)
     since: float = field(default=0.0, init=False)
     _namer: ThreadPoolExecutor | None = field(default=None, init=False)
+    _syncer: ThreadPoolExecutor | None = field(default=None, init=False)
     _in_flight: list[Future[None]] = field(default_factory=list, init=False)
 
     def __post_init__(self) -> None:
         self.since = self.clock()
         if self.seconds > 0:
             self._namer = ThreadPoolExecutor(1, thread_name_prefix="bump-render-frames")
+            if SYNC_THREADS:
+                self._syncer = ThreadPoolExecutor(SYNC_THREADS,
+                                                  thread_name_prefix="bump-render-sync")
 
     def __enter__(self) -> FrameBatch:
         return self
@@ -297,7 +304,8 @@ class FrameBatch:
     def add(self, frame: int, tmp: Path, path: Path) -> None:
         """Take frame ``frame``, whole at ``tmp``, for ``path``."""
         self._raise_failure(block=False)
-        self.waiting.append((frame, tmp, path))
+        synced = None if self._syncer is None else self._syncer.submit(fsync_file, tmp)
+        self.waiting.append(Rendered(frame, tmp, path, synced))
         if not _roomy(self.manifest.folder, tmp):
             self.commit(at_once=True)
         elif self.clock() - self.since >= self.seconds:
@@ -324,8 +332,9 @@ class FrameBatch:
         try:
             self.commit()
         finally:
-            if self._namer is not None:
-                self._namer.shutdown(wait=True)
+            for pool in (self._namer, self._syncer):
+                if pool is not None:
+                    pool.shutdown(wait=True)
         self.settle()
 
     def settle(self) -> None:
@@ -354,45 +363,58 @@ def _roomy(folder: Path, tmp: Path) -> bool:
     return st.f_bavail * st.f_frsize >= need
 
 
-def _name(batch: list[tuple[int, Path, Path]], manifest: Manifest, named: set[int]) -> None:
+class Rendered(NamedTuple):
+    """A frame written whole under its temporary name, waiting for its own."""
+
+    frame: int
+    tmp: Path
+    path: Path
+    synced: Future[None] | None  # its fsync, under way (None: not started)
+
+
+def _name(batch: list[Rendered], manifest: Manifest, named: set[int]) -> None:
     """Each frame's data on disk (a crash leaves no torn frame), then the manifest lists the
     batch, then each frame takes its name."""
-    for frame, tmp, path in batch:
+    for frame, tmp, path, synced in batch:
         try:
-            fsync_file(tmp)
+            if synced is None:
+                fsync_file(tmp)
+            else:
+                synced.result()
         except OSError as e:
+            wait([r.synced for r in batch if r.synced is not None])
             _drop(batch)
             raise _write_failed(frame, path, e) from None
-    new = {f for f, _tmp, _path in batch} - manifest.frames
+    new = {r.frame for r in batch} - manifest.frames
     manifest.frames.update(new)
     _list_and_rename(batch, manifest, new)
-    named.update(f for f, _tmp, _path in batch)
+    named.update(r.frame for r in batch)
 
 
-def _list_and_rename(batch: list[tuple[int, Path, Path]], manifest: Manifest,
+def _list_and_rename(batch: list[Rendered], manifest: Manifest,
                      new: set[int]) -> None:
     """An earlier file of each name goes, the manifest lists the batch (durably), then each
     frame takes its name and the folder is fsync'd: a frame under its name is listed."""
     at = batch[0]  # the frame being written, for the message
     try:
         for at in batch:
-            discard(at[2])
+            discard(at.path)
         at = batch[0]
         manifest.save()
         for at in batch:
-            os.replace(at[1], at[2])
+            os.replace(at.tmp, at.path)
         fsync_dir(manifest.folder)
     except (OSError, FrameWriteError) as e:
         manifest.frames.difference_update(new)
         _drop(batch)
         if isinstance(e, FrameWriteError):
             raise
-        raise _write_failed(at[0], at[2], e) from None
+        raise _write_failed(at.frame, at.path, e) from None
 
 
-def _drop(batch: list[tuple[int, Path, Path]]) -> None:
-    for _frame, tmp, _path in batch:
-        discard(tmp)
+def _drop(batch: list[Rendered]) -> None:
+    for r in batch:
+        discard(r.tmp)
 
 
 def _write_failed(frame: int, path: Path, e: OSError) -> FrameWriteError:
