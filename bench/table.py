@@ -82,6 +82,21 @@ def main() -> int:
                      f"(v {next(r['ratio'] for r in mem['rows'] if r['kind'] == 'v'):.1f}×)",
                      "", "", f"≤ {mem['bound']:g}×: {yes(mem['worst_ratio'] <= mem['bound'])}",
                      None))
+    rn = load("bench_render")
+    if rn:
+        scene = rn["results"][0]
+        rows.append((f"bump-render Workbench {rn['size'].replace('x', '×')}, per frame "
+                     f"({scene['scene']}, {rn['frames']} frames, Blender "
+                     f"{rn['blender'].split(' ')[0]}), `bench_render.py`",
+                     f"{scene['ours_ms_per_frame']:.1f} ms "
+                     f"(+{scene['overhead_ms_per_frame_direct']:.2f} ms outside the render)",
+                     f"`render.render(write_still=True)` {scene['baseline_ms_per_frame']:.1f} ms",
+                     f"{scene['ratio']:.2f}× (overhead alone {scene['ratio_direct']:.3f}×)",
+                     f"≤ {rn['floor_ratio']:g}× (overhead alone): "
+                     f"{yes(scene['ratio_direct'] <= rn['floor_ratio'])}"
+                     f" (goal ≤ {rn['goal_ratio']:g}×: "
+                     f"{yes(scene['ratio_direct'] <= rn['goal_ratio'])})",
+                     rn.get("load_average_1min")))
     print("| what | ours | baseline | ratio | floor (issue 14) | load |")
     print("| --- | --- | --- | --- | --- | --- |")
     for what, ours, base, ratio, floor, load_avg in rows:

@@ -253,8 +253,9 @@ def _run(bpy, args: argparse.Namespace) -> int:
 def render_frames(bpy, scene, args: argparse.Namespace, output: Path, size: tuple[int, int],
                   paths: dict[int, Path], recorder=None) -> int:
     """bump-render's frames of the imported, set-up ``scene``: the run manifest, then each frame
-    of ``paths`` (frame → file) the manifest does not keep, in order, with progress and the
-    recorder; the exit status (0, 1 a frame or the recorder failed, 130 Ctrl-C)."""
+    of ``paths`` (frame → file) the manifest does not keep, in order, named in batches
+    (:class:`.frames.FrameBatch`), with progress and the recorder; the exit status (0, 1 a
+    frame or the recorder failed, 130 Ctrl-C). bench/bench_render.py times it."""
     from ..record import RecordError
     from . import frames as frame_files
     from .record import InOrder
@@ -266,7 +267,8 @@ def render_frames(bpy, scene, args: argparse.Namespace, output: Path, size: tupl
         with _interrupt_between_frames() as interrupted:
             manifest = _start_manifest(output, args, *size, paths)
             # with a recorder each frame is named (and recorded) as soon as it is rendered
-            batch = frame_files.FrameBatch(manifest, 0.0 if recorder else BATCH_SECONDS)
+            seconds = 0.0 if recorder is not None else BATCH_SECONDS
+            batch = frame_files.FrameBatch(manifest, seconds)
             order = InOrder(recorder, frames, paths.__getitem__, batch.named.__contains__)
             with batch:
                 for n, frame in enumerate(frames, 1):
@@ -300,6 +302,7 @@ def _progress(frame: int, n: int, total: int, path: Path, start: float, rendered
     left = elapsed / max(rendered, 1) * (total - n) if rendered else 0.0
     print(f"bump-render: frame {frame} ({n}/{total}) {path.name}, {left:.0f} s left",
           file=sys.stderr, flush=True)
+
 
 @contextlib.contextmanager
 def _interrupt_between_frames():
@@ -390,8 +393,11 @@ def _discard_parts(output: Path, paths: dict[int, Path]) -> None:
     from . import frames as frame_files
 
     parts = {_part_path(path).name for path in paths.values()}
-    with os.scandir(output) as entries:
-        leftovers = [entry.name for entry in entries if entry.name in parts]
+    try:
+        with os.scandir(output) as entries:
+            leftovers = [entry.name for entry in entries if entry.name in parts]
+    except OSError:  # a folder we may write into but not read: try each
+        leftovers = sorted(parts)
     for name in leftovers:
         frame_files.discard(output / name)
 

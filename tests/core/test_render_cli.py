@@ -73,3 +73,12 @@ def test_bad_bumprc_value_is_an_error_naming_file_key_and_value(tmp_path, monkey
     assert str(cfg) in err and "samples" in err and "many" in err, err
     assert len(err.strip().splitlines()) == 1
     assert not (tmp_path / "out").exists()
+
+
+def test_leftover_part_files_of_the_run_go_and_nothing_else(tmp_path):
+    paths = {f: frame_path(tmp_path, f, "png") for f in (1, 2, 3)}
+    keep = ["frame_0001.png", ".frame_0009.part.png", ".frame_0002.part.exr", "notes.txt"]
+    for name in [*keep, ".frame_0001.part.png", ".frame_0003.part.png"]:
+        (tmp_path / name).write_bytes(b"x")
+    render._discard_parts(tmp_path, paths)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(keep)
