@@ -31,7 +31,7 @@ from collections.abc import Callable, Iterable
 from concurrent.futures import Future, ThreadPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, BinaryIO, NamedTuple
+from typing import Any, BinaryIO, NamedTuple, NoReturn
 
 __all__ = ["MANIFEST_NAME", "FrameBatch", "FrameWriteError", "Manifest", "commit", "discard",
            "is_whole", "scene_digest", "unwritable", "why"]
@@ -262,15 +262,15 @@ class FrameBatch:
     """Frames rendered whole under temporary names (:meth:`add`), given their own names
     together (:meth:`commit`) once ``seconds`` have passed since the last batch.
 
-    With ``seconds`` > 0 each frame's fsync starts when it is added, on one of
-    ``SYNC_THREADS`` threads (the disk waits while the next frames render, and syncs that
-    meet share a journal commit), and a batch is named on a thread of its own, in order, at
-    most ``MAX_BATCHES_IN_FLIGHT`` batches behind, once its frames are synced; a batch it
-    could not name stops the run at the next :meth:`add` (FrameWriteError naming the frame).
-    With 0, or while the disk is nearly full (:func:`_roomy`), each frame is named at once, on
-    the caller's thread. Used as a context manager, the frames still waiting get their names
-    however the block ends (a frame that failed, Ctrl-C), and it returns when every batch is
-    named."""
+    With ``seconds`` > 0 a batch is named on a thread of its own while the next frames
+    render, in order, at most ``MAX_BATCHES_IN_FLIGHT`` batches behind: its frames fsync'd
+    together (on ``SYNC_THREADS`` threads, so they share the file system's journal commits),
+    then listed, then renamed; the folder's fsync that makes the names durable is the next
+    batch's (the manifest's) or the end's. A batch it could not name stops the run at the
+    next :meth:`add` (FrameWriteError naming the frame). With 0, or while the disk is nearly
+    full (:func:`_roomy`), each frame is named at once and durably, on the caller's thread.
+    Used as a context manager, the frames still waiting get their names however the block
+    ends (a frame that failed, Ctrl-C), and it returns when every name is durable."""
 
     manifest: Manifest
     seconds: float
@@ -286,9 +286,7 @@ class FrameBatch:
         self.since = self.clock()
         if self.seconds > 0:
             self._namer = ThreadPoolExecutor(1, thread_name_prefix="bump-render-frames")
-            if SYNC_THREADS:
-                self._syncer = ThreadPoolExecutor(SYNC_THREADS,
-                                                  thread_name_prefix="bump-render-sync")
+            self._syncer = ThreadPoolExecutor(SYNC_THREADS, thread_name_prefix="bump-render-sync")
 
     def __enter__(self) -> FrameBatch:
         return self
@@ -304,8 +302,7 @@ class FrameBatch:
     def add(self, frame: int, tmp: Path, path: Path) -> None:
         """Take frame ``frame``, whole at ``tmp``, for ``path``."""
         self._raise_failure(block=False)
-        synced = None if self._syncer is None else self._syncer.submit(fsync_file, tmp)
-        self.waiting.append(Rendered(frame, tmp, path, synced))
+        self.waiting.append(Rendered(frame, tmp, path))
         if not _roomy(self.manifest.folder, tmp):
             self.commit(at_once=True)
         elif self.clock() - self.since >= self.seconds:
@@ -313,22 +310,24 @@ class FrameBatch:
 
     def commit(self, at_once: bool = False) -> None:
         """Give the waiting frames their names: on the naming thread if there is one, else
-        or ``at_once`` here and now (after the batches handed over)."""
+        or ``at_once`` here and now, durably (after the batches handed over)."""
         batch, self.waiting = self.waiting, []
         self.since = self.clock()
         if not batch:
             return
         if self._namer is None or at_once:
             self.settle()
-            _name(batch, self.manifest, self.named)
+            _name(batch, self.manifest, self.named, None)
+            fsync_dir(self.manifest.folder)
             return
-        self._in_flight.append(self._namer.submit(_name, batch, self.manifest, self.named))
+        self._in_flight.append(self._namer.submit(_name, batch, self.manifest, self.named,
+                                                  self._syncer))
         if len(self._in_flight) > MAX_BATCHES_IN_FLIGHT:
             self._raise_failure(block=True)
 
     def finish(self) -> None:
-        """Name the waiting frames and wait until every batch is named (FrameWriteError for
-        the first that could not be)."""
+        """Name the waiting frames and wait until every name is durable (FrameWriteError for
+        the first batch that could not be named)."""
         try:
             self.commit()
         finally:
@@ -336,6 +335,7 @@ class FrameBatch:
                 if pool is not None:
                     pool.shutdown(wait=True)
         self.settle()
+        fsync_dir(self.manifest.folder)
 
     def settle(self) -> None:
         """Wait until every batch handed over is named (FrameWriteError for the first that
@@ -369,32 +369,48 @@ class Rendered(NamedTuple):
     frame: int
     tmp: Path
     path: Path
-    synced: Future[None] | None  # its fsync, under way (None: not started)
 
 
-def _name(batch: list[Rendered], manifest: Manifest, named: set[int]) -> None:
-    """Each frame's data on disk (a crash leaves no torn frame), then the manifest lists the
-    batch, then each frame takes its name."""
-    for frame, tmp, path, synced in batch:
-        try:
-            if synced is None:
-                fsync_file(tmp)
-            else:
-                synced.result()
-        except OSError as e:
-            wait([r.synced for r in batch if r.synced is not None])
-            _drop(batch)
-            raise _write_failed(frame, path, e) from None
+def _name(batch: list[Rendered], manifest: Manifest, named: set[int],
+          syncer: ThreadPoolExecutor | None) -> None:
+    """Each frame's data on disk (a crash leaves no torn frame; on ``syncer``'s threads all at
+    once), then the manifest lists the batch (durably), then each frame takes its name."""
+    _sync_all(batch, syncer)
     new = {r.frame for r in batch} - manifest.frames
     manifest.frames.update(new)
     _list_and_rename(batch, manifest, new)
     named.update(r.frame for r in batch)
 
 
-def _list_and_rename(batch: list[Rendered], manifest: Manifest,
-                     new: set[int]) -> None:
-    """An earlier file of each name goes, the manifest lists the batch (durably), then each
-    frame takes its name and the folder is fsync'd: a frame under its name is listed."""
+def _sync_all(batch: list[Rendered], syncer: ThreadPoolExecutor | None) -> None:
+    """fsync each frame of the batch (FrameWriteError for the first that fails, the batch
+    dropped)."""
+    if syncer is None:
+        for r in batch:
+            try:
+                fsync_file(r.tmp)
+            except OSError as e:
+                _sync_failed(batch, r, e)
+        return
+    synced = [syncer.submit(fsync_file, r.tmp) for r in batch]
+    wait(synced)
+    for r, done in zip(batch, synced, strict=True):
+        error = done.exception()
+        if error is not None:
+            _sync_failed(batch, r, error)
+
+
+def _sync_failed(batch: list[Rendered], r: Rendered, error: BaseException) -> NoReturn:
+    if not isinstance(error, OSError):
+        raise error
+    _drop(batch)
+    raise _write_failed(r.frame, r.path, error) from None
+
+
+def _list_and_rename(batch: list[Rendered], manifest: Manifest, new: set[int]) -> None:
+    """An earlier file of each name goes, the manifest lists the batch (durably: its folder
+    fsync'd, which also makes the earlier batches' names durable), then each frame takes its
+    name: a frame under its name is listed."""
     at = batch[0]  # the frame being written, for the message
     try:
         for at in batch:
@@ -403,7 +419,6 @@ def _list_and_rename(batch: list[Rendered], manifest: Manifest,
         manifest.save()
         for at in batch:
             os.replace(at.tmp, at.path)
-        fsync_dir(manifest.folder)
     except (OSError, FrameWriteError) as e:
         manifest.frames.difference_update(new)
         _drop(batch)
