@@ -12,8 +12,9 @@ importer and set up by bump-render's own ``_setup`` (Workbench, ``--size``, PNG)
 
 * **ours**: ``bump_blender.cli.render.render_frames``, bump-render's frame loop as the command
   runs it after the import: the run manifest, and per frame ``frame_set``, the render to a
-  temporary name, the whole-file check, the fsync, the manifest, the rename, the progress line
-  (to /dev/null here), the recorder hook (off);
+  temporary name, the whole-file check, the progress line (to /dev/null here), the recorder
+  hook (off), and the frames' naming in batches (fsync, manifest, rename: on threads, waited
+  for at the end of the run, which is timed too);
 * **baseline**: per frame ``scene.frame_set(f)``, ``scene.render.filepath = …/frame_NNNN.png``,
   ``bpy.ops.render.render(write_still=True)``.
 
@@ -23,8 +24,14 @@ the render time itself swing by more than the overhead, the time ours spends *ou
 ``bpy.ops.render.render`` is also measured directly (bump-render is handed a ``bpy`` whose
 render operator is timed), and the same for the baseline (``frame_set`` and the path): their
 difference is the overhead without the render's noise, and ``ratio_direct`` is
-(baseline + that overhead) / baseline. turning_cube.ufo has F-curves only; quadrilateral.ufo
+(baseline + that overhead) / baseline. It does not see what bump-render's disk work costs the
+render itself (an fsync's journal commit can stall Blender's writing of the next frame): the
+wall ratio does, through the noise. turning_cube.ufo has F-curves only; quadrilateral.ufo
 has a meval def rebuilt by the live handler at every frame (in both ways alike).
+
+``--before DIR`` also times the loop of another commit (a copy of the package as
+``DIR/bump_blender_before``), alternating with the two, for a before/after in one process.
+Every run's per-frame mean is kept in the JSON (the machine's load swings them by 2×).
 
 The folders go under ``--dir`` (default bench/results/, on the project's disk: fsync on tmpfs
 would be free). Writes ``bench/results/bench_render.json``: one entry per Blender version

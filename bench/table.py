@@ -92,10 +92,10 @@ def main() -> int:
                      f"(+{scene['overhead_ms_per_frame_direct']:.2f} ms outside the render)",
                      f"`render.render(write_still=True)` {scene['baseline_ms_per_frame']:.1f} ms",
                      f"{scene['ratio']:.2f}× (overhead alone {scene['ratio_direct']:.3f}×)",
-                     f"≤ {rn['floor_ratio']:g}× (overhead alone): "
-                     f"{yes(scene['ratio_direct'] <= rn['floor_ratio'])}"
-                     f" (goal ≤ {rn['goal_ratio']:g}×: "
-                     f"{yes(scene['ratio_direct'] <= rn['goal_ratio'])})",
+                     f"≤ {rn['floor_ratio']:g}× (wall): "
+                     f"{yes(scene['ratio'] <= rn['floor_ratio'])}; goal ≤ {rn['goal_ratio']:g}×: "
+                     f"wall {yes(scene['ratio'] <= rn['goal_ratio'])}, overhead alone "
+                     f"{yes(scene['ratio_direct'] <= rn['goal_ratio'])}",
                      rn.get("load_average_1min")))
     print("| what | ours | baseline | ratio | floor (issue 14) | load |")
     print("| --- | --- | --- | --- | --- | --- |")
