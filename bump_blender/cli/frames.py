@@ -11,6 +11,12 @@ Nothing here imports ``bpy``.
   with its includes), the times, engine, resolution, samples, format and mexecute, and the
   frames written under those settings. A re-run keeps a frame only if the settings match,
   the manifest lists it and the file is whole; everything else is rendered again.
+* :class:`FrameBatch` — frames rendered whole under their temporary names, given their own
+  names together once ``seconds`` have passed since the last batch, on a thread of their own:
+  each fsync'd, then listed in the manifest (one durable write for the batch), then renamed,
+  then the folder fsync'd. A kill or power cut loses at most the frame in flight and the
+  batches not yet named (about ``seconds`` of rendering), never leaves a torn frame under its
+  name, and every frame under its name is listed.
 """
 
 from __future__ import annotations
@@ -20,13 +26,15 @@ import json
 import math
 import os
 import struct
-from collections.abc import Iterable
+import time
+from collections.abc import Callable, Iterable
+from concurrent.futures import Future, ThreadPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import Any, BinaryIO, NamedTuple, NoReturn
 
-__all__ = ["MANIFEST_NAME", "FrameWriteError", "Manifest", "commit", "discard", "is_whole",
-           "scene_digest", "unwritable", "why"]
+__all__ = ["MANIFEST_NAME", "FrameBatch", "FrameWriteError", "Manifest", "commit", "discard",
+           "is_whole", "scene_digest", "unwritable", "why"]
 
 MANIFEST_NAME = "bump-render.json"
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -34,6 +42,12 @@ PNG_IEND = b"\x00\x00\x00\x00IEND\xaeB`\x82"  # length 0, type, CRC
 EXR_MAGIC = b"\x76\x2f\x31\x01"
 EXR_MAX_HEADER = 1 << 20  # bytes of header attributes read at most
 EXR_MAX_CHUNKS = 1 << 24  # scanline blocks in one image at most (a damaged header says more)
+MAX_BATCHES_IN_FLIGHT = 2  # FrameBatch: batches handed to the naming thread, not yet named
+SYNC_THREADS = 4  # FrameBatch: frames fsync'd at once
+# FrameBatch batches frames only while the disk has this much free, and room for this many
+# frames of the size of the last (the manifest must still fit when the disk fills)
+BATCH_MIN_FREE = 64 << 20
+BATCH_FREE_FRAMES = 16
 MANIFEST_MAX_BYTES = 64 << 20  # a bigger manifest is damaged: its frames are rendered again
 # scanlines per chunk for each OpenEXR compression (NONE RLE ZIPS ZIP PIZ PXR24 B44 B44A DWAA
 # DWAB)
@@ -241,3 +255,183 @@ class Manifest:
         except OSError:
             discard(tmp)
             raise
+
+
+@dataclass
+class FrameBatch:
+    """Frames rendered whole under temporary names (:meth:`add`), given their own names
+    together (:meth:`commit`) once ``seconds`` have passed since the last batch.
+
+    With ``seconds`` > 0 a batch is named on a thread of its own while the next frames
+    render, in order, at most ``MAX_BATCHES_IN_FLIGHT`` batches behind: its frames fsync'd
+    together (on ``SYNC_THREADS`` threads, so they share the file system's journal commits),
+    then listed, then renamed; the folder's fsync that makes the names durable is the next
+    batch's (the manifest's) or the end's. A batch it could not name stops the run at the
+    next :meth:`add` (FrameWriteError naming the frame). With 0, or while the disk is nearly
+    full (:func:`_roomy`), each frame is named at once and durably, on the caller's thread.
+    Used as a context manager, the frames still waiting get their names however the block
+    ends (a frame that failed, Ctrl-C), and it returns when every name is durable."""
+
+    manifest: Manifest
+    seconds: float
+    clock: Callable[[], float] = time.monotonic
+    named: set[int] = field(default_factory=set)  # the frames given their names so far
+    waiting: list[Rendered] = field(default_factory=list)
+    since: float = field(default=0.0, init=False)
+    _namer: ThreadPoolExecutor | None = field(default=None, init=False)
+    _syncer: ThreadPoolExecutor | None = field(default=None, init=False)
+    _in_flight: list[Future[None]] = field(default_factory=list, init=False)
+
+    def __post_init__(self) -> None:
+        self.since = self.clock()
+        if self.seconds > 0:
+            self._namer = ThreadPoolExecutor(1, thread_name_prefix="bump-render-frames")
+            self._syncer = ThreadPoolExecutor(SYNC_THREADS, thread_name_prefix="bump-render-sync")
+
+    def __enter__(self) -> FrameBatch:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, *rest: object) -> None:
+        try:
+            self.finish()
+        except FrameWriteError:
+            if kind is None:
+                raise
+            # else the error that ended the block is the one to report
+
+    def add(self, frame: int, tmp: Path, path: Path) -> None:
+        """Take frame ``frame``, whole at ``tmp``, for ``path``."""
+        self._raise_failure(block=False)
+        self.waiting.append(Rendered(frame, tmp, path))
+        if not _roomy(self.manifest.folder, tmp):
+            self.commit(at_once=True)
+        elif self.clock() - self.since >= self.seconds:
+            self.commit()
+
+    def commit(self, at_once: bool = False) -> None:
+        """Give the waiting frames their names: on the naming thread if there is one, else
+        or ``at_once`` here and now, durably (after the batches handed over)."""
+        batch, self.waiting = self.waiting, []
+        self.since = self.clock()
+        if not batch:
+            return
+        if self._namer is None or at_once:
+            self.settle()
+            _name(batch, self.manifest, self.named, None)
+            fsync_dir(self.manifest.folder)
+            return
+        self._in_flight.append(self._namer.submit(_name, batch, self.manifest, self.named,
+                                                  self._syncer))
+        if len(self._in_flight) > MAX_BATCHES_IN_FLIGHT:
+            self._raise_failure(block=True)
+
+    def finish(self) -> None:
+        """Name the waiting frames and wait until every name is durable (FrameWriteError for
+        the first batch that could not be named)."""
+        try:
+            self.commit()
+        finally:
+            for pool in (self._namer, self._syncer):
+                if pool is not None:
+                    pool.shutdown(wait=True)
+        self.settle()
+        fsync_dir(self.manifest.folder)
+
+    def settle(self) -> None:
+        """Wait until every batch handed over is named (FrameWriteError for the first that
+        could not be)."""
+        while self._in_flight:
+            self._raise_failure(block=True)
+
+    def _raise_failure(self, block: bool) -> None:
+        """Forget the batches named; the error of the first that failed (``block``: wait for
+        the oldest first)."""
+        while self._in_flight and (block or self._in_flight[0].done()):
+            self._in_flight.pop(0).result()
+            block = False
+
+
+def _roomy(folder: Path, tmp: Path) -> bool:
+    """Whether the disk has room to spare for batches: a full disk must not keep a batch of
+    frames written whole from being listed (then each frame is named at once, and a full disk
+    keeps every frame that fit)."""
+    try:
+        st = os.statvfs(folder)
+        need = max(BATCH_MIN_FREE, BATCH_FREE_FRAMES * os.stat(tmp).st_size)
+    except (OSError, AttributeError):  # no statvfs (Windows): no batches
+        return False
+    return st.f_bavail * st.f_frsize >= need
+
+
+class Rendered(NamedTuple):
+    """A frame written whole under its temporary name, waiting for its own."""
+
+    frame: int
+    tmp: Path
+    path: Path
+
+
+def _name(batch: list[Rendered], manifest: Manifest, named: set[int],
+          syncer: ThreadPoolExecutor | None) -> None:
+    """Each frame's data on disk (a crash leaves no torn frame; on ``syncer``'s threads all at
+    once), then the manifest lists the batch (durably), then each frame takes its name."""
+    _sync_all(batch, syncer)
+    new = {r.frame for r in batch} - manifest.frames
+    manifest.frames.update(new)
+    _list_and_rename(batch, manifest, new)
+    named.update(r.frame for r in batch)
+
+
+def _sync_all(batch: list[Rendered], syncer: ThreadPoolExecutor | None) -> None:
+    """fsync each frame of the batch (FrameWriteError for the first that fails, the batch
+    dropped)."""
+    if syncer is None:
+        for r in batch:
+            try:
+                fsync_file(r.tmp)
+            except OSError as e:
+                _sync_failed(batch, r, e)
+        return
+    synced = [syncer.submit(fsync_file, r.tmp) for r in batch]
+    wait(synced)
+    for r, done in zip(batch, synced, strict=True):
+        error = done.exception()
+        if error is not None:
+            _sync_failed(batch, r, error)
+
+
+def _sync_failed(batch: list[Rendered], r: Rendered, error: BaseException) -> NoReturn:
+    if not isinstance(error, OSError):
+        raise error
+    _drop(batch)
+    raise _write_failed(r.frame, r.path, error) from None
+
+
+def _list_and_rename(batch: list[Rendered], manifest: Manifest, new: set[int]) -> None:
+    """An earlier file of each name goes, the manifest lists the batch (durably: its folder
+    fsync'd, which also makes the earlier batches' names durable), then each frame takes its
+    name: a frame under its name is listed."""
+    at = batch[0]  # the frame being written, for the message
+    try:
+        for at in batch:
+            discard(at.path)
+        at = batch[0]
+        manifest.save()
+        for at in batch:
+            os.replace(at.tmp, at.path)
+    except (OSError, FrameWriteError) as e:
+        manifest.frames.difference_update(new)
+        _drop(batch)
+        if isinstance(e, FrameWriteError):
+            raise
+        raise _write_failed(at.frame, at.path, e) from None
+
+
+def _drop(batch: list[Rendered]) -> None:
+    for r in batch:
+        discard(r.tmp)
+
+
+def _write_failed(frame: int, path: Path, e: OSError) -> FrameWriteError:
+    return FrameWriteError(f"frame {frame}: writing {path.name} failed: "
+                           f"{why(path.parent, e)}")
