@@ -41,6 +41,7 @@ def check(run: str) -> None:
         assert ours is None, "the tokenizer took a run the regexes refuse"
     elif ours is not None:
         assert same(ours, regex)
+        assert ours.color_sets == {kind: set(colors) for kind, (_, _, colors) in ours.faces.items()}
 
 
 NUMBER_WORDS = st.one_of(
@@ -175,6 +176,20 @@ def test_the_lanes_read_numbers_as_float_does(words):
         assert got is None
     else:
         assert got is not None and got.tobytes() == np.array(want).tobytes()
+
+
+@FAST
+@given(st.lists(st.one_of(PLAIN_NUMBERS, NUMBER_WORDS), min_size=1, max_size=40),
+       st.integers(1, 9))
+def test_numbers_read_in_small_blocks_as_in_one(words, block):
+    """The arithmetic works a block of words at a time: blocks of a few words (some all short,
+    some with a long word, some with a word float() reads) give what one block gives."""
+    whole = read_numbers(words)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(bulk_words, "_BLOCK", block)
+        parts = read_numbers(words)
+    assert (whole is None) == (parts is None)
+    assert whole is None or (parts is not None and whole.tobytes() == parts.tobytes())
 
 
 @pytest.mark.parametrize("word", [

@@ -223,7 +223,7 @@ def _geometry(sc: Scope, chunks: list[m.FaceChunk], index_of: IndexOf) -> Geomet
     for ch in chunks:
         # errors come in text order: a face's colour is checked before its vertices (as the
         # ordinary path, one chunk per face, does), and face k before face k + 1
-        bad_color = _first_unknown_colour(sc, ch.colors)
+        bad_color = _first_unknown_colour(sc, ch.colors, ch.color_set)
         colors.extend(ch.colors)
         names.extend(ch.names)
         if ch.offsets is None:  # a bulk chunk: one contour per face, names as text
@@ -260,9 +260,13 @@ def _geometry(sc: Scope, chunks: list[m.FaceChunk], index_of: IndexOf) -> Geomet
     )
 
 
-def _first_unknown_colour(sc: Scope, colors: list[str | None]) -> int | None:
-    """The index of the first face whose colour is unknown (each distinct name looked up once)."""
-    bad = {c for c in set(colors) if c is not None and sc.lookup("colors", c) is None}
+def _first_unknown_colour(sc: Scope, colors: list[str | None],
+                          distinct: set[str | None] | None = None) -> int | None:
+    """The index of the first face whose colour is unknown (each distinct name looked up once;
+    ``distinct``: the distinct colours if known)."""
+    if distinct is None:
+        distinct = set(colors)
+    bad = {c for c in distinct if c is not None and sc.lookup("colors", c) is None}
     if not bad:
         return None
     return next(k for k, c in enumerate(colors) if c in bad)

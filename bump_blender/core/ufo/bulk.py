@@ -50,11 +50,12 @@ FaceLists: TypeAlias = tuple[list[str | None], Sequence[str], list[str | None]]
 class Run:
     """What :func:`read_run` found: the vertices and the faces and wires of a run, in order."""
 
-    __slots__ = ("coords", "faces", "keys", "names", "word_keys")
+    __slots__ = ("color_sets", "coords", "faces", "keys", "names", "word_keys")
 
     def __init__(self, names: Sequence[str], coords: np.ndarray | None,
                  faces: dict[str, FaceLists], keys: np.ndarray | None = None,
-                 word_keys: dict[str, tuple[np.ndarray, np.ndarray] | None] | None = None) -> None:
+                 word_keys: dict[str, tuple[np.ndarray, np.ndarray] | None] | None = None,
+                 color_sets: dict[str, set[str | None]] | None = None) -> None:
         self.names = names
         self.coords = coords
         # kind -> (names, contours, colours), each with one entry per statement
@@ -63,6 +64,8 @@ class Run:
         # words as numbers, the number of words of each face), or None
         self.keys: np.ndarray | None = keys
         self.word_keys: dict[str, tuple[np.ndarray, np.ndarray] | None] = word_keys or {}
+        # kind -> the distinct colours of its faces (None among them if one has none), if known
+        self.color_sets: dict[str, set[str | None]] = color_sets or {}
 
 
 class _Tokens:
@@ -96,9 +99,11 @@ class _Tokens:
         change[1:n] |= cls[1:] >= _SEMI  # (no two punctuation bytes make one token)
         filled = cls != _BLANK
         tok.start = np.flatnonzero(change[:n] & filled)
-        tok.end = np.flatnonzero(change[1:] & filled) + 1
-        tok.cls = cls[tok.start]
+        tok.end = np.flatnonzero(change[1:] & filled)
+        tok.end += 1
         tok.lead = b[tok.start]
+        # (the leads' classes: one translate of the leads costs less than a gather)
+        tok.cls = np.frombuffer(tok.lead.tobytes().translate(_CLASS_TABLE), dtype=np.uint8)
         tok.semi = np.flatnonzero(tok.cls == _SEMI)
         tok.win = Windows(b)
         return tok
@@ -162,12 +167,14 @@ def _read(tok: _Tokens) -> Run | None:
         return None
     faces: dict[str, FaceLists] = {}
     word_keys: dict[str, tuple[np.ndarray, np.ndarray] | None] = {}
+    color_sets: dict[str, set[str | None]] = {}
     for letter in "fw":
         mine = st.kw[st.faces] == ord(letter)
         if mine.any():
-            faces[letter], word_keys[letter] = st.face_lists(tok, mine)
+            color_sets[letter] = set()
+            faces[letter], word_keys[letter] = st.face_lists(tok, mine, color_sets[letter])
     vnames, coords, keys = vertices
-    return Run(vnames, coords, faces, keys, word_keys)
+    return Run(vnames, coords, faces, keys, word_keys, color_sets)
 
 
 class _Statements:
@@ -246,16 +253,18 @@ class _Statements:
         in_word = np.searchsorted(tok.start, plus, side="right") - 1
         return bool(led[in_word].all())
 
-    def face_lists(self, tok: _Tokens,
-                   mine: np.ndarray) -> tuple[FaceLists, tuple[np.ndarray, np.ndarray] | None]:
+    def face_lists(self, tok: _Tokens, mine: np.ndarray, color_set: set[str | None]
+                   ) -> tuple[FaceLists, tuple[np.ndarray, np.ndarray] | None]:
         """The names, contours and colours of the faces (or wires) ``mine``, and the keys of
-        their contours' words with each face's count of them."""
+        their contours' words with each face's count of them; the distinct colours are added
+        to ``color_set``."""
         sel = self.faces[mine]
         o, c = self.open[mine], self.close[mine]
         start, end = tok.start, tok.end
         texts = contours(tok.b, start[o], start[c])
         fnames = optional(tok.b, start, end, self.first[sel] + 1, self.before[mine] == 2)
-        colors = optional(tok.b, start, end, self.semi[sel] - 1, self.after[mine] == 1)
+        colors = optional(tok.b, start, end, self.semi[sel] - 1, self.after[mine] == 1,
+                          color_set)
         inside = c - o - 1
         inner = _ranges(o + 1, inside)
         wk = name_keys(tok.win, start[inner], end[inner])

@@ -82,12 +82,18 @@ def words(b: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> list[str]:
 
 
 def optional(b: np.ndarray, starts: np.ndarray, ends: np.ndarray, word: np.ndarray,
-             present: np.ndarray) -> list[str | None]:
-    """Per statement, the word at index ``word`` where ``present``, else None."""
+             present: np.ndarray, distinct: set[str | None] | None = None) -> list[str | None]:
+    """Per statement, the word at index ``word`` where ``present``, else None; the distinct
+    values (None too if one is absent) are added to ``distinct`` if given (a set of the
+    words found is much smaller to make than one of the whole list)."""
     n = len(present)
+    if distinct is not None:
+        distinct.update(() if present.all() else (None,))
     if not present.any():
         return [None] * n
     found = words(b, starts[word[present]], ends[word[present]])
+    if distinct is not None:
+        distinct.update(found)
     if present.all():
         return cast("list[str | None]", found)  # (not changed after)
     out: list[str | None] = [None] * n

@@ -66,6 +66,7 @@ _SEVEN_BITS = _lanes(0x7F)
 _ZEROS = _lanes(0x30)
 _FAST_LEN = 15  # longer words (or any with more than 15 digits) are read by float()
 _U = np.uint64
+_BLOCK = 1 << 14  # words per block: 128 KiB per array of them (a few dozen fit in L2)
 
 
 class _Lanes:
@@ -146,7 +147,22 @@ def numbers(win: Windows, raw: bytes, starts: np.ndarray, ends: np.ndarray,
     read here: its digits make an integer M < 10**15 < 2**53 and its decimals k <= 14, and
     M / 10**k (two exact doubles, one correctly rounded division) is the correctly rounded value
     of the decimal, which float() gives too (Clinger's fast path). Any other word is read by
-    float() itself."""
+    float() itself.
+
+    The words go through the arithmetic _BLOCK at a time: its many passes then work on arrays
+    that stay in the cache (the whole of a piece's numbers does not)."""
+    out = np.empty(len(starts), dtype=np.float64)
+    plain = np.empty(len(starts), dtype=bool)
+    for k in range(0, len(starts), _BLOCK):
+        part = slice(k, k + _BLOCK)
+        out[part], plain[part] = _plain_numbers(win, starts[part], ends[part], leads[part])
+    return _by_float(raw, starts, ends, out, plain)
+
+
+def _plain_numbers(win: Windows, starts: np.ndarray, ends: np.ndarray,
+                   leads: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The values of the words that :func:`numbers` reads itself, and which words those are
+    (the plain ones; the others' values are to be replaced)."""
     lens = ends - starts
     lo = _Lanes(win.at(ends - 8) & _LOW[np.minimum(lens, 8)])
     digits, points = lo.digits, lo.points
@@ -177,7 +193,7 @@ def numbers(win: Windows, raw: bytes, starts: np.ndarray, ends: np.ndarray,
     out = mantissa.astype(np.float64)
     out /= _P10[decimals.astype(np.intp)]
     np.negative(out, out=out, where=leads == ord("-"))
-    return _by_float(raw, starts, ends, out, plain)
+    return out, plain
 
 
 def _by_float(raw: bytes, starts: np.ndarray, ends: np.ndarray, out: np.ndarray,

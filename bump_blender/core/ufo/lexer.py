@@ -304,7 +304,8 @@ class _Scanner:
                                       got.keys))
         for kind, (fnames, contours, colors) in got.faces.items():
             chunks.append(FaceChunk(self.src, pos, kind, fnames, contours, colors, None,
-                                    (pos, end), got.word_keys.get(kind)))
+                                    (pos, end), got.word_keys.get(kind),
+                                    got.color_sets.get(kind)))
         self.inp.bulk[pos] = chunks
         return end
 

@@ -145,6 +145,8 @@ class FaceChunk(Node):
     span: tuple[int, int] = (0, 0)
     # a bulk chunk's contour words as numbers (.bulk_words.name_keys), each face's count of them
     word_keys: tuple[np.ndarray, np.ndarray] | None = None
+    # a bulk chunk's distinct colours (None among them if a face has none), or None if unknown
+    color_set: set[str | None] | None = None
 
     def contour_names(self, k: int) -> list[list[str]]:
         c = self.contours[k]
