@@ -4,7 +4,7 @@
 The scene (generated): 1,000 instances of a triangle, each with its own ``move`` of one
 ``linear -tx`` component with 10 keys — 10,000 keys in all. In the same bpy process:
 
-* **ours**: the import's keying step, ``motion_to_fcurves.animate`` (timed inside a real
+* **ours**: the import's keying step, ``fcurves.animate`` (timed inside a real
   ``importer.import_ug`` by wrapping it), which writes each curve's keys in bulk through
   ``action_api`` (``keyframe_points.add`` + ``foreach_set``) into one action for the file, a
   slot per object;
@@ -49,10 +49,10 @@ def scene_text(objects: int, keys: int) -> str:
     return "\n".join(lines) + "\n"
 
 
-def ours(bpy, importer, motion_to_fcurves, path: Path) -> tuple[float, float, int]:
+def ours(bpy, importer, fcurves, path: Path) -> tuple[float, float, int]:
     """(seconds in animate, seconds for the whole import, keys written)."""
     bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
-    real = motion_to_fcurves.animate
+    real = fcurves.animate
     spent = []
 
     def timed(*a, **kw):
@@ -62,13 +62,13 @@ def ours(bpy, importer, motion_to_fcurves, path: Path) -> tuple[float, float, in
         finally:
             spent.append(time.perf_counter() - t)
 
-    motion_to_fcurves.animate = timed
+    fcurves.animate = timed
     try:
         t = time.perf_counter()
         root = importer.import_ug(path)
         whole = time.perf_counter() - t
     finally:
-        motion_to_fcurves.animate = real
+        fcurves.animate = real
     keys = sum(len(fc.keyframe_points) for fc in _fcurves(root))
     return sum(spent), whole, keys
 
@@ -140,37 +140,36 @@ def main() -> int:
 
     import bpy
 
-    from bump_blender.blender import fcurves as motion_to_fcurves
-    from bump_blender.blender import importer
+    from bump_blender.blender import fcurves, importer
 
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "keys.ufo"
         path.write_text(scene_text(args.objects, args.keys))
         runs, plain, exact = [], [], []
         for _ in range(args.repeat):  # alternating, so a burst of load hits all three alike
-            runs.append(ours(bpy, importer, motion_to_fcurves, path))
+            runs.append(ours(bpy, importer, fcurves, path))
             plain.append(baseline(bpy, args.objects, args.keys))
             exact.append(baseline(bpy, args.objects, args.keys, True))
         animate_s = min(r[0] for r in runs)
         import_s = min(r[1] for r in runs)
-        ours(bpy, importer, motion_to_fcurves, path)  # the imported scene, for frame changes
+        ours(bpy, importer, fcurves, path)  # the imported scene, for frame changes
         per_frame = min(frame_change(bpy, args.keys) for _ in range(args.repeat))
         if args.profile:
             import cProfile
             import pstats
 
-            real = motion_to_fcurves.animate
+            real = fcurves.animate
             prof = cProfile.Profile()
 
             def profiled(*a, **kw):
                 return prof.runcall(real, *a, **kw)
 
-            motion_to_fcurves.animate = profiled
+            fcurves.animate = profiled
             bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
             try:
                 importer.import_ug(path)
             finally:
-                motion_to_fcurves.animate = real
+                fcurves.animate = real
             pstats.Stats(prof).sort_stats(args.profile_sort).print_stats(22)
     keys = runs[-1][2]
     base_s, exact_s = min(plain), min(exact)
@@ -207,7 +206,7 @@ def main() -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=2) + "\n")
     print(f"{keys} keys on {args.objects} objects (Blender {result['blender']})")
-    print(f"  ours: motion_to_fcurves.animate   {animate_s:8.3f} s "
+    print(f"  ours: fcurves.animate   {animate_s:8.3f} s "
           f"(whole import {import_s:.2f} s)")
     print(f"  keyframe_insert, same keys        {base_s:8.3f} s")
     print(f"  keyframe_insert / ours            {result['ratio_keyframe_insert_over_ours']}×")
