@@ -347,6 +347,20 @@ def compile_curve(
     return f
 
 
+def inner_controls(coef: np.ndarray, u0: np.ndarray, u1: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """P1 and P2 of the cubic ``c0 + c1·u + c2·u² + c3·u³`` (``coef``'s rows) over [u0, u1]:
+    the value at each end plus or minus a third of the slope times the span."""
+    def p(u: np.ndarray) -> np.ndarray:
+        return cast(np.ndarray, ((coef[:, 3] * u + coef[:, 2]) * u + coef[:, 1]) * u + coef[:, 0])
+
+    def dp(u: np.ndarray) -> np.ndarray:
+        return cast(np.ndarray, (3.0 * coef[:, 3] * u + 2.0 * coef[:, 2]) * u + coef[:, 1])
+
+    du = u1 - u0
+    return p(u0) + dp(u0) * du / 3.0, p(u1) - dp(u1) * du / 3.0
+
+
 def segment_bezier_many(
     style: str, times: np.ndarray, values_1d: np.ndarray, x0: np.ndarray, x1: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -371,16 +385,7 @@ def segment_bezier_many(
     u1 = (x1 - ts[ic - 1]) / h
     rows = vp[ic[:, None] + np.arange(4)]  # (m, 4): v[i-1] .. v[i+2]
     coef = rows @ _MATRICES[_check_style(style)].T  # (m, 4): c0 .. c3 of p(u)
-
-    def p(u: np.ndarray) -> np.ndarray:
-        return cast(np.ndarray, ((coef[:, 3] * u + coef[:, 2]) * u + coef[:, 1]) * u + coef[:, 0])
-
-    def dp(u: np.ndarray) -> np.ndarray:
-        return cast(np.ndarray, (3.0 * coef[:, 3] * u + 2.0 * coef[:, 2]) * u + coef[:, 1])
-
-    du = u1 - u0
-    p1 = p(u0) + dp(u0) * du / 3.0
-    p2 = p(u1) - dp(u1) * du / 3.0
+    p1, p2 = inner_controls(coef, u0, u1)
     if hold.any():  # after the last key the curve holds the last value
         last = evaluate_many(style, ts, vp[2:-2, None], ts[-1:])[1][0, 0]
         p1 = np.where(hold, last, p1)

@@ -15,7 +15,7 @@ from typing import cast
 
 import numpy as np
 
-from .styles import _MATRICES, STYLES, _basis, _check_style
+from .styles import _MATRICES, STYLES, _basis, _check_style, inner_controls
 
 __all__ = ["PackedComponents", "evaluate_packed", "pack_components", "searchsorted_packed",
            "segment_bezier_packed"]
@@ -136,16 +136,7 @@ def segment_bezier_packed(pack: PackedComponents, comp: np.ndarray, x0: np.ndarr
     u1 = (x1 - before) / h
     rows = pack.padded[(pack.start[comp] + 4 * comp + ic)[:, None] + np.arange(4)]
     coef = _coefficients(pack.style[comp], rows, alone)
-
-    def p(u: np.ndarray) -> np.ndarray:
-        return cast(np.ndarray, ((coef[:, 3] * u + coef[:, 2]) * u + coef[:, 1]) * u + coef[:, 0])
-
-    def dp(u: np.ndarray) -> np.ndarray:
-        return cast(np.ndarray, (3.0 * coef[:, 3] * u + 2.0 * coef[:, 2]) * u + coef[:, 1])
-
-    du = u1 - u0
-    p1 = p(u0) + dp(u0) * du / 3.0
-    p2 = p(u1) - dp(u1) * du / 3.0
+    p1, p2 = inner_controls(coef, u0, u1)
     if hold.any():  # after the last key the curve holds the last value
         last = evaluate_packed(pack, comp[hold], pack.knots[pack.start[comp[hold] + 1] - 1])
         p1[hold] = last
