@@ -19,7 +19,6 @@ costs at most 60 ms; goal: the project's own filters in process.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import subprocess
@@ -29,6 +28,9 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
+sys.path.insert(0, str(HERE))
+
+from bench_common import write_results  # noqa: E402
 
 from bump_blender.core.engine import execute  # noqa: E402
 from bump_blender.core.engine.compiled_scene import CompiledScene  # noqa: E402
@@ -131,9 +133,7 @@ def main(argv: list[str] | None = None) -> int:
         "floor_ms": FLOOR_MS,
         "verdict": verdict,
     }
-    args.results.parent.mkdir(parents=True, exist_ok=True)
-    args.results.write_text(json.dumps(result, indent=2) + "\n")
-    print(f"wrote {args.results}")
+    write_results(args.results, result)
     return 0
 
 

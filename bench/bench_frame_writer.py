@@ -23,7 +23,6 @@ prints a cProfile of one write of each frame.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import sys
@@ -35,6 +34,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
+from bench_common import write_results  # noqa: E402
 from bench_parse import generate, profile  # noqa: E402
 
 from bump_blender.core.engine import frame_writer  # noqa: E402
@@ -155,9 +155,7 @@ def main(argv: list[str] | None = None) -> int:
         "goal_mbps": GOAL_MBPS,
         "verdict": verdict,
     }
-    args.results.parent.mkdir(parents=True, exist_ok=True)
-    args.results.write_text(json.dumps(result, indent=2) + "\n")
-    print(f"wrote {args.results}")
+    write_results(args.results, result)
     return 0
 
 

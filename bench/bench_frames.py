@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import argparse
 import gc
-import json
 import os
 import platform
 import resource
@@ -42,6 +41,9 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
+sys.path.insert(0, str(HERE))
+
+from bench_common import write_results  # noqa: E402
 
 from bump_blender.cli import bump  # noqa: E402
 from bump_blender.core.ufo import model as m  # noqa: E402
@@ -247,9 +249,7 @@ def main(argv: list[str] | None = None) -> int:
         "memory_flat": flat,
         "traced_total_s": traced_total,
     }
-    args.results.parent.mkdir(parents=True, exist_ok=True)
-    args.results.write_text(json.dumps(result, indent=2) + "\n")
-    print(f"wrote {args.results}")
+    write_results(args.results, result)
     return 0 if flat else 1
 
 

@@ -19,7 +19,6 @@ and prints where the time goes.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import sys
@@ -32,6 +31,7 @@ sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
 import bpy  # noqa: E402
+from bench_common import write_results  # noqa: E402
 from bench_parse import generate, mesh, profile  # noqa: E402
 
 from bump_blender.blender import importer, meshes  # noqa: E402
@@ -183,9 +183,7 @@ def main(argv: list[str] | None = None) -> int:
         "goal_ratio": GOAL_RATIO,
         "verdict": verdict,
     }
-    args.results.parent.mkdir(parents=True, exist_ok=True)
-    args.results.write_text(json.dumps(result, indent=2) + "\n")
-    print(f"wrote {args.results}")
+    write_results(args.results, result)
     return 0 if ratio <= FLOOR_RATIO else 1
 
 

@@ -19,7 +19,6 @@ biggest allocation sites.
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import subprocess
 import sys
@@ -31,6 +30,9 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(HERE))
+
+from bench_common import write_results  # noqa: E402
 
 BOUND = 30.0
 GOAL = 10.0
@@ -175,9 +177,7 @@ def main(argv: list[str] | None = None) -> int:
         "rows": rows,
         "worst_ratio": worst,
     }
-    args.results.parent.mkdir(parents=True, exist_ok=True)
-    args.results.write_text(json.dumps(result, indent=2) + "\n")
-    print(f"wrote {args.results}")
+    write_results(args.results, result)
     return 0 if worst <= BOUND else 1
 
 

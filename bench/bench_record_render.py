@@ -29,7 +29,6 @@ OpenGL, about half a second a frame); ``--sizes 64x48`` takes seconds.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import os
 import platform
@@ -38,7 +37,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -54,6 +53,7 @@ except ImportError:
                      ".venv-bpy45/bin/python or .venv-bpy52/bin/python") from None
 
 import bench_record  # noqa: E402
+from bench_common import quiet  # noqa: E402
 
 from bump_blender import record  # noqa: E402
 from bump_blender.blender import importer, record_panel  # noqa: E402
@@ -100,24 +100,6 @@ class HookClock:
         return seconds, calls
 
 
-@contextlib.contextmanager
-def quiet() -> Iterator[None]:
-    """Send Blender's per-frame "Saved: …" lines (C code, file descriptors 1 and 2) away."""
-    sys.stdout.flush()
-    sys.stderr.flush()
-    saved = os.dup(1), os.dup(2)
-    null = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(null, 1)
-        os.dup2(null, 2)
-        yield
-    finally:
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os.dup2(saved[0], 1)
-        os.dup2(saved[1], 2)
-        for fd in (*saved, null):
-            os.close(fd)
 
 
 def f12_scene(frames: int, engine: str, width: int, height: int, samples: int) -> Any:

@@ -42,7 +42,6 @@ row) also at the top.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import os
 import platform
@@ -50,7 +49,6 @@ import shutil
 import sys
 import tempfile
 import time
-from collections.abc import Iterator
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
@@ -58,12 +56,15 @@ from typing import Any
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(HERE))
 
 try:
     import bpy
 except ImportError:
     raise SystemExit("bench_render needs the bpy module: run it with .venv-bpy45/bin/python "
                      "or .venv-bpy52/bin/python") from None
+
+from bench_common import quiet  # noqa: E402
 
 from bump_blender.blender import importer  # noqa: E402
 from bump_blender.cli import frames as frame_files  # noqa: E402
@@ -75,24 +76,6 @@ FLOOR, GOAL = 1.10, 1.03
 INCREMENT = {"turning_cube": 0.04, "quadrilateral": 0.05}  # the examples' own increments
 
 
-@contextlib.contextmanager
-def quiet() -> Iterator[None]:
-    """Blender's "Saved: …" lines (fd 1) and bump-render's progress (fd 2) go to /dev/null."""
-    sys.stdout.flush()
-    sys.stderr.flush()
-    saved = os.dup(1), os.dup(2)
-    null = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(null, 1)
-        os.dup2(null, 2)
-        yield
-    finally:
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os.dup2(saved[0], 1)
-        os.dup2(saved[1], 2)
-        for fd in (*saved, null):
-            os.close(fd)
 
 
 class TimedRender:
