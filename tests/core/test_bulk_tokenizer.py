@@ -12,7 +12,10 @@ from hypothesis import strategies as st
 from test_fuzz import BULK_SEED, FAST, mutants, outcome
 
 from bump_blender.core.engine import scope
+from bump_blender.core.engine.compiled_scene import CompiledScene
+from bump_blender.core.errors import UfoError
 from bump_blender.core.ufo import bulk, bulk_runs, bulk_words, lexer
+from bump_blender.core.ufo.parser import parse_text
 
 
 def both(run: str):
@@ -246,3 +249,78 @@ def test_pieces_end_where_the_regex_ends_runs(tiny_pieces, joint):
     body = "".join(f"v p{k} {k} 0 0;\n" for k in range(30))
     text = body.replace(";\n", joint, 1).replace("p1 1", "p1 2").replace(";\n", joint, 7)
     assert outcome(text, bulk=True) == outcome(text, bulk=False)
+
+
+@FAST
+@given(st.text("p_9x0123456789", min_size=0, max_size=3), st.integers(0, 10**8 - 1))
+def test_name_numbers_read_a_names_number(prefix, number):
+    """A name of at most 8 bytes that is a prefix and a number (of at most 8 digits) reads as
+    the number; any other key reads as some number (only a guess, checked by the caller)."""
+    name = f"{prefix}{number}".encode()
+    keys = np.array([int.from_bytes(name[:8].ljust(8, b"\0"), "big")], dtype=np.uint64)
+    got = int(bulk_words.name_numbers(keys, len(prefix))[0])
+    if len(name) <= 8:
+        assert got == number
+
+
+def resolved(text: str, numbered: bool = True):
+    """Every scope's vertices and face and wire arrays after resolution (or the error)."""
+    saved = scope._NUMBERED, lexer._BULK_MIN_STATEMENTS
+    try:
+        scope._NUMBERED, lexer._BULK_MIN_STATEMENTS = numbered, 2
+        compiled = CompiledScene(parse_text(text, "fuzz.ufo", search_path=[]))
+    except UfoError as e:
+        return "error", str(e)
+    finally:
+        scope._NUMBERED, lexer._BULK_MIN_STATEMENTS = saved
+    return "ok", [(sc.coords.tobytes(),
+                   [(g.loops.tolist(), g.contour_start.tolist(), g.face_start.tolist())
+                    for g in (sc.faces, sc.wires)]) for sc in compiled.scopes()]
+
+
+NUMBERED_NAMES = st.tuples(st.sampled_from(["p", "", "v_", "ab"]), st.integers(0, 10**6),
+                           st.integers(1, 30))
+FACE_NAMES = st.sampled_from(["p0", "p1", "p5", "p10", "p007", "p", "q3", "12", "v_3", "abc",
+                              "outer", "p99999999", "p1x", "p01"])
+
+
+@FAST
+@given(NUMBERED_NAMES, st.lists(st.integers(0, 40), max_size=20),
+       st.lists(st.lists(st.one_of(FACE_NAMES, st.integers(-40, 40)), min_size=1, max_size=4),
+                min_size=1, max_size=12), st.booleans())
+def test_numbered_names_resolve_as_searched_ones(names, renamed, faces, in_def):
+    """Vertices named a prefix and consecutive numbers (p0, p1, …; some renamed, so not)
+    looked up by their numbers: the same indices, errors and borrowed vertices as by search."""
+    prefix, first, count = names
+    verts = [f"{prefix}{first + k}" for k in range(count)]
+    for k in renamed:
+        if k < count:
+            verts[k] = [f"{prefix}0{first + k}", f"{prefix}{first + k + 1}",
+                        f"q{first + k}"][k % 3]  # (the first and last keep the numbers)
+
+    def word(w: str | int) -> str:  # a name, vertex -w's name or the number w's name
+        return w if isinstance(w, str) else verts[-w % count] if w < 0 else f"{prefix}{first + w}"
+
+    face_lines = "".join("f (" + " ".join(map(word, ws)) + ");\n" for ws in faces)
+    text = "".join(f"v {n} {k} 0 0;\n" for k, n in enumerate(verts)) + face_lines
+    if in_def:
+        text = "v outer 1 2 3;\ndef d;\n" + text + "end;\ni (d);\n"
+    assert resolved(text) == resolved(text, numbered=False)
+    ours, ordinary = resolved(text), outcome(text, bulk=False)
+    assert ours[0] == ordinary[0] and (ours[0] == "ok" or ours == ordinary)
+
+
+def test_names_numbered_in_order_are_found_by_number():
+    text = "".join(f"v p{k + 3} {k} 0 0;\n" for k in range(12)) + "f (p3 p14 p9);\nf (p5 p4 p3);\n"
+    kind, scopes = resolved(text)
+    assert kind == "ok" and scopes == resolved(text, numbered=False)[1]
+    assert scopes[0][1][0][0] == [0, 11, 6, 2, 1, 0]
+    lexer._BULK_MIN_STATEMENTS, saved = 2, lexer._BULK_MIN_STATEMENTS
+    try:
+        sc = scope.declare(parse_text(text, "n.ufo", search_path=[]).block, None)
+        renamed = scope.declare(parse_text(text.replace("v p7 ", "v p70 "), "n.ufo",
+                                           search_path=[]).block, None)
+    finally:
+        lexer._BULK_MIN_STATEMENTS = saved
+    assert sc.numbered is not None and sc.numbered[1:] == (1, 3)  # (the look-up by number)
+    assert renamed.numbered is None and renamed.sorted_keys is not None

@@ -17,6 +17,7 @@ import numpy as np
 
 from ..ufo import model as m
 from ..ufo.bulk_text import LazyTexts
+from ..ufo.bulk_words import name_numbers
 
 IndexOf: TypeAlias = Callable[[str], int | None]  # a vertex name → its index in the scope
 
@@ -66,6 +67,9 @@ class Scope:
     # the vertex names as numbers, sorted, and where each was (all the scope's vertex chunks
     # came from the bulk path with keys), for looking up a bulk chunk's contours in bulk
     sorted_keys: tuple[np.ndarray, np.ndarray] | None = None
+    # if vertex k's name is a prefix and the number k + first (p0, p1, …): the keys in file
+    # order, the prefix's length and first (names are then looked up by their number)
+    numbered: tuple[np.ndarray, int, int] | None = None
     faces: Geometry | None = None
     wires: Geometry | None = None
     colors: dict[str, m.Color] = field(default_factory=dict)
@@ -146,6 +150,7 @@ def declare(block: m.Block, parent: Scope | None, name: str | None = None) -> Sc
                      else chunks[0].coords)
         if _KEYS and all(c.keys is not None for c in chunks):
             keys = np.concatenate([c.keys for c in chunks])
+            sc.numbered = _numbered(keys) if _NUMBERED else None
             order = np.argsort(keys, kind="stable")  # (timsort: names come nearly sorted)
             keys = keys[order]
             if (keys[1:] == keys[:-1]).any():
@@ -157,6 +162,21 @@ def declare(block: m.Block, parent: Scope | None, name: str | None = None) -> Sc
 
 
 _KEYS = True  # look bulk contours up by their keys (False: by name; the tests compare)
+_NUMBERED = True  # look numbered names up by their numbers (False: by search; the tests compare)
+
+
+def _numbered(keys: np.ndarray) -> tuple[np.ndarray, int, int] | None:
+    """``(keys, prefix, first)`` if the k-th key's name is the same ``prefix`` bytes and the
+    number ``k + first`` in digits (as :func:`name_numbers` reads it), else None."""
+    if not len(keys):
+        return None
+    lead = int(keys[0]).to_bytes(8, "big").rstrip(b"\x00")
+    prefix = len(lead.rstrip(b"0123456789"))
+    numbers = name_numbers(keys, prefix)
+    first = int(numbers[0])
+    if not np.array_equal(numbers, np.arange(first, first + len(keys))):
+        return None
+    return keys, prefix, first
 
 
 def _joined_names(chunks: list[m.VertexChunk]) -> LazyTexts:
@@ -283,11 +303,10 @@ def _bulk_indices(sc: Scope, ch: m.FaceChunk, index_of: IndexOf,
     ``bad_color`` is the first face with an unknown colour: the first error in text order is
     reported, that one or an unknown vertex of an earlier face."""
     if ch.word_keys is not None and sc.sorted_keys is not None and bad_color is None:
-        keys, order = sc.sorted_keys
         wk, lengths = ch.word_keys
-        at = np.minimum(np.searchsorted(keys, wk), len(keys) - 1)
-        if (keys[at] == wk).all():  # every word is one of the scope's own vertices
-            return order[at], lengths.astype(np.int64)
+        idx = _own_indices(sc, sc.sorted_keys, wk)
+        if idx is not None:  # every word is one of the scope's own vertices
+            return idx, lengths.astype(np.int64)
     joined = "\x00".join(cast(list[str], ch.contours))  # a bulk chunk's contours are text
     words = joined.replace("\x00", " ").split()
     try:  # the usual case: every name is the scope's own (one C loop, no list of ints)
@@ -307,6 +326,31 @@ def _bulk_indices(sc: Scope, ch: m.FaceChunk, index_of: IndexOf,
     before = np.searchsorted(starts, np.flatnonzero(b == 0))
     lengths = np.diff(np.concatenate(([0], before, [len(starts)])))
     return idx, lengths.astype(np.int64)
+
+
+def _own_indices(sc: Scope, sorted_keys: tuple[np.ndarray, np.ndarray],
+                 wk: np.ndarray) -> np.ndarray | None:
+    """The indices of the vertices whose keys are ``wk``, or None if one is not the scope's
+    own: by binary search in the sorted keys, or where the names are numbered by a name's
+    number (a third of the cost), each checked against the key of the vertex it picks (a
+    name that is one of them has its vertex's number: any other is none of them)."""
+    if sc.numbered is None:
+        return _searched(sorted_keys, wk)
+    file_keys, prefix, first = sc.numbered
+    idx = name_numbers(wk, prefix)
+    idx -= first
+    np.clip(idx, 0, len(file_keys) - 1, out=idx)
+    return idx if (file_keys[idx] == wk).all() else None
+
+
+def _searched(sorted_keys: tuple[np.ndarray, np.ndarray], wk: np.ndarray) -> np.ndarray | None:
+    """The indices of the vertices whose keys are ``wk`` by binary search, or None if one is
+    not there."""
+    keys, order = sorted_keys
+    at = np.minimum(np.searchsorted(keys, wk), len(keys) - 1)
+    if not (keys[at] == wk).all():
+        return None
+    return order[at]
 
 
 # the separator and the ASCII white space str.split() splits at (0x1c-0x1f too); the lexer

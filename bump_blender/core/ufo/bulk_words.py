@@ -211,3 +211,32 @@ def _by_float(raw: bytes, starts: np.ndarray, ends: np.ndarray, out: np.ndarray,
     if not np.isfinite(out).all():
         return None
     return out
+
+
+# --- names as numbers ------------------------------------------------------------------------
+def name_numbers(keys: np.ndarray, prefix: int) -> np.ndarray:
+    """The number each name key (see :func:`name_keys`) spells after its first ``prefix``
+    bytes, if those are decimal digits (up to 8 of them); for any other name some number or
+    other: a guess at where a name is among names numbered in order (p0, p1, …), which the
+    caller checks against the names themselves. (_BLOCK keys at a time: see :func:`numbers`.)"""
+    out = np.empty(len(keys), dtype=np.uint64)
+    for k in range(0, len(keys), _BLOCK):
+        out[k : k + _BLOCK] = _block_numbers(keys[k : k + _BLOCK], prefix)
+    return out.view(np.int64)
+
+
+def _block_numbers(keys: np.ndarray, prefix: int) -> np.ndarray:
+    t = keys & _SEVEN_BITS  # a lane's high bit: its byte is not zero
+    t += _SEVEN_BITS
+    t |= keys
+    t &= _HIGH_BITS
+    t >>= _U(7)
+    lens = _lane_sum(t)  # the name's length (no name holds a zero byte)
+    shift = np.subtract(_U(8), lens)
+    shift <<= _U(3)
+    right = keys >> shift  # (lens >= 1: shifts <= 56)
+    right -= _ZEROS  # (digit lanes borrow nothing: those above them become nonsense)
+    lens -= _U(prefix)
+    np.minimum(lens, _U(8), out=lens)  # (a name shorter than the prefix: 8, any number)
+    right &= _LOW[lens.astype(np.intp)]
+    return _eight_digits(right)
