@@ -65,7 +65,8 @@ class Scope:
     coords: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     _vertex_index: dict[str, int] | None = None  # (built from vertex_names when first asked)
     # the vertex names as numbers, sorted, and where each was (all the scope's vertex chunks
-    # came from the bulk path with keys), for looking up a bulk chunk's contours in bulk
+    # came from the bulk path with keys, and the names are not numbered, see below), for
+    # looking up a bulk chunk's contours in bulk
     sorted_keys: tuple[np.ndarray, np.ndarray] | None = None
     # if vertex k's name is a prefix and the number k + first (p0, p1, …): the keys in file
     # order, the prefix's length and first (names are then looked up by their number)
@@ -151,11 +152,8 @@ def declare(block: m.Block, parent: Scope | None, name: str | None = None) -> Sc
         if _KEYS and all(c.keys is not None for c in chunks):
             keys = np.concatenate([c.keys for c in chunks])
             sc.numbered = _numbered(keys) if _NUMBERED else None
-            order = np.argsort(keys, kind="stable")  # (timsort: names come nearly sorted)
-            keys = keys[order]
-            if (keys[1:] == keys[:-1]).any():
-                _duplicate_vertex(chunks)
-            sc.sorted_keys = (keys, order)
+            if sc.numbered is None:  # (numbered names are distinct: no two have one number)
+                sc.sorted_keys = _sorted_keys(keys, chunks)
         elif len(sc.vertex_index) != len(sc.vertex_names):
             _duplicate_vertex(chunks)
     return sc
@@ -163,6 +161,15 @@ def declare(block: m.Block, parent: Scope | None, name: str | None = None) -> Sc
 
 _KEYS = True  # look bulk contours up by their keys (False: by name; the tests compare)
 _NUMBERED = True  # look numbered names up by their numbers (False: by search; the tests compare)
+
+
+def _sorted_keys(keys: np.ndarray, chunks: list[m.VertexChunk]) -> tuple[np.ndarray, np.ndarray]:
+    """The keys sorted and where each was; the first vertex defined twice is an error."""
+    order = np.argsort(keys, kind="stable")  # (timsort: names come nearly sorted)
+    keys = keys[order]
+    if (keys[1:] == keys[:-1]).any():
+        _duplicate_vertex(chunks)
+    return keys, order
 
 
 def _numbered(keys: np.ndarray) -> tuple[np.ndarray, int, int] | None:
@@ -302,9 +309,10 @@ def _bulk_indices(sc: Scope, ch: m.FaceChunk, index_of: IndexOf,
 
     ``bad_color`` is the first face with an unknown colour: the first error in text order is
     reported, that one or an unknown vertex of an earlier face."""
-    if ch.word_keys is not None and sc.sorted_keys is not None and bad_color is None:
+    if ch.word_keys is not None and bad_color is None and (sc.sorted_keys is not None
+                                                            or sc.numbered is not None):
         wk, lengths = ch.word_keys
-        idx = _own_indices(sc, sc.sorted_keys, wk)
+        idx = _own_indices(sc, wk)
         if idx is not None:  # every word is one of the scope's own vertices
             return idx, lengths.astype(np.int64)
     joined = "\x00".join(cast(list[str], ch.contours))  # a bulk chunk's contours are text
@@ -328,14 +336,14 @@ def _bulk_indices(sc: Scope, ch: m.FaceChunk, index_of: IndexOf,
     return idx, lengths.astype(np.int64)
 
 
-def _own_indices(sc: Scope, sorted_keys: tuple[np.ndarray, np.ndarray],
-                 wk: np.ndarray) -> np.ndarray | None:
+def _own_indices(sc: Scope, wk: np.ndarray) -> np.ndarray | None:
     """The indices of the vertices whose keys are ``wk``, or None if one is not the scope's
     own: by binary search in the sorted keys, or where the names are numbered by a name's
     number (a third of the cost), each checked against the key of the vertex it picks (a
     name that is one of them has its vertex's number: any other is none of them)."""
     if sc.numbered is None:
-        return _searched(sorted_keys, wk)
+        assert sc.sorted_keys is not None  # (the one or the other is known)
+        return _searched(sc.sorted_keys, wk)
     file_keys, prefix, first = sc.numbered
     idx = name_numbers(wk, prefix)
     idx -= first
