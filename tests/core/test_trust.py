@@ -17,6 +17,7 @@ import pytest
 
 from bump_blender.core.errors import LimitError, UfoError
 from bump_blender.core.limits import Limits
+from bump_blender.core.ufo.files import READ_CHUNK, read_capped
 from bump_blender.core.ufo.parser import parse_file, parse_text
 
 REPO = Path(__file__).resolve().parents[2]
@@ -131,6 +132,34 @@ def test_a_fifo_stops_at_the_byte_cap(tmp_path):
     finally:
         writer.kill()
         writer.wait()
+
+
+def test_a_regular_file_is_read_whole_up_to_its_cap_and_refused_past_it(tmp_path):
+    data = bytes(range(256)) * 5000  # 1.28 MB: more than one READ_CHUNK
+    (tmp_path / "f.ug").write_bytes(data)
+    assert read_capped(tmp_path / "f.ug", len(data)) == data
+    assert read_capped(tmp_path / "f.ug", len(data) - 1) is None
+    (tmp_path / "empty.ug").write_bytes(b"")
+    assert read_capped(tmp_path / "empty.ug", 10) == b""
+
+
+def test_a_file_whose_size_says_zero_is_read_all_the_same():
+    status = Path("/proc/self/status")
+    assert os.stat(status).st_size == 0
+    data = read_capped(status, 1 << 20)
+    assert data is not None and data.startswith(b"Name:") and b"\nPid:" in data
+
+
+def test_a_fifo_below_the_cap_is_read_to_its_end(tmp_path):
+    fifo = tmp_path / "pipe.ug"
+    os.mkfifo(fifo)
+    size = 3 * READ_CHUNK + 12345  # several reads, each shorter than asked for
+    writer = subprocess.Popen(["sh", "-c", f"head -c {size} /dev/zero | tr '\\0' v > {fifo}"])
+    try:
+        data = read_capped(fifo, 4 * READ_CHUNK)
+    finally:
+        writer.wait(timeout=60)
+    assert data == b"v" * size
 
 
 def test_defs_nested_too_deep_are_counted_as_they_open():

@@ -4,6 +4,7 @@ trusted), and the file an ``include`` names (its folder, ``$BUMP_PATH``, the sha
 from __future__ import annotations
 
 import os
+import stat
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -13,6 +14,7 @@ from . import model as m
 
 SHAPES_DIR = Path(__file__).with_name("shapes")
 INCLUDE_SUFFIXES = ("", ".ug", ".ufo")
+READ_CHUNK = 1 << 20  # bytes a read asks for when no size is known
 
 
 def find_include(
@@ -52,13 +54,28 @@ def read_text(path: Path, limits: Limits, where: m.Node | None, cap: int | None 
     return data.decode("latin-1")  # 1980s files: bytes are characters
 
 
-def read_capped(path: str | os.PathLike[str], cap: int) -> bytearray | None:
-    """The bytes of a file, or None if it holds more than ``cap`` (reading at most cap + 1)."""
-    buf = bytearray()
+def read_capped(path: str | os.PathLike[str], cap: int) -> bytes | None:
+    """The bytes of a file, or None if it holds more than ``cap`` (reading at most cap + 1).
+    A regular file's size only sizes the first read (one read and one copy for the whole file);
+    the reading goes on to the end or past the cap all the same, so a file that grows, a FIFO or
+    a /proc file that says 0 is read as it is."""
+    chunks: list[bytes] = []
+    total = 0
     with open(path, "rb", buffering=0) as f:
-        while len(buf) <= cap:
-            chunk = f.read(min(1 << 20, cap + 1 - len(buf)))
+        want = min(_size_hint(f.fileno()), cap) + 1
+        while total <= cap:
+            chunk = f.read(min(want, cap + 1 - total))
             if not chunk:
                 break
-            buf += chunk
-    return None if len(buf) > cap else buf
+            chunks.append(chunk)
+            total += len(chunk)
+            want = READ_CHUNK
+    if total > cap:
+        return None
+    return chunks[0] if len(chunks) == 1 else b"".join(chunks)
+
+
+def _size_hint(fd: int) -> int:
+    """A regular file's size on disk (only a hint), else a chunk's size."""
+    st = os.fstat(fd)
+    return st.st_size if stat.S_ISREG(st.st_mode) else READ_CHUNK
