@@ -46,6 +46,7 @@ import json
 import os
 import platform
 import shutil
+import statistics
 import sys
 import tempfile
 import time
@@ -191,6 +192,9 @@ def bench_scene(name: str, frames: int, repeat: int, size: str, work: Path,
         "baseline_outside_render_ms_per_frame": (base_s - base_in) * ms,
         "overhead_ms_per_frame_direct": overhead * ms,
         "ratio_direct": (base_s + overhead) / base_s,
+        # each repetition's ours ÷ its baseline (run next to it): less swayed by one lucky run
+        "ratio_paired_median": statistics.median(
+            o / b for o, b in zip(every["ours"], every["baseline"], strict=True)),
         "every_run_ms_per_frame": every,
     }
 

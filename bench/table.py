@@ -94,7 +94,10 @@ def main() -> int:
                      f"{scene['ours_ms_per_frame']:.1f} ms "
                      f"(+{scene['overhead_ms_per_frame_direct']:.2f} ms outside the render)",
                      f"`render.render(write_still=True)` {scene['baseline_ms_per_frame']:.1f} ms",
-                     f"{scene['ratio']:.2f}× (overhead alone {scene['ratio_direct']:.3f}×)",
+                     f"{scene['ratio']:.2f}× best of each"
+                     + (f", {scene['ratio_paired_median']:.2f}× median of the paired runs"
+                        if "ratio_paired_median" in scene else "")
+                     + f" (overhead alone {scene['ratio_direct']:.3f}×)",
                      f"≤ {rn['floor_ratio']:g}× (wall): "
                      f"{yes(scene['ratio'] <= rn['floor_ratio'])}; goal ≤ {rn['goal_ratio']:g}×: "
                      f"wall {yes(scene['ratio'] <= rn['goal_ratio'])}, overhead alone "
