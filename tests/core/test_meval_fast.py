@@ -112,10 +112,9 @@ def test_fields_that_are_not_coordinates_take_the_ordinary_path(text):
     assert fast == outcome(text, False)[0]
 
 
-@FAST
-@given(st.lists(EXPRS, min_size=1, max_size=20), st.floats(-1e6, 1e6))
-def test_vectorised_values_are_the_closures(texts, T):
-    exprs = [compile_expr(t) for t in texts]
+def values_and_closures(exprs, T):
+    """The FieldSet's values of ``exprs`` at T and the closures' (a list), or None when the
+    closures raise: then the FieldSet raises the same message."""
     fs = vector_expr.FieldSet(exprs)
     try:
         want = [float(e(T)) for e in exprs]
@@ -123,10 +122,19 @@ def test_vectorised_values_are_the_closures(texts, T):
         with pytest.raises(UfoError) as got:
             fs.values(T)
         assert str(got.value) == str(e)
-        return
-    got = fs.values(T)
-    assert [math.copysign(1, v) for v in got] == [math.copysign(1, v) for v in want]
-    assert got.tolist() == want
+        return None
+    return fs.values(T), want
+
+
+@FAST
+@given(st.lists(EXPRS, min_size=1, max_size=20), st.floats(-1e6, 1e6))
+def test_vectorised_values_are_the_closures(texts, T):
+    exprs = [compile_expr(t) for t in texts]
+    values = values_and_closures(exprs, T)
+    if values is not None:
+        got, want = values
+        assert [math.copysign(1, v) for v in got] == [math.copysign(1, v) for v in want]
+        assert got.tolist() == want
 
 
 def fan(contours):
@@ -257,16 +265,10 @@ def test_math_once_per_distinct_argument_is_the_closures(fields, T):
     per distinct argument (-0.0 and 0.0 apart): the values and the first error are the
     closures'."""
     exprs = [compile_expr(f.format(i=i, j=j)) for f, i, j in fields]
-    fs = vector_expr.FieldSet(exprs)
-    try:
-        want = [float(e(T)) for e in exprs]
-    except UfoError as e:
-        with pytest.raises(UfoError) as got:
-            fs.values(T)
-        assert str(got.value) == str(e)
-        return
-    got = fs.values(T)
-    assert got.tobytes() == np.array(want, dtype=np.float64).tobytes()
+    values = values_and_closures(exprs, T)
+    if values is not None:
+        got, want = values
+        assert got.tobytes() == np.array(want, dtype=np.float64).tobytes()
 
 
 @pytest.mark.parametrize("texts", [["sin(min(T, T))"], ["cos(max(T, 1)) * 2", "T"],
@@ -276,15 +278,10 @@ def test_math_once_per_distinct_argument_is_the_closures(fields, T):
 def test_functions_of_numbers_only(texts, T):
     """A call whose arguments are all numbers at T (min and max of numbers give 0-d arrays)."""
     exprs = [compile_expr(t) for t in texts]
-    fs = vector_expr.FieldSet(exprs)
-    try:
-        want = [float(e(T)) for e in exprs]
-    except UfoError as e:
-        with pytest.raises(UfoError) as got:
-            fs.values(T)
-        assert str(got.value) == str(e)
-        return
-    assert fs.values(T).tobytes() == np.array(want, dtype=np.float64).tobytes()
+    values = values_and_closures(exprs, T)
+    if values is not None:
+        got, want = values
+        assert got.tobytes() == np.array(want, dtype=np.float64).tobytes()
 
 
 def test_a_grid_calls_sin_once_per_column(monkeypatch):
