@@ -34,10 +34,9 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
-from bench_common import write_results  # noqa: E402
+from bench_common import slow_write, write_results  # noqa: E402
 from bench_parse import generate, profile  # noqa: E402
 
-from bump_blender.core.engine import frame_writer  # noqa: E402
 from bump_blender.core.engine.compiled_scene import CompiledScene  # noqa: E402
 from bump_blender.core.engine.frame_writer import write_frame  # noqa: E402
 from bump_blender.core.ufo.parser import parse_file  # noqa: E402
@@ -52,14 +51,6 @@ def rotated_copy(plain: Path, path: Path) -> None:
     head, _, body = text.partition("\nv ")
     path.write_text(f"{head}\ndef mesh;\nv {body}end;\ni (mesh -rz 33 -tx 0.1);\n",
                     encoding="latin-1")
-
-
-def slow_write(frame) -> str:
-    frame_writer._FAST_WRITER = False
-    try:
-        return write_frame(frame)
-    finally:
-        frame_writer._FAST_WRITER = True
 
 
 def read_split(path: Path) -> int:

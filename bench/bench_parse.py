@@ -35,8 +35,10 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
+sys.path.insert(0, str(HERE))
 
-from bump_blender.core.engine import frame_writer  # noqa: E402
+from bench_common import slow_write  # noqa: E402
+
 from bump_blender.core.engine.compiled_scene import CompiledScene  # noqa: E402
 from bump_blender.core.engine.frame_writer import write_frame  # noqa: E402
 from bump_blender.core.ufo.parser import parse_file  # noqa: E402
@@ -107,15 +109,6 @@ def profile(fn, top: int = 25) -> str:
     out.write("\n--- by own time ---\n")
     pstats.Stats(prof, stream=out).sort_stats("tottime").print_stats(top)
     return out.getvalue()
-
-
-def slow_write(frame) -> str:
-    """The statement-at-a-time writer (the reference the vectorised one is tested against)."""
-    frame_writer._FAST_WRITER = False
-    try:
-        return write_frame(frame)
-    finally:
-        frame_writer._FAST_WRITER = True
 
 
 def verdict_of(rate: float, floor: float, goal: float) -> str:

@@ -59,13 +59,9 @@ ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(HERE))
 
-try:
-    import bpy
-except ImportError:
-    raise SystemExit("bench_render needs the bpy module: run it with .venv-bpy45/bin/python "
-                     "or .venv-bpy52/bin/python") from None
+from bench_common import quiet, require_bpy  # noqa: E402
 
-from bench_common import quiet  # noqa: E402
+bpy = require_bpy("bench_render")
 
 from bump_blender.blender import importer  # noqa: E402
 from bump_blender.cli import frames as frame_files  # noqa: E402
