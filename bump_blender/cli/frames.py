@@ -101,7 +101,7 @@ def _exr_whole(f: BinaryIO, size: int) -> bool:
         return False
     length: int
     _y, length = struct.unpack("<ii", chunk)
-    return length >= 0 and last + 8 + length == size
+    return bool(length >= 0 and last + 8 + length == size)
 
 
 def _exr_attributes(head: bytes) -> tuple[dict[str, bytes], int]:

@@ -27,7 +27,8 @@ def _unit(v: Sequence[float], op: str) -> np.ndarray:
     n = float(np.linalg.norm(a))
     if n == 0.0 or not math.isfinite(n):  # checked where written: this is a safety net
         raise UfoError(f"{op} needs a non-zero, finite direction")
-    return a / n
+    unit: np.ndarray = a / n
+    return unit
 
 
 def rotation(axis: Sequence[float] | np.ndarray, degrees: float) -> np.ndarray:

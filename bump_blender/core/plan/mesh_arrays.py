@@ -171,7 +171,8 @@ def _wire_edges(wires: Geometry | None) -> np.ndarray:
     if not len(pairs):
         return np.zeros((0, 2), dtype=np.int64)
     _, first = np.unique(np.sort(pairs, axis=1), axis=0, return_index=True)
-    return pairs[np.sort(first)]
+    edges: np.ndarray = pairs[np.sort(first)]
+    return edges
 
 
 def _newell(points: np.ndarray) -> np.ndarray:
@@ -211,7 +212,8 @@ def _tessellate(coords: np.ndarray, contours: list[np.ndarray], flip: bool,
     cross = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
     wrong = cross @ normal < 0
     t[wrong] = t[wrong][:, ::-1]
-    return t
+    oriented: np.ndarray = t
+    return oriented
 
 
 def concat(parts: list[MeshArrays]) -> MeshArrays:
