@@ -20,13 +20,14 @@ from pathlib import Path
 
 from ..core.engine.compiled_scene import CompiledScene
 from ..core.engine.execute import ExecPolicy
-from ..core.engine.frame_writer import tforms, write_frame, write_unflattened
+from ..core.engine.frame_writer import num, tforms, write_frame, write_unflattened
 from ..core.engine.launchers import module_command
 from ..core.errors import LimitError, UfoError
 from ..core.limits import DEFAULT_LIMITS
 from ..core.ufo.files import read_capped
 from ..core.ufo.parser import parse_file
 from ..filters import inprocess  # noqa: F401 - mexecute runs the project's filters in process
+from ..version import version_line
 
 EXIT_INPUT = 2  # bad input or arguments: file:line:col: message
 EXIT_RUN = 1  # a renderer or the file system failed
@@ -54,6 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="raise a safety limit, e.g. max_faces=50000000 "
                         f"(limits: {', '.join(vars(DEFAULT_LIMITS))})")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--version", action="version", version=version_line("bump"))
     return p
 
 
@@ -68,7 +70,11 @@ def _time(text: str) -> float:
 
 
 def _count(text: str) -> int:
-    n = int(text)
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"the number of frames must be a whole number, not {text!r}") from None
     if n < 0:
         raise argparse.ArgumentTypeError("number of frames must be ≥ 0")
     return n
@@ -110,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
                 for inst, st in frame.states.items():
                     if inst in anim.uses:
                         what = "hidden" if not st.visible else tforms(
-                            st.increment if inst.is_array else st.transforms)
+                            st.increment if inst.is_array else st.transforms, num)
                         say(2, f"  {inst.name or inst.def_name}: {what}")
             if args.prefix:
                 _write_atomic(Path(f"{args.prefix}.{k}"), text)
@@ -120,6 +126,9 @@ def main(argv: list[str] | None = None) -> int:
         progress.done()
     except UfoError as e:
         print(str(e), file=sys.stderr)
+        return EXIT_INPUT
+    except _InputError as e:
+        print(f"bump: {e}", file=sys.stderr)
         return EXIT_INPUT
     except _RunError as e:
         print(f"bump: {e}", file=sys.stderr)
@@ -136,7 +145,11 @@ def main(argv: list[str] | None = None) -> int:
 
 
 class _RunError(Exception):
-    pass
+    """A renderer or the file system failed (exit status 1)."""
+
+
+class _InputError(Exception):
+    """Bad input that has no place in a scene file, e.g. the render file (exit status 2)."""
 
 
 def render_with_blender(args: argparse.Namespace) -> int:
@@ -202,13 +215,14 @@ def _render(renderfile: str, text: str, k: int, T: float, cap: int) -> None:
     try:
         data = read_capped(renderfile, cap)
     except OSError as e:
-        raise _RunError(f"frame {k}: cannot read render file {renderfile}: {e.strerror}") from None
+        raise _InputError(f"frame {k}: cannot read the render file (-r) {renderfile}: "
+                          f"{e.strerror}") from None
     if data is None:
         raise LimitError(f"render file {renderfile} is over the limit of {cap} bytes "
                          "(max_text_bytes)", renderfile)
     command = data.decode("latin-1").strip()
     if not command:
-        raise _RunError(f"frame {k}: render file {renderfile} is empty")
+        raise _InputError(f"frame {k}: the render file (-r) {renderfile} is empty")
     proc = subprocess.run(["/bin/sh", "-c", command], input=text.encode("latin-1"),
                           stderr=subprocess.PIPE, check=False)
     if proc.returncode != 0:

@@ -5,9 +5,18 @@ Shared by bump-render, its farm and bump-record; no bpy."""
 from __future__ import annotations
 
 import argparse
+import re
 from pathlib import Path
 
 DEFAULT_PATTERN = "frame_####"
+
+
+def help_text(doc: str) -> str:
+    """A module docstring's first paragraph as ``--help`` shows it: without reST markup
+    (````x```` and ``:role:`x``` become x)."""
+    first = doc.strip().split("\n\n")[0]
+    first = re.sub(r":[a-z]+:`\.*([^`]+)`", r"\1", first)
+    return " ".join(first.replace("``", "").split())
 
 
 def split_output(output: str) -> tuple[Path, str]:

@@ -106,9 +106,11 @@ def recorder_for_render(args: argparse.Namespace, journal: Path):
 
 def build_parser(record_defaults: dict | None = None) -> argparse.ArgumentParser:
     from ..record import add_record_arguments
+    from ..version import version_line
+    from .output import help_text
 
     p = argparse.ArgumentParser(
-        prog="bump-record", description=__doc__.split("\n\n")[0],
+        prog="bump-record", description=help_text(__doc__),
         epilog="Defaults for the --record options come from the [record] section of "
                "bumprc.toml. Exit status: 0 every frame recorded, 1 the recorder failed or a "
                "frame did not come, 2 bad input, 130 Ctrl-C.")
@@ -126,6 +128,7 @@ def build_parser(record_defaults: dict | None = None) -> argparse.ArgumentParser
                    help="stop with status 1 if the next frame has not come this long after "
                         "the last one was sent (default: wait for ever)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.add_argument("--version", action="version", version=version_line("bump-record"))
     add_record_arguments(p, record_defaults)
     return p
 

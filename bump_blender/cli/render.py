@@ -37,7 +37,8 @@ import threading
 import time
 from pathlib import Path
 
-from .output import frame_path, run_settings, split_output
+from ..version import version_line
+from .output import frame_path, help_text, run_settings, split_output
 
 ENGINES = {"eevee": None, "cycles": "CYCLES", "workbench": "BLENDER_WORKBENCH"}
 # frames rendered within this long of the last batch get their names together (one manifest
@@ -52,7 +53,7 @@ def _eevee_id(bpy) -> str:
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
-        prog="bump-render", description=__doc__.split("\n\n")[0],
+        prog="bump-render", description=help_text(__doc__),
         epilog="Defaults come from the [render] and [record] sections of bumprc.toml "
                "(~/.config/bump/bumprc.toml or $BUMP_CONFIG); the command line wins. Exit "
                "status: 0 done, 1 a frame or the recorder failed, 2 bad input, 130 Ctrl-C.")
@@ -85,6 +86,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="frames per second of the scene and the video (default 30)")
     p.add_argument("--quiet", action="store_true",
                    help="no progress lines, and none of Blender's own output")
+    p.add_argument("--version", action="version", version=version_line("bump-render"))
     farm = p.add_argument_group("farm (Dask: pip install 'bump-blender[farm]')")
     farm.add_argument("--workers", type=int, default=None, metavar="N",
                       help="render on a local Dask cluster of N worker processes")
@@ -98,7 +100,7 @@ def build_parser() -> argparse.ArgumentParser:
                            "worker's tasks always run again elsewhere)")
     farm.add_argument("--save-blend", default=None, metavar="FILE.blend",
                       help="render nothing: write the scene baked, with its output, frame "
-                           "range, engine and resolution set, for `blender -b FILE.blend -a` "
+                           "range, engine and resolution set, for 'blender -b FILE.blend -a' "
                            "on any farm (no extension, no shell command runs from it)")
     rec = p.add_argument_group("recording (a frame recorder on a serial line)")
     rec.add_argument("--record", metavar="URL", default=None,

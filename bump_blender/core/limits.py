@@ -36,8 +36,18 @@ class Limits:
             name = name.strip().replace("-", "_")
             if name not in known or not value:
                 raise ValueError(f"unknown limit {pair!r}; known: {', '.join(known)}")
-            changes[name] = float(value) if name == "exec_timeout" else int(value)
+            changes[name] = _limit_value(name, value.strip())
         return replace(self, **changes)
+
+
+def _limit_value(name: str, value: str) -> int | float:
+    """The value of ``--limit name=value``: seconds for exec_timeout, else a whole number;
+    ValueError naming the limit."""
+    try:
+        return float(value) if name == "exec_timeout" else int(value)
+    except ValueError:
+        kind = "a number of seconds" if name == "exec_timeout" else "a whole number"
+        raise ValueError(f"--limit {name}: the value must be {kind}, not {value!r}") from None
 
 
 DEFAULT_LIMITS = Limits()

@@ -93,14 +93,14 @@ def _statement(st: m.Statement, ind: str) -> str:
 
 
 def _instance(st: m.Instance, transforms: Iterable[m.Transform],
-              increment: Iterable[m.Transform]) -> str:
+              increment: Iterable[m.Transform], fmt: Callable[[float], str] = exact) -> str:
     word = "a" if st.is_array else "i"
     name = f" {st.name}" if st.name else ""
     color = f" {st.color}" if st.color else ""
-    inner = tforms(transforms)
+    inner = tforms(transforms, fmt)
     text = f"{word}{name} ({st.def_name}{color}{' ' + inner if inner else ''})"
     if st.is_array:
-        inc = tforms(increment)
+        inc = tforms(increment, fmt)
         text += f" {st.count}{' ' + inc if inc else ''}"
     return text + ";"
 
@@ -268,7 +268,8 @@ def camera_options(cs: CameraState) -> list[m.Transform]:
 def write_unflattened(anim: TimedScene, frame: Frame) -> str:
     """The frame as bump's -d wrote it: defs and instances kept, each moving instance's list
     extended by its motions, hidden instances and bump statements left out, meval and
-    mexecute defs replaced by what they gave at this time."""
+    mexecute defs replaced by what they gave at this time. What the motions computed is
+    written as flattened frames write numbers (:func:`num`, ``%.9g``)."""
     states = frame.states
 
     def block_text(sc: Scope, ind: str) -> str:
@@ -279,7 +280,7 @@ def write_unflattened(anim: TimedScene, frame: Frame) -> str:
             if isinstance(st, m.Instance):
                 s = states.get(st) or anim.instance_state(st, frame.T)
                 if s.visible:
-                    out.append(f"{ind}{_instance(st, s.transforms, s.increment)}\n")
+                    out.append(f"{ind}{_instance(st, s.transforms, s.increment, num)}\n")
                 continue
             if isinstance(st, m.Definition):
                 live = anim.scope_at(anim.def_scope(st), st, frame.T)
@@ -287,7 +288,7 @@ def write_unflattened(anim: TimedScene, frame: Frame) -> str:
                 continue
             if isinstance(st, m.Camera):
                 if frame.camera is not None and st is frame.camera.node:
-                    out.append(f"{ind}{_camera(st.name, camera_options(frame.camera))}\n")
+                    out.append(f"{ind}{_camera(st.name, camera_options(frame.camera), num)}\n")
                     continue
             out.append(_statement(st, ind))
         return "".join(out)

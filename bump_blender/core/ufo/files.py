@@ -43,10 +43,10 @@ def read_text(path: Path, limits: Limits, where: m.Node | None, cap: int | None 
     try:
         data = read_capped(path, cap)
     except OSError as e:
+        if where is None:  # the file named on the command line or to the import
+            raise UfoError(f"cannot read this file: {e.strerror}", str(path)) from None
         err = UfoError(f"cannot read {path}: {e.strerror}")
-        if where is not None:
-            err.located(*where.source.where(where.offset))
-        raise err from None
+        raise err.located(*where.source.where(where.offset)) from None
     if data is None:
         err = LimitError(f"{path} is over the limit of {cap} bytes ({limit_name})")
         place = where.source.where(where.offset) if where is not None else (str(path), None, None)
