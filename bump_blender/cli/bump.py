@@ -26,6 +26,7 @@ from ..core.errors import LimitError, UfoError
 from ..core.limits import DEFAULT_LIMITS
 from ..core.ufo.files import read_capped
 from ..core.ufo.parser import parse_file
+from ..core.ufo.typos import typo_warnings
 from ..filters import inprocess  # noqa: F401 - mexecute runs the project's filters in process
 from ..version import version_line
 
@@ -97,6 +98,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         t0 = time.perf_counter()
         scene = parse_file(args.infile, limits=limits)
+        for warning in typo_warnings(scene):  # semantics §25: never an error
+            print(warning, file=sys.stderr)
         policy = ExecPolicy.allowing(args.allow_exec)
         anim = CompiledScene(scene, limits=limits, exec_policy=policy)
         say(1, f"parsed {args.infile} in {time.perf_counter() - t0:.3f} s: "

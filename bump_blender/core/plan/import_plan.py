@@ -29,6 +29,7 @@ from ..engine.states import InstanceState
 from ..errors import UfoError
 from ..ufo import model as m
 from ..ufo import parser
+from ..ufo.typos import typo_warnings
 from . import object_plan
 from .def_contents import contents_at
 from .framemap import auto_increment, frame_count
@@ -84,6 +85,12 @@ class FilePlan:
             filename, line, _col = tpl.source.where(tpl.offset)
             out.append(f"{filename}:{line}")
         return out
+
+    @property
+    def warnings(self) -> list[str]:
+        """What the import says about the file without failing: escapes that look like
+        misspelled bump statements (semantics §25), ``file:line:col: warning: …``."""
+        return typo_warnings(self.anim.scene)
 
     @property
     def dynamic(self) -> bool:
