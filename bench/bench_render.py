@@ -100,7 +100,8 @@ def bump_args(scene_file: Path, frames: int, size: str) -> argparse.Namespace:
 def import_scene(args: argparse.Namespace, width: int, height: int) -> Any:
     bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
     importer.import_ug(args.infile, time_initial=args.initial, time_increment=args.increment,
-                       frame_count=args.number, frame_start=args.frame_start, fps=args.fps)
+                       frame_count=args.number, frame_start=args.frame_start, frame_rate="CUSTOM",
+                       fps=args.fps)
     scene = bpy.context.scene
     render._setup(scene, bpy, args, width, height)
     return scene

@@ -19,7 +19,8 @@ or world setting it changed is put back, then the exception propagates (a
 from __future__ import annotations
 
 import os
-from collections.abc import Iterable, Mapping, Sequence
+import sys
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
 
 import bpy
@@ -192,15 +193,22 @@ class _Builders:
             bake.bake(objs[fp.root], *frame_range, anim=fp.anim)
 
 
+def _print_warning(message: str) -> None:
+    print(message, file=sys.stderr)
+
+
 def import_files(
     context: bpy.types.Context,
     filepaths: Iterable[str | os.PathLike[str]],
     options: ImportOptions | Mapping[str, Any] | None = None,
+    warn: Callable[[str], None] = _print_warning,
 ) -> list[bpy.types.Object]:
     """Import every file (atomically: all or nothing); returns the root object of each.
 
     Raises :class:`~..core.errors.UfoError` for errors in a file, ``ValueError`` for bad
-    options; bpy.data and the scene are then exactly as before.
+    options; bpy.data and the scene are then exactly as before. What a good import has to
+    say (``file:line:col: warning: …``, e.g. an escape that looks like a misspelled bump
+    statement, semantics §25) goes to ``warn``, by default the console (stderr).
     """
     opts = ImportOptions.from_any(options)
     # pure: errors leave bpy untouched
@@ -216,12 +224,16 @@ def import_files(
             tx.set(builder.scene, "camera", builder.cameras.camera)
         if opts.set_frame_range:
             scene_settings.set_timing(tx, builder.scene, opts, plans)
+        scene_settings.set_frame_rate(tx, builder.scene, opts)
     except BaseException:
         tx.rollback()
         raise
     finally:
         progress.end()
     _select(context, roots)
+    for fp in plans:
+        for message in fp.warnings:
+            warn(message)
     return roots
 
 

@@ -30,6 +30,16 @@ SINGLE_PRECISION_TIMES = ("time_initial", "time_increment", "fps")
 NOT_OPTIONS = ("filepath", "filter_glob", "files", "directory")  # the file browser's
 
 
+def _frame_rate_items() -> list[tuple[str, str, str]]:
+    """The Frame Rate menu: the scene's own, Blender's presets, Custom (semantics §24)."""
+    from ..core.plan.options import CUSTOM_RATE, FRAME_RATES, SCENE_RATE
+
+    named = {SCENE_RATE: ("Scene's", "Keep the scene's frame rate"),
+             CUSTOM_RATE: ("Custom", "The frames per second given in FPS")}
+    return [(key, *named.get(key, (f"{key} fps", f"{key} frames per second")))
+            for key in FRAME_RATES]
+
+
 class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
     """Import UNIGRAFIX scenes and their bump motions (.ug, .ufo)"""
 
@@ -57,9 +67,13 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
     frame_start: IntProperty(
         name="Start Frame", default=1,
         description="The frame that shows the initial time")
+    frame_rate: EnumProperty(
+        name="Frame Rate", default="SCENE", items=_frame_rate_items(),
+        description="Frames per second of the scene. A UNIGRAFIX file holds none, so the "
+                    "scene keeps its own unless you choose one")
     fps: FloatProperty(
-        name="Frame Rate", default=30.0, min=0.001, soft_max=120.0,
-        description="Frames per second of the scene")
+        name="FPS", default=30.0, min=0.001, soft_min=1.0, soft_max=120.0,
+        description="Frames per second, with Frame Rate Custom")
     up_axis: EnumProperty(
         name="Up Axis", default="Y",
         items=(("Y", "Y Up", "The file is Y-up (UNIGRAFIX scenes): rotate +90° about X"),
@@ -97,7 +111,8 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
         layout.use_property_decorate = False
         for panel_id, title, props in (
             ("UG_import_time", "Time", ("time_initial", "time_increment", "frame_count",
-                                        "frame_start", "fps", "set_frame_range")),
+                                        "frame_start", "frame_rate", "fps",
+                                        "set_frame_range")),
             ("UG_import_scene", "Scene", ("set_camera", "set_world")),
             ("UG_import_transform", "Transform", ("up_axis", "scale")),
             ("UG_import_geometry", "Changing Geometry", ("allow_exec", "bake_geometry")),
@@ -106,7 +121,9 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
             header.label(text=title)
             if body is not None:
                 for prop in props:
-                    body.prop(self, prop)
+                    row = body.row()
+                    row.enabled = prop != "fps" or self.frame_rate == "CUSTOM"
+                    row.prop(self, prop)
 
     def filepaths(self) -> list[str]:
         if self.files and self.directory:
@@ -124,8 +141,9 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
         for name in SINGLE_PRECISION_TIMES:  # FloatProperty is 32-bit (semantics §22)
             options[name] = intended_double(options[name])
         paths = self.filepaths()
+        warnings: list[str] = []
         try:
-            roots = importer.import_files(context, paths, options)
+            roots = importer.import_files(context, paths, options, warnings.append)
         except UfoError as e:
             self.report({"ERROR"}, str(e.located(paths[0], 1, 1)))
             return {"CANCELLED"}
@@ -141,6 +159,8 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
             self.report({"WARNING"}, "mexecute not run (Allow mexecute is off): "
                         + ", ".join(skipped))
         self.report({"INFO"}, f"Imported {', '.join(r.name for r in roots)}")
+        for message in warnings:  # last, so that the status bar shows a warning
+            self.report({"WARNING"}, message)
         return {"FINISHED"}
 
 

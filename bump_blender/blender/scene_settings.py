@@ -1,6 +1,7 @@
 """The scene's own settings an import may change (semantics §23), each only when its option is
 on and each through the transaction, so a failed import puts it back: the World colour from
-the files' ambient lights, the active camera, and the frame range, current frame and rate."""
+the files' ambient lights, the active camera, the frame range and current frame, and the frame
+rate (only when the user chose one: semantics §24)."""
 
 from __future__ import annotations
 
@@ -43,17 +44,23 @@ def set_world(tx: Setter, scene: bpy.types.Scene, plans: Sequence[FilePlan]) -> 
 
 def set_timing(tx: Setter, scene: bpy.types.Scene, options: ImportOptions,
                plans: Sequence[FilePlan]) -> None:
-    """Frame range and current frame from the longest file's frames, and the frame rate
-    (a fractional rate as ``fps / fps_base``); a static import leaves them alone."""
+    """Frame range and current frame from the longest file's frames; a static import leaves
+    them alone."""
     count = max((fp.frame_count for fp in plans), default=0)
     if count <= 0:
         return
     tx.set(scene, "frame_start", options.frame_start)
     tx.set(scene, "frame_end", options.frame_start + count - 1)
     tx.set(scene, "frame_current", options.frame_start)
-    fps = max(1, round(options.fps))
-    tx.set(scene.render, "fps", fps)
-    tx.set(scene.render, "fps_base", fps / options.fps)
+
+
+def set_frame_rate(tx: Setter, scene: bpy.types.Scene, options: ImportOptions) -> None:
+    """The frame rate the user chose (a fractional one as ``fps / fps_base``); with the
+    Frame Rate option at "the scene's" (the default) nothing changes (semantics §24)."""
+    rate = options.scene_rate()
+    if rate is not None:
+        tx.set(scene.render, "fps", rate[0])
+        tx.set(scene.render, "fps_base", rate[1])
 
 
 class CameraChoice:

@@ -54,7 +54,8 @@ def main(argv: list[str] | None = None) -> int:
         try:
             importer.import_ug(spec["infile"], time_initial=spec["initial"],
                                time_increment=spec["increment"], frame_count=spec["number"],
-                               frame_start=spec["frame_start"], fps=spec["fps"],
+                               frame_start=spec["frame_start"], frame_rate="CUSTOM",
+                               fps=spec["fps"],
                                allow_exec=spec["allow_exec"])
         except (UfoError, OSError, ValueError) as e:
             print(str(e), file=sys.stderr)

@@ -212,7 +212,8 @@ def _run(bpy, args: argparse.Namespace) -> int:
     try:  # the scene first: a bad input leaves nothing made on disk
         root = importer.import_ug(args.infile, time_initial=args.initial,
                                   time_increment=args.increment, frame_count=args.number,
-                                  frame_start=args.frame_start, fps=args.fps,
+                                  frame_start=args.frame_start, frame_rate="CUSTOM",
+                                  fps=args.fps,
                                   allow_exec=args.allow_exec,
                                   bake_geometry=bool(args.save_blend))
     except (UfoError, OSError, ValueError) as e:

@@ -891,16 +891,20 @@ def test_bad_options_change_nothing(extension, importer):
 
 @pytest.mark.parametrize(
     ("options", "start", "end", "rate"),
-    [({}, 1, 11, 30.0),
-     ({"time_increment": 0.5, "frame_start": 5, "fps": 24.0}, 5, 25, 24.0),
-     ({"frame_count": 7, "fps": 29.97}, 1, 7, 29.97),
-     ({"time_initial": 4.0, "frame_start": 0, "fps": 12.5}, 0, 6, 12.5)])
+    [({}, 1, 11, None),  # the scene's own rate (semantics §24)
+     ({"time_increment": 0.5, "frame_start": 5, "frame_rate": "CUSTOM", "fps": 24.0}, 5, 25,
+      24.0),
+     ({"frame_count": 7, "frame_rate": "CUSTOM", "fps": 29.97}, 1, 7, 29.97),
+     ({"frame_count": 7, "frame_rate": "29.97"}, 1, 7, 30 / 1.001),
+     ({"time_initial": 4.0, "frame_start": 0, "frame_rate": "CUSTOM", "fps": 12.5}, 0, 6,
+      12.5)])
 def test_frame_range_and_rate(options, start, end, rate, importer):
     path = FIXTURES / "motion.ufo"
-    root = importer.import_ug(path, **options)
     scene = bpy.context.scene
+    scene.render.fps, scene.render.fps_base = 25, 1.0
+    root = importer.import_ug(path, **options)
     assert (scene.frame_start, scene.frame_end) == (start, end)
-    assert scene.render.fps / scene.render.fps_base == pytest.approx(rate, rel=1e-6)
+    assert scene.render.fps / scene.render.fps_base == pytest.approx(rate or 25.0, rel=1e-6)
     # frame_start + k shows T = time_initial + k * increment; x moves tx 0 -> 5 over T 0 -> 10
     obj = next(o for o in root.children_recursive if o.type == "MESH")
     t0, dt = options.get("time_initial", 0.0), options.get("time_increment", 1.0)

@@ -68,7 +68,9 @@ def test_options_on_by_default_set_the_scene(extension):
     users_scene()
     bpy.ops.import_scene.unigrafix(filepath=str(PLANETS), time_increment=0.05)
     scene = bpy.context.scene
-    assert (scene.frame_start, scene.frame_end, scene.render.fps) == (1, 21, 30)
+    # the range and current frame follow the motions; the rate stays the user's (§24)
+    assert (scene.frame_start, scene.frame_end, scene.frame_current) == (1, 21, 1)
+    assert (scene.render.fps, scene.render.fps_base) == (24, 1.0)
 
 
 @pytest.mark.parametrize("option", ["set_frame_range", "set_camera", "set_world"])
@@ -78,7 +80,7 @@ def test_each_option_alone(extension, option):
     kw = {"set_frame_range": True, "set_camera": True, "set_world": True, option: False}
     bpy.ops.import_scene.unigrafix(filepath=str(LIGHTS_CAMERA), **kw)
     after = settings(bpy.context.scene)
-    kept = {"set_frame_range": (0, 1), "set_camera": (2,), "set_world": (3, 4)}[option]
+    kept = {"set_frame_range": (0,), "set_camera": (2,), "set_world": (3, 4)}[option]
     for k in kept:
         assert after[k] == before[k], (option, k)
 

@@ -18,6 +18,13 @@ from ..errors import UfoError
 from .framemap import FrameMap
 
 UP_AXES = ("Y", "Z")
+# the Frame Rate choices (semantics §24): the scene's own, Blender's presets (fps, fps_base),
+# or fps as given
+SCENE_RATE, CUSTOM_RATE = "SCENE", "CUSTOM"
+RATE_PRESETS = {"23.98": (24, 1.001), "24": (24, 1.0), "25": (25, 1.0), "29.97": (30, 1.001),
+                "30": (30, 1.0), "50": (50, 1.0), "59.94": (60, 1.001), "60": (60, 1.0),
+                "120": (120, 1.0), "240": (240, 1.0)}
+FRAME_RATES = (SCENE_RATE, *RATE_PRESETS, CUSTOM_RATE)
 
 
 @dataclass(frozen=True)
@@ -28,13 +35,14 @@ class ImportOptions:
     time_increment: float = 1.0  # T step per frame; 0: automatic (framemap.auto_increment)
     frame_count: int = 0  # 0: from the motions' extent
     frame_start: int = 1
-    fps: float = 30.0
+    frame_rate: str = SCENE_RATE  # SCENE: the scene keeps its own; a preset; CUSTOM: fps
+    fps: float = 30.0  # frames per second with frame_rate CUSTOM
     up_axis: str = "Y"  # the file's up axis: 'Y' (UG) or 'Z'
     scale: float = 1.0
     allow_exec: bool = False  # run mexecute commands (shell)
     bake_geometry: bool = False  # bake meval/mexecute geometry (no handler, no extension needed)
     # the scene's own settings change only through these (semantics §23)
-    set_frame_range: bool = True  # frame range, current frame and fps from the motions
+    set_frame_range: bool = True  # frame range and current frame from the motions
     set_camera: bool = True  # the file's cam (or a camera fitted to the scene) becomes active
     set_world: bool = True  # ambient light sets the World colour
 
@@ -60,6 +68,9 @@ class ImportOptions:
             raise ValueError("time_increment must be 0 (automatic) or a positive number")
         if not math.isfinite(self.time_initial):
             raise ValueError("time_initial must be a finite number")
+        if self.frame_rate not in FRAME_RATES:
+            raise ValueError(f"frame_rate must be one of {FRAME_RATES}, not "
+                             f"{self.frame_rate!r}")
         if not (self.fps > 0 and math.isfinite(self.fps)):
             raise ValueError("fps must be positive")
         low, high = frame_range
@@ -75,6 +86,16 @@ class ImportOptions:
     def exec_policy(self) -> ExecPolicy:
         """What the import does with a mexecute: run it, or leave it out and list it."""
         return ExecPolicy.RUN if self.allow_exec else ExecPolicy.SKIP
+
+    def scene_rate(self) -> tuple[int, float] | None:
+        """Blender's (fps, fps_base) the import sets, or None: the scene keeps its own
+        (semantics §24: a UNIGRAFIX file holds no frame rate)."""
+        if self.frame_rate == SCENE_RATE:
+            return None
+        if self.frame_rate in RATE_PRESETS:
+            return RATE_PRESETS[self.frame_rate]
+        fps = max(1, round(self.fps))
+        return fps, fps / self.fps
 
     @property
     def up(self) -> tuple[float, float, float]:
