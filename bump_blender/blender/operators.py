@@ -154,10 +154,6 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
             traceback.print_exc()
             self.report({"ERROR"}, f"UNIGRAFIX import failed ({type(e).__name__}: {e})")
             return {"CANCELLED"}
-        skipped = [where for r in roots for where in r.get("bump_skipped_exec", ())]
-        if skipped:
-            self.report({"WARNING"}, "mexecute not run (Allow mexecute is off): "
-                        + ", ".join(skipped))
         self.report({"INFO"}, f"Imported {', '.join(r.name for r in roots)}")
         for message in warnings:  # last, so that the status bar shows a warning
             self.report({"WARNING"}, message)

@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 
 from ..core.engine.compiled_scene import CompiledScene
-from ..core.engine.execute import ExecPolicy
+from ..core.engine.execute import ExecPolicy, skipped_warning
 from ..core.engine.frame_writer import num, tforms, write_frame, write_unflattened
 from ..core.engine.launchers import module_command
 from ..core.errors import LimitError, UfoError
@@ -106,6 +106,7 @@ def main(argv: list[str] | None = None) -> int:
                f"{len(anim.uses)} moving instances")
         progress = _Progress(args.number, enabled=not args.no_progress and not args.debug
                              and sys.stderr.isatty())
+        warned = 0
         for k in range(args.number):
             T = args.initial + k * args.increment
             frame = anim.frame(T, k)
@@ -125,6 +126,7 @@ def main(argv: list[str] | None = None) -> int:
                 _write_atomic(Path(f"{args.prefix}.{k}"), text)
             else:
                 _render(args.renderfile, text, k, T, limits.max_text_bytes)
+            warned = _warn_skipped(anim, warned)
             progress.step(k + 1)
         progress.done()
     except UfoError as e:
@@ -145,6 +147,13 @@ def main(argv: list[str] | None = None) -> int:
         print("bump: interrupted", file=sys.stderr)
         return 130
     return 0
+
+
+def _warn_skipped(anim: CompiledScene, warned: int) -> int:
+    """Warn of each mexecute skipped since the last call (ExecPolicy.SKIP); how many now."""
+    for node in anim.skipped_exec[warned:]:
+        print(skipped_warning(node), file=sys.stderr)
+    return len(anim.skipped_exec)
 
 
 class _RunError(Exception):

@@ -224,9 +224,6 @@ def _run(bpy, args: argparse.Namespace) -> int:
     if problem:
         print(f"bump-render: -o {args.output}: {problem}", file=sys.stderr)
         return 2
-    for where in root.get("bump_skipped_exec", ()):
-        print(f"bump-render: warning: {where}: mexecute not run (no --allow-exec): its "
-              "geometry stays empty", file=sys.stderr)
     _setup(scene, bpy, args, width, height)
     if args.save_blend:
         from .farm_blend import save_farm_blend

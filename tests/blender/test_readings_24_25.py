@@ -105,3 +105,22 @@ def test_bump_render_warns_of_a_typo_escape(bump_render, tmp_path):
                        "workbench", "--resolution", "32x24", "--quiet")
     assert proc.stderr.count(f"{path}:9:1: warning: (maply …)") == 1, proc.stderr
     assert (tmp_path / "out" / "frame_0001.png").exists()
+
+
+GENERATOR = ("def g;\n  (mexecute echo 'v A 0 0 0; v B 1 0 0; v C 0 1 0; f (A B C);')\nend;\n"
+             "i gi (g);\n")
+
+
+def test_a_mexecute_not_allowed_is_skipped_with_the_one_warning(extension, tmp_path, capfd):
+    """The import says what bump says (ExecPolicy): the same line, once, and goes on."""
+    path = tmp_path / "gen.ufo"
+    path.write_text(GENERATOR)
+    want = (f"{path}:2:3: warning: mexecute not run, so it gives no geometry: shell commands "
+            "run only when allowed (--allow-exec, or the import's Allow mexecute)")
+    capfd.readouterr()
+    assert bpy.ops.import_scene.unigrafix(filepath=str(path)) == {"FINISHED"}
+    out = capfd.readouterr()
+    assert (out.out + out.err).count(want) == 1
+    warnings: list[str] = []
+    extension.module("blender.importer").import_files(bpy.context, [path], {}, warnings.append)
+    assert warnings == [want]

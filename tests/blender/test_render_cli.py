@@ -97,5 +97,6 @@ def test_skipped_mexecute_is_warned(bump_render, tmp_path):
     out = tmp_path / "out"
     proc = bump_render(tmp_path, SLOW_SQUARE, 0, 1, 1, "-o", out, "--engine", "workbench",
                        *TINY)
-    assert "warning:" in proc.stderr and "mexecute not run (no --allow-exec)" in proc.stderr
+    # the same warning as bump's and the import's (ExecPolicy), once
+    assert proc.stderr.count("warning: mexecute not run, so it gives no geometry") == 1
     assert "slow_square.ufo:" in proc.stderr

@@ -606,17 +606,22 @@ def test_d17_mexecute_needs_allow_exec(tmp_path):
     assert len(anim_of(text, tmp_path, exec_policy=RUN).frame(0).pieces) == 1
 
 
-def test_d17_bump_without_allow_exec_exits_2(tmp_path, capsys):
+def test_d17_bump_without_allow_exec_skips_with_a_warning(tmp_path, capsys):
+    """One rule (ExecPolicy): without --allow-exec a mexecute gives nothing, the run goes on,
+    and it is warned about once, at its file:line:col, as bump-render and the import do."""
     text = GEN.format(cmd="echo 'v A 0 0 0; v B 1 0 0; v C 0 1 0; f (A B C);'")
     (tmp_path / "scene.ug").write_text(text)
     code, err = run_bump(capsys, tmp_path / "scene.ug", 0, 1, 2, "-p", tmp_path / "o")
-    assert code == 2
-    assert f"{tmp_path / 'scene.ug'}:2:" in err and "--allow-exec" in err
-    assert not list(tmp_path.glob("o.*"))
+    assert code == 0, err
+    assert err.splitlines() == [
+        f"{tmp_path / 'scene.ug'}:2:3: warning: mexecute not run, so it gives no geometry: "
+        "shell commands run only when allowed (--allow-exec, or the import's Allow mexecute)"]
+    assert sorted(p.name for p in tmp_path.glob("o.*")) == ["o.0", "o.1"]
+    assert "f " not in (tmp_path / "o.0").read_text()
     code, err = run_bump(capsys, tmp_path / "scene.ug", 0, 1, 2, "-p", tmp_path / "o",
                          "--allow-exec")
-    assert code == 0, err
-    assert sorted(p.name for p in tmp_path.glob("o.*")) == ["o.0", "o.1"]
+    assert (code, err) == (0, "")
+    assert "f " in (tmp_path / "o.0").read_text()
 
 
 def test_d17_shell_expands_tilde_and_home(tmp_path, monkeypatch):

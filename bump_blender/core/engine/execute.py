@@ -30,16 +30,33 @@ class ExecNotAllowed(UfoError):
 
 
 class ExecPolicy(enum.Enum):
-    """What a mexecute does when the scene reaches it (semantics §21)."""
+    """What a mexecute does when the scene reaches it: the one rule of ``bump``,
+    ``bump-render`` and the import (semantics §17).
+
+    Its command runs only when the user allowed commands (``--allow-exec``, the import's Allow
+    mexecute): RUN. Otherwise SKIP: the statement gives no geometry, the run goes on, and it
+    is listed once in ``CompiledScene.skipped_exec``, which every front end shows as
+    :func:`skipped_warning` (``file:line:col: warning: …``). REFUSE is for a saved .blend that
+    Blender does not trust (semantics §21): a located error, so the def keeps its last mesh
+    and says why."""
 
     RUN = "run"  # run its command (the user allowed it, and Blender trusts the file)
-    SKIP = "skip"  # contribute nothing, listed in skipped_exec (the import did not allow it)
-    REFUSE = "refuse"  # ExecNotAllowed, a located error (not allowed, or the file not trusted)
+    SKIP = "skip"  # contribute nothing, listed in skipped_exec (commands not allowed)
+    REFUSE = "refuse"  # ExecNotAllowed, a located error (the .blend is not trusted)
 
     @classmethod
     def allowing(cls, allowed: bool) -> ExecPolicy:
-        """RUN if the user allowed commands, else REFUSE (the command line's choice)."""
-        return cls.RUN if allowed else cls.REFUSE
+        """RUN if the user allowed commands, else SKIP (with a warning)."""
+        return cls.RUN if allowed else cls.SKIP
+
+
+def skipped_warning(node: Template) -> str:
+    """What is said of a mexecute skipped because commands were not allowed (ExecPolicy.SKIP),
+    by bump, bump-render and the import alike."""
+    filename, line, column = node.source.where(node.offset)
+    return (f"{filename}:{line}:{column}: warning: mexecute not run, so it gives no geometry: "
+            "shell commands run only when allowed (--allow-exec, or the import's Allow "
+            "mexecute)")
 
 
 # --- the project's own filters, in process -----------------------------------------------------

@@ -23,6 +23,7 @@ import numpy as np
 
 from ..engine import frame_writer
 from ..engine.compiled_scene import CompiledScene
+from ..engine.execute import skipped_warning
 from ..engine.flatten import Frame, mirror_parity
 from ..engine.scope import Scope
 from ..engine.states import InstanceState
@@ -88,9 +89,10 @@ class FilePlan:
 
     @property
     def warnings(self) -> list[str]:
-        """What the import says about the file without failing: escapes that look like
-        misspelled bump statements (semantics §25), ``file:line:col: warning: …``."""
-        return typo_warnings(self.anim.scene)
+        """What the import says about the file without failing, ``file:line:col: warning:
+        …``: mexecute statements skipped (commands not allowed: ExecPolicy) and escapes that
+        look like misspelled bump statements (semantics §25)."""
+        return [*map(skipped_warning, self.anim.skipped_exec), *typo_warnings(self.anim.scene)]
 
     @property
     def dynamic(self) -> bool:

@@ -85,7 +85,7 @@ class ImportOptions:
     @property
     def exec_policy(self) -> ExecPolicy:
         """What the import does with a mexecute: run it, or leave it out and list it."""
-        return ExecPolicy.RUN if self.allow_exec else ExecPolicy.SKIP
+        return ExecPolicy.allowing(self.allow_exec)
 
     def scene_rate(self) -> tuple[int, float] | None:
         """Blender's (fps, fps_base) the import sets, or None: the scene keeps its own
