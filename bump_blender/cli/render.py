@@ -74,7 +74,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--format", choices=("png", "exr"), default=None,
                    help="frame file format (default png)")
     p.add_argument("--video", default=None, metavar="FILE.mp4",
-                   help="also encode the frames as this H.264 MP4, with Blender's FFmpeg")
+                   help="also encode the frames as this video, with Blender's FFmpeg, in the "
+                        "container its suffix names: .mp4, .mov, .mkv, .avi (H.264) or .webm "
+                        "(VP9)")
     # default None, not False: bumprc.toml's [render] overwrite / allow_exec fill them in
     p.add_argument("--overwrite", action="store_true", default=None,
                    help="render frames that exist again")
@@ -191,8 +193,12 @@ def _bad_arguments(args: argparse.Namespace) -> str | None:
         return f"number must be 0 or more, not {args.number}"
     if args.video and args.number < 1:
         return "--video needs at least one frame"
-    if args.video and Path(args.video).is_dir():
-        return f"--video {args.video}: is a folder"
+    if args.video:
+        from .video import video_problem
+
+        problem = video_problem(args.video)
+        if problem:
+            return problem
     from .farm import bad_farm_arguments
 
     return bad_farm_arguments(args)

@@ -103,3 +103,15 @@ def test_debug_output_writes_numbers_as_frames_do(tmp_path, capsys):
     numbers = re.findall(r"-tx (\S+?)[);\s]", text)
     assert numbers and all(n == f"{float(n):.9g}" for n in numbers), numbers
     assert "-tx -10.2" in (tmp_path / "d.10").read_text()
+
+
+@pytest.mark.parametrize("video", ["v.avi.txt", "v.gif", "v", "v.mp4"])
+def test_bump_render_video_suffix_names_the_container(video):
+    ns = render.build_parser().parse_args(["s.ufo", "0", "1", "3", "-o", "o", "--video", video])
+    ns.resolution, ns.fps = "64x48", 30.0
+    problem = render._bad_arguments(ns)
+    if video == "v.mp4":
+        assert problem is None
+    else:
+        assert problem == (f"--video {video}: the suffix must name the container, one of "
+                           ".mp4, .mov, .mkv, .avi, .webm")
