@@ -26,6 +26,7 @@ import time
 from pathlib import Path
 
 from .farm_task import RESULT_PREFIX
+from .quiet import quiet_blender
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -47,7 +48,7 @@ def main(argv: list[str] | None = None) -> int:
     rendered: list[int] = []
     kept: list[int] = []
     again: list[int] = []  # rendered, but whole by the time it was done: not written
-    with render._quiet(spec.get("quiet", True)):
+    with quiet_blender(spec.get("quiet", True)):
         render._register_extension()
         bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
         scene = bpy.context.scene

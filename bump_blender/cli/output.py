@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import argparse
 import re
+import sys
+import time
 from pathlib import Path
 
 DEFAULT_PATTERN = "frame_####"
@@ -58,3 +60,41 @@ def run_settings(args: argparse.Namespace, width: int, height: int) -> dict:
             "frame_start": args.frame_start, "engine": args.engine,
             "resolution": [width, height], "samples": args.samples, "format": args.format,
             "allow_exec": bool(args.allow_exec)}
+
+
+class RunTally:
+    """The progress lines and the closing summary of a run of ``prog`` (bump-render,
+    bump-record) over ``total`` frames: a frame done (rendered, recorded) and a frame kept
+    (from the last run, or confirmed in the journal) each say so, and the summary counts
+    both, with the time. Silent with ``quiet``."""
+
+    def __init__(self, prog: str, total: int, quiet: bool, done: str = "rendered",
+                 kept: str = "kept from the last run") -> None:
+        self.prog, self.total, self.quiet = prog, total, quiet
+        self.words = {True: kept, False: done}
+        self.counts = {True: 0, False: 0}
+        self.start = time.monotonic()
+
+    def frame(self, frame: int, name: str, kept: bool) -> None:
+        """Count ``frame`` (file ``name``) and say what became of it."""
+        self.counts[kept] += 1
+        n = sum(self.counts.values())
+        line = f"{self.prog}: frame {frame} ({n}/{self.total}) {name} {self.words[kept]}"
+        if not kept:
+            line += f", {self.seconds_left(n):.0f} s left"
+        self._say(line)
+
+    def seconds_left(self, n: int) -> float:
+        """The time left at the pace of the frames done so far (kept ones cost nothing)."""
+        done = self.counts[False]
+        return (time.monotonic() - self.start) / done * (self.total - n) if done else 0.0
+
+    def summary(self) -> None:
+        """The closing line: ``rendered 7, kept from the last run 3, of 10 frames, in 4.2 s``."""
+        self._say(f"{self.prog}: {self.words[False]} {self.counts[False]}, "
+                  f"{self.words[True]} {self.counts[True]}, of {self.total} frames, in "
+                  f"{time.monotonic() - self.start:.1f} s")
+
+    def _say(self, line: str) -> None:
+        if not self.quiet:
+            print(line, file=sys.stderr, flush=True)

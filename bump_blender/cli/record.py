@@ -40,11 +40,13 @@ class InOrder:
     itself, so a resumed run sends only what the recorder has not confirmed."""
 
     def __init__(self, recorder, frames: Sequence[int], path_of: Callable[[int], Path],
-                 ready: Callable[[int], bool]) -> None:
+                 ready: Callable[[int], bool],
+                 on_frame: Callable[[int, bool], None] = lambda frame, sent: None) -> None:
         self.recorder = recorder
         self.frames = list(frames)
         self.path_of = path_of
         self.ready = ready
+        self.on_frame = on_frame  # (frame, whether it was sent: False, the journal had it)
         self.position = 0
 
     @property
@@ -57,13 +59,13 @@ class InOrder:
         start = self.position
         while not self.done and self.ready(self.frames[self.position]):
             frame = self.frames[self.position]
-            self.recorder.record(frame, self.path_of(frame))
+            sent = self.recorder.record(frame, self.path_of(frame))
             self.position += 1
+            self.on_frame(frame, sent)
         return self.position - start
 
     def follow(self, poll: float = 0.5, give_up: float | None = None,
-               refresh: Callable[[], None] = lambda: None,
-               progress: Callable[[int], None] = lambda frame: None) -> None:
+               refresh: Callable[[], None] = lambda: None) -> None:
         """Wait for every frame and send it; FrameDidNotCome if the next one has not come
         ``give_up`` seconds after the last one went."""
         last = time.monotonic()
@@ -72,7 +74,6 @@ class InOrder:
             before = self.position
             if self.advance():
                 last = time.monotonic()
-                progress(self.frames[self.position - 1])
             if self.done:
                 return
             if self.position == before and give_up is not None \
@@ -153,7 +154,7 @@ def _frames(text: str) -> list[int] | None:
 def main(argv: list[str] | None = None) -> int:
     from .. import record as rec
     from . import frames as frame_files
-    from .output import frame_path, split_output
+    from .output import RunTally, frame_path, split_output
 
     try:
         config = rec.load_config()
@@ -198,11 +199,6 @@ def main(argv: list[str] | None = None) -> int:
             return False
         return frame_files.is_whole(frame_path(folder, frame, fmt, pattern), fmt)
 
-    def progress(frame: int) -> None:
-        if not args.quiet:
-            print(f"bump-record: frame {frame} recorded ({frames.index(frame) + 1}/"
-                  f"{len(frames)})", file=sys.stderr, flush=True)
-
     try:
         recorder = rec.recorder_from_args(args, journal=folder / rec.JOURNAL_NAME)
     except (rec.RecordError, ValueError) as e:
@@ -211,9 +207,16 @@ def main(argv: list[str] | None = None) -> int:
     if recorder is None:  # no --record URL (nor [record] url in bumprc.toml)
         print("bump-record: no recorder: give --record URL", file=sys.stderr)
         return 2
+    tally = RunTally("bump-record", len(frames), args.quiet, done="recorded",
+                     kept="already recorded (journal)")
+
+    def path_of(frame: int) -> Path:
+        return frame_path(folder, frame, fmt, pattern)
+
     try:
-        order = InOrder(recorder, frames, lambda f: frame_path(folder, f, fmt, pattern), ready)
-        order.follow(args.poll, args.give_up, refresh, progress)
+        order = InOrder(recorder, frames, path_of, ready,
+                        lambda frame, sent: tally.frame(frame, path_of(frame).name, not sent))
+        order.follow(args.poll, args.give_up, refresh)
     except (rec.RecordError, FrameDidNotCome) as e:
         print(f"bump-record: {e}", file=sys.stderr)
         return 1
@@ -222,6 +225,7 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     finally:
         recorder.close()
+        tally.summary()
     return 0
 
 

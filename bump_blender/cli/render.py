@@ -34,11 +34,11 @@ import os
 import signal
 import sys
 import threading
-import time
 from pathlib import Path
 
 from ..version import version_line
-from .output import frame_path, help_text, run_settings, split_output
+from .output import RunTally, frame_path, help_text, run_settings, split_output
+from .quiet import quiet_blender
 
 ENGINES = {"eevee": None, "cycles": "CYCLES", "workbench": "BLENDER_WORKBENCH"}
 # frames rendered within this long of the last batch get their names together (one manifest
@@ -166,14 +166,14 @@ def main(argv: list[str] | None = None) -> int:
         from .farm import run_farm
 
         return run_farm(args)
-    try:
-        import bpy
-    except ImportError:
-        print("bump-render: needs Blender: run it as `blender -b -P "
-              "bump_blender/cli/render.py -- …` or with the bpy module installed",
-              file=sys.stderr)
-        return 2
-    with _quiet(args.quiet):
+    with quiet_blender(args.quiet):  # bpy itself may print when imported
+        try:
+            import bpy
+        except ImportError:
+            print("bump-render: needs Blender: run it as `blender -b -P "
+                  "bump_blender/cli/render.py -- …` or with the bpy module installed",
+                  file=sys.stderr)
+            return 2
         return _run(bpy, args)
 
 
@@ -267,8 +267,7 @@ def render_frames(bpy, scene, args: argparse.Namespace, output: Path, size: tupl
     from .record import InOrder
 
     frames = list(paths)
-    start = time.monotonic()
-    rendered = 0
+    tally = RunTally("bump-render", len(frames), args.quiet)
     try:
         with _interrupt_between_frames() as interrupted:
             manifest = _start_manifest(output, args, *size, paths)
@@ -277,20 +276,19 @@ def render_frames(bpy, scene, args: argparse.Namespace, output: Path, size: tupl
             batch = frame_files.FrameBatch(manifest, seconds)
             order = InOrder(recorder, frames, paths.__getitem__, batch.named.__contains__)
             with batch:
-                for n, frame in enumerate(frames, 1):
+                for frame in frames:
                     path = paths[frame]
-                    if manifest.keeps(frame, path, args.format):
+                    kept = manifest.keeps(frame, path, args.format)
+                    if kept:
                         batch.named.add(frame)
                     else:
                         _render_frame(bpy, scene, frame, path, args.format, batch,
                                       interrupted)
-                        rendered += 1
                     if interrupted():
                         raise KeyboardInterrupt
                     if recorder is not None:
                         order.advance()
-                    if not args.quiet:
-                        _progress(frame, n, len(frames), path, start, rendered)
+                    tally.frame(frame, path.name, kept)
     except KeyboardInterrupt:
         print("bump-render: interrupted; rerun to resume", file=sys.stderr)
         return 130
@@ -300,14 +298,9 @@ def render_frames(bpy, scene, args: argparse.Namespace, output: Path, size: tupl
     except RecordError as e:
         print(f"bump-render: {e}", file=sys.stderr)
         return 1
+    finally:
+        tally.summary()
     return 0
-
-
-def _progress(frame: int, n: int, total: int, path: Path, start: float, rendered: int) -> None:
-    elapsed = time.monotonic() - start
-    left = elapsed / max(rendered, 1) * (total - n) if rendered else 0.0
-    print(f"bump-render: frame {frame} ({n}/{total}) {path.name}, {left:.0f} s left",
-          file=sys.stderr, flush=True)
 
 
 @contextlib.contextmanager
@@ -324,26 +317,6 @@ def _interrupt_between_frames():
         yield lambda: bool(hit)
     finally:
         signal.signal(signal.SIGINT, previous)
-
-
-@contextlib.contextmanager
-def _quiet(quiet: bool):
-    """With --quiet, Blender's own output (its C code writes to file descriptor 1: tile logs,
-    "Saved:" lines) goes to /dev/null; bump-render's messages are on stderr."""
-    if not quiet:
-        yield
-        return
-    sys.stdout.flush()
-    saved = os.dup(1)
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    os.dup2(devnull, 1)
-    os.close(devnull)
-    try:
-        yield
-    finally:
-        sys.stdout.flush()
-        os.dup2(saved, 1)
-        os.close(saved)
 
 
 def _register_extension() -> None:

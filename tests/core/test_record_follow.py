@@ -76,12 +76,20 @@ def test_follows_frames_as_they_arrive(tmp_path, sim):
     assert proc.returncode == 0, err
     assert tape(recorder) == [f"REC {f}\n" for f in range(1, 7)]  # each once, in order
     assert "REC 4\n" not in torn_window[0], "a torn frame was recorded"
-    assert "frame 6 recorded (6/6)" in err
+    assert "bump-record: frame 6 (6/6) frame_0006.png recorded" in err
+    assert err.strip().splitlines()[-1].startswith(
+        "bump-record: recorded 6, already recorded (journal) 0, of 6 frames, in ")
 
     again = bump_record(tmp_path, out, "--frames", "1-6", "--record", recorder.tty, *ACK)
     _, err = again.communicate(timeout=60)
     assert again.returncode == 0, err
     assert len(recorder.entries()) == 6  # the journal has them all: nothing sent again
+    # each frame says it was kept, and the run ends with its summary
+    lines = err.strip().splitlines()
+    assert lines[:-1] == [f"bump-record: frame {f} ({f}/6) frame_{f:04d}.png already recorded "
+                          "(journal)" for f in range(1, 7)]
+    assert lines[-1].startswith(
+        "bump-record: recorded 0, already recorded (journal) 6, of 6 frames, in ")
 
 
 def test_a_manifest_gives_the_frames_and_gates_them(tmp_path, sim):
@@ -100,8 +108,10 @@ def test_a_manifest_gives_the_frames_and_gates_them(tmp_path, sim):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 1
     assert tape(recorder) == ["REC 1\n", "REC 2\n"]
-    assert err.strip().splitlines()[-1] == (
-        "bump-record: frame 3 (frame_0003.png) did not come within 1 s")
+    *_, failure, summary = err.strip().splitlines()
+    assert failure == "bump-record: frame 3 (frame_0003.png) did not come within 1 s"
+    assert summary.startswith("bump-record: recorded 2, already recorded (journal) 0, of 3 "
+                              "frames, in ")
 
 
 @pytest.mark.parametrize(("args", "message"), [
