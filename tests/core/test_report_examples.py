@@ -866,12 +866,13 @@ def test_appA_robot_through_bump(tmp_path, capsys, on_path):
         # floor (1) + platform (6) + plane (2) + robot (2) faces
         assert len(face_statements(tmp_path / f"r.{k}")) == 11
         assert "c colfloor 0.8 40 0.75;" in text.splitlines()
-    # without --allow-exec the run stops at once, naming the mexecute's file and line
+    # without --allow-exec the mexecute is skipped with a warning naming its file and line
+    # (semantics §17: the robot is left out, the rest is written)
     code, err = run_bump(capsys, tmp_path / "scene.ug", 0, 1, 1, "-p", tmp_path / "x")
-    assert code == 2
+    assert code == 0, err
     row = robot_corrected().splitlines().index("  (mexecute mkrobot \\") + 1
     assert f"{tmp_path / 'scene.ug'}:{row}:" in err and "--allow-exec" in err
-    assert not list(tmp_path.glob("x.*"))
+    assert len(face_statements(tmp_path / "x.0")) == 9
 
 
 # ================================================================================================
