@@ -40,7 +40,8 @@ def bake(root: bpy.types.Object, frame_start: int, frame_end: int,
         inherited = obj.get(live.INHERIT_PROP, "")
         frames = list(range(frame_start, frame_end + 1))
         try:
-            samples = [contents_at(anim, d, fmap.time(f), flip, meshes.tessellate) for f in frames]
+            samples = [contents_at(anim, d, fmap.time(f), flip, meshes.tessellate,
+                                   options.merge_two_sided) for f in frames]
         except UfoError as e:
             raise live.explain(e) from None
         first = samples[0][0]

@@ -19,12 +19,12 @@ or world setting it changed is put back, then the exception propagates (a
 from __future__ import annotations
 
 import os
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
 
 import bpy
 
-from ..core.plan.import_plan import FilePlan, prepare_all
+from ..core.plan.import_plan import FilePlan, prepare_all, time_summary
 from ..core.plan.object_plan import ObjectPlan
 from ..core.plan.options import ImportOptions
 from ..core.ufo import model as m
@@ -196,11 +196,15 @@ def import_files(
     context: bpy.types.Context,
     filepaths: Iterable[str | os.PathLike[str]],
     options: ImportOptions | Mapping[str, Any] | None = None,
+    on_summary: Callable[[bool, str], None] | None = None,
 ) -> list[bpy.types.Object]:
     """Import every file (atomically: all or nothing); returns the root object of each.
+    ``on_summary`` hears, file by file, what time range the import shows
+    (:func:`~..core.plan.import_plan.time_summary`: whether the user should act, the text).
 
-    Raises :class:`~..core.errors.UfoError` for errors in a file, ``ValueError`` for bad
-    options; bpy.data and the scene are then exactly as before.
+    Raises :class:`~..core.errors.UfoError` for errors in a file, an
+    :class:`~..core.plan.options.OptionError` (a ``ValueError``) naming a bad option; bpy.data
+    and the scene are then exactly as before.
     """
     opts = ImportOptions.from_any(options)
     # pure: errors leave bpy untouched
@@ -222,6 +226,9 @@ def import_files(
     finally:
         progress.end()
     _select(context, roots)
+    if on_summary is not None:
+        for fp in plans:
+            on_summary(*time_summary(fp, opts))
     return roots
 
 
@@ -240,5 +247,11 @@ def _select(context: bpy.types.Context, roots: Sequence[bpy.types.Object]) -> No
 
 
 def import_ug(filepath: str | os.PathLike, **options: Any) -> bpy.types.Object:
-    """Import one file into the current scene (for scripts); returns its root object."""
+    """Import one file into the current scene (for scripts); returns its root object.
+
+    The keywords are :class:`~..core.plan.options.ImportOptions`' fields, the operator's
+    properties, with the same defaults: ``import_ug(path)`` imports what File ▸ Import ▸
+    UNIGRAFIX does with the dialog untouched (Auto increment, the motions' time range). A
+    ``time_increment``, ``time_end`` or ``frame_count`` given without ``increment_mode`` /
+    ``range_mode`` selects its mode (FIXED, TIME_END, FRAMES)."""
     return import_files(bpy.context, [filepath], options)[0]

@@ -38,6 +38,7 @@ from ..core.engine.execute import ExecNotAllowed, ExecPolicy
 from ..core.errors import UfoError
 from ..core.plan.def_contents import contents_at
 from ..core.plan.options import ImportOptions, StoredImport
+from ..core.plan.slots import SlotColor
 from ..core.ufo import model as m
 from ..core.ufo.parser import parse_text
 from ..filters import inprocess  # noqa: F401 - mexecute runs the project's filters in process
@@ -157,7 +158,7 @@ def explain(e: UfoError) -> UfoError:
     return e
 
 
-def slot_materials(slots: list[m.Color | None], inherited: str
+def slot_materials(slots: list[SlotColor], inherited: str
                    ) -> list[bpy.types.Material | None]:
     """The materials of a rebuilt mesh's slots; None: the object's inherited colour, named
     ``inherited`` ('' for the neutral default)."""
@@ -204,7 +205,7 @@ def update_root(root: bpy.types.Object, frame: float) -> int:
     for obj, d in live:
         try:
             arrays, slots = contents_at(anim, d, T, bool(obj.get(FLIP_PROP, False)),
-                                        meshes.tessellate)
+                                        meshes.tessellate, options.merge_two_sided)
             meshes.write_mesh(obj.data, arrays, slot_materials(slots, obj.get(INHERIT_PROP, "")))
         except Exception as e:  # keep the previous mesh
             _failed(obj, e)

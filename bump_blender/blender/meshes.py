@@ -52,6 +52,9 @@ def new_mesh(name: str, arrays: MeshArrays, materials: list[bpy.types.Material |
             mi.data.foreach_set("value", a.face_slots.astype(np.int32))
         attr = me.attributes.new("ug_face", "INT", "FACE")
         attr.data.foreach_set("value", a.ug_face.astype(np.int32))
+        if a.ug_back_face is not None and (a.ug_back_face >= 0).any():
+            attr = me.attributes.new("ug_back_face", "INT", "FACE")
+            attr.data.foreach_set("value", a.ug_back_face.astype(np.int32))
     for mat in materials:
         me.materials.append(mat)
     me.update(calc_edges=True)
@@ -78,7 +81,7 @@ def _set_attribute(me: bpy.types.Mesh, name: str, prop: str, values: np.ndarray)
 # where every face ends); they are not an attribute, and reading them goes element by element
 # (0.8 ms), so they are not read.
 _STATE = ("position", ".edge_verts", ".corner_vert", ".corner_edge", "material_index",
-          "sharp_face", "ug_face")
+          "sharp_face", "ug_face", "ug_back_face")
 _BUFFERS = {"FLOAT_VECTOR": ("vector", np.float32, 3), "INT": ("value", np.int32, 1),
             "INT32_2D": ("value", np.int32, 2), "BOOLEAN": ("value", np.bool_, 1)}
 # an attribute as read: its type, its domain and its values (None: a type not compared)
@@ -140,9 +143,10 @@ class _Left:
     def holds_topology_of(self, arrays: MeshArrays) -> bool:
         a, b = self.arrays, arrays
         return len(a.coords) == len(b.coords) and all(
-            x is y or np.array_equal(x, y) for x, y in (
+            x is y or (x is not None and y is not None and np.array_equal(x, y)) for x, y in (
                 (a.corner_verts, b.corner_verts), (a.face_starts, b.face_starts),
-                (a.face_slots, b.face_slots), (a.ug_face, b.ug_face), (a.edges, b.edges)))
+                (a.face_slots, b.face_slots), (a.ug_face, b.ug_face), (a.edges, b.edges),
+                (a.ug_back_face, b.ug_back_face)))
 
 
 # what write_mesh left in each mesh, by session_uid

@@ -2,16 +2,16 @@
 parented as the plan says, with its channels at T0, its mesh, its inherited colour's slot, its
 visibility and where in the file it comes from (``ug_source``/``ug_line``/``ug_label``).
 
-The root object of each file is named after it and carries the axis conversion (UG is Y-up:
-+90° about X for ``up_axis='Y'``) and ``scale``; everything below it is in UG coordinates.
+The root object of each file is named after it and carries the axis conversion (UG is Y-up,
+-Z forward: +90° about X) and ``scale``; everything below it is in UG coordinates.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 
 import bpy
+from bpy_extras.io_utils import axis_conversion
 from mathutils import Matrix
 
 from ..core.plan.import_plan import FilePlan
@@ -24,9 +24,10 @@ EMPTY_SIZE = 0.25  # display size of the empties that carry a transformation
 
 
 def axis_matrix(options: ImportOptions) -> Matrix:
-    """The root's matrix: UG coordinates → Blender's (Z-up) world, scaled."""
-    rot = Matrix.Rotation(math.pi / 2.0, 4, "X") if options.up_axis == "Y" else Matrix()
-    return rot @ Matrix.Scale(options.scale, 4)
+    """The root's matrix: the file's axes → Blender's (its forward axis to +Y, its up axis to
+    +Z: for UNIGRAFIX's -Z and Y, +90° about X), scaled."""
+    rot = axis_conversion(from_forward=options.forward_axis, from_up=options.up_axis)
+    return rot.to_4x4() @ Matrix.Scale(options.scale, 4)
 
 
 def build_objects(fp: FilePlan, options: ImportOptions, mesh_of: dict[int, bpy.types.Mesh],

@@ -22,12 +22,54 @@ from bpy.props import (
 )
 from bpy_extras.io_utils import ExportHelper, ImportHelper, poll_file_object_drop
 
+from ..core.limits import Limits
+from ..core.plan.options import (
+    AXES,
+    LABELS,
+    MAX_SCALE,
+    MAX_TIME,
+    MIN_INCREMENT,
+    MODE_OF_VALUE,
+    ImportOptions,
+)
+
 __all__ = ["EXPORT_SCENE_OT_bump_farm_blend", "IMPORT_SCENE_OT_unigrafix", "IO_FH_unigrafix",
            "OBJECT_OT_bump_bake", "register", "unregister"]
 
 EXTENSIONS = (".ug", ".ufo")
-SINGLE_PRECISION_TIMES = ("time_initial", "time_increment", "fps")
+SINGLE_PRECISION_TIMES = ("time_initial", "time_increment", "time_end", "fps")
 NOT_OPTIONS = ("filepath", "filter_glob", "files", "directory")  # the file browser's
+_D = ImportOptions()  # the one set of defaults (import_ug's too)
+_FRAME = bpy.types.Scene.bl_rna.properties["frame_start"]
+FRAME_MIN, FRAME_MAX = int(_FRAME.hard_min), int(_FRAME.hard_max)
+
+
+def _other_axis(axis: str, keep: str) -> str:
+    """``axis`` turned to the next of X, Y, Z when it lies along ``keep`` (as Blender's own
+    importers' orientation helper does)."""
+    if axis[-1] != keep[-1]:
+        return axis
+    return axis[:-1] + "XYZ"[("XYZ".index(axis[-1]) + 1) % 3]
+
+
+def _select_mode(mode: str, choice: str):
+    """An update callback: typing a value in the dialog selects the mode that uses it."""
+
+    def update(self, _context) -> None:
+        if getattr(self, mode) != choice:
+            setattr(self, mode, choice)
+
+    return update
+
+
+def _forward_changed(self, _context) -> None:
+    if self.up_axis[-1] == self.forward_axis[-1]:
+        self.up_axis = _other_axis(self.up_axis, self.forward_axis)
+
+
+def _up_changed(self, _context) -> None:
+    if self.forward_axis[-1] == self.up_axis[-1]:
+        self.forward_axis = _other_axis(self.forward_axis, self.up_axis)
 
 
 class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
@@ -44,47 +86,77 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
     directory: StringProperty(subtype="DIR_PATH", options={"HIDDEN", "SKIP_SAVE"})
 
     time_initial: FloatProperty(
-        name="Initial Time", default=0.0,
+        name=LABELS["time_initial"], default=_D.time_initial, min=-MAX_TIME, max=MAX_TIME,
+        soft_min=-1000.0, soft_max=1000.0,
         description="Motion time T shown at the start frame")
+    increment_mode: EnumProperty(
+        name=LABELS["increment_mode"], default=_D.increment_mode,
+        items=(("AUTO", "Auto", "A round step that gives the time range at least 24 frames: "
+                "1, else the largest of 0.5, 0.4, 0.25, 0.2, 0.1, 0.05, 0.04 … that does"),
+               ("FIXED", "Fixed", "The Time Increment below")),
+        description="How much motion time each frame adds")
     time_increment: FloatProperty(
-        name="Time Increment", default=0.0, min=0.0, precision=4,
-        description="Motion time added per frame (frame start + k shows T = initial + "
-                    "k·increment). 0 is Auto: 1 if that gives the motions at least 24 frames, "
-                    "else the largest of 0.5, 0.4, 0.25, 0.2, 0.1, 0.05, 0.04 … that does")
+        name=LABELS["time_increment"], default=_D.time_increment, min=MIN_INCREMENT,
+        max=MAX_TIME, soft_min=0.001, soft_max=100.0, precision=4,
+        update=_select_mode("increment_mode", "FIXED"),
+        description="Motion time added per frame: frame start + k shows T = initial + "
+                    "k·increment")
+    range_mode: EnumProperty(
+        name=LABELS["range_mode"], default=_D.range_mode,
+        items=(("MOTIONS", "From the Motions", "Up to the end of the last motion (T = 0 … 1 "
+                "for a scene whose meval/mexecute text alone changes with T)"),
+               ("TIME_END", "Time End", "Up to the Time End below"),
+               ("FRAMES", "Frames", "The number of Frames below")),
+        description="How far in motion time the import goes")
+    time_end: FloatProperty(
+        name=LABELS["time_end"], default=_D.time_end, min=-MAX_TIME, max=MAX_TIME,
+        soft_min=-1000.0, soft_max=1000.0,
+        description="The motion time T of the last frame (at most)")
     frame_count: IntProperty(
-        name="Frames", default=0, min=0,
-        description="Number of frames; 0 takes it from the extent of the motions")
+        name=LABELS["frame_count"], default=_D.frame_count, min=1, max=Limits().max_frames,
+        soft_max=10_000, description="Number of frames")
     frame_start: IntProperty(
-        name="Start Frame", default=1,
-        description="The frame that shows the initial time")
+        name=LABELS["frame_start"], default=_D.frame_start, min=FRAME_MIN, max=FRAME_MAX,
+        soft_max=10_000, description="The frame that shows the initial time")
     fps: FloatProperty(
-        name="Frame Rate", default=30.0, min=0.001, soft_max=120.0,
+        name=LABELS["fps"], default=_D.fps, min=0.001, soft_max=120.0,
         description="Frames per second of the scene")
+    forward_axis: EnumProperty(
+        name=LABELS["forward_axis"], default=_D.forward_axis,
+        items=tuple((a, f"{a} Forward", f"The file's {a} axis becomes Blender's +Y")
+                    for a in AXES),
+        update=_forward_changed,
+        description="Which axis of the file points forward (-Z for UNIGRAFIX scenes)")
     up_axis: EnumProperty(
-        name="Up Axis", default="Y",
-        items=(("Y", "Y Up", "The file is Y-up (UNIGRAFIX scenes): rotate +90° about X"),
-               ("Z", "Z Up", "The file is already Z-up (e.g. architecture data)")),
-        description="Which axis of the file points up")
+        name=LABELS["up_axis"], default=_D.up_axis,
+        items=tuple((a, f"{a} Up", f"The file's {a} axis becomes Blender's +Z") for a in AXES),
+        update=_up_changed,
+        description="Which axis of the file points up (Y for UNIGRAFIX scenes)")
     scale: FloatProperty(
-        name="Scale", default=1.0, soft_min=0.001, soft_max=1000.0,
+        name=LABELS["scale"], default=_D.scale, min=1 / MAX_SCALE, max=MAX_SCALE,
+        soft_min=0.001, soft_max=1000.0,
         description="Scale of the file's root object")
+    merge_two_sided: BoolProperty(
+        name=LABELS["merge_two_sided"], default=_D.merge_two_sided,
+        description="Import a face written twice, once each way round, as one face (showing "
+                    "both colours if they differ); off keeps both, which overlap")
     allow_exec: BoolProperty(
-        name="Allow mexecute (runs shell commands)", default=False,
+        name="Allow mexecute (runs shell commands)", default=_D.allow_exec,
         description="Run the shell commands of mexecute statements. Only for files you trust")
     bake_geometry: BoolProperty(
-        name="Bake meval/mexecute Geometry", default=False,
+        name="Bake meval/mexecute Geometry", default=_D.bake_geometry,
         description="Bake changing geometry over the frame range (shape keys, or one mesh per "
                     "frame), so the .blend plays and renders without this extension")
     set_frame_range: BoolProperty(
-        name="Set Frame Range", default=True,
+        name=LABELS["set_frame_range"], default=_D.set_frame_range,
         description="Set the scene's frame range, current frame and frame rate to the "
                     "motions; off keeps the scene's own")
     set_camera: BoolProperty(
-        name="Set Active Camera", default=True,
+        name=LABELS["set_camera"], default=_D.set_camera,
         description="Make the file's camera (or, if it has none, a new camera framing the "
                     "scene) the scene's camera; off keeps the scene's own")
     set_world: BoolProperty(
-        name="Set World Color", default=True,
+        name=LABELS["set_world"], default=_D.set_world,
         description="Set the World colour from the file's ambient light; off keeps the "
                     "scene's own")
 
@@ -95,18 +167,36 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
         layout = self.layout
         layout.use_property_split = True
         layout.use_property_decorate = False
-        for panel_id, title, props in (
-            ("UG_import_time", "Time", ("time_initial", "time_increment", "frame_count",
-                                        "frame_start", "fps", "set_frame_range")),
+        for panel_id, title, draw_body in (
+            ("UG_import_time", "Time", self._draw_time),
             ("UG_import_scene", "Scene", ("set_camera", "set_world")),
-            ("UG_import_transform", "Transform", ("up_axis", "scale")),
-            ("UG_import_geometry", "Changing Geometry", ("allow_exec", "bake_geometry")),
+            ("UG_import_transform", "Transform", ("forward_axis", "up_axis", "scale")),
+            ("UG_import_geometry", "Geometry", ("merge_two_sided", "allow_exec",
+                                                "bake_geometry")),
         ):
             header, body = layout.panel(panel_id, default_closed=False)
             header.label(text=title)
-            if body is not None:
-                for prop in props:
-                    body.prop(self, prop)
+            if body is None:
+                continue
+            if callable(draw_body):
+                draw_body(body)
+                continue
+            for prop in draw_body:
+                body.prop(self, prop)
+
+    def _draw_time(self, body) -> None:
+        body.prop(self, "time_initial")
+        body.row().prop(self, "increment_mode", expand=True)
+        row = body.row()
+        row.active = self.increment_mode == "FIXED"
+        row.prop(self, "time_increment")
+        body.prop(self, "range_mode")
+        if self.range_mode == "TIME_END":
+            body.prop(self, "time_end")
+        elif self.range_mode == "FRAMES":
+            body.prop(self, "frame_count")
+        for prop in ("frame_start", "fps", "set_frame_range"):
+            body.prop(self, prop)
 
     def filepaths(self) -> list[str]:
         if self.files and self.directory:
@@ -118,19 +208,29 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
     def execute(self, context):
         from ..core.errors import UfoError
         from ..core.plan.framemap import intended_double
+        from ..core.plan.options import OptionError
         from . import importer
 
         options = self.as_keywords(ignore=NOT_OPTIONS)  # the fields of ImportOptions
+        for value, (mode, _choice) in MODE_OF_VALUE.items():  # a value given selects its mode
+            if self.properties.is_property_set(value) and \
+                    not self.properties.is_property_set(mode):
+                del options[mode]
         for name in SINGLE_PRECISION_TIMES:  # FloatProperty is 32-bit (semantics §22)
             options[name] = intended_double(options[name])
         paths = self.filepaths()
+        summaries: list[tuple[bool, str]] = []
         try:
-            roots = importer.import_files(context, paths, options)
+            roots = importer.import_files(context, paths, options,
+                                          on_summary=lambda *s: summaries.append(s))
+        except OptionError as e:  # an option, not a place in the file
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
         except UfoError as e:
             self.report({"ERROR"}, str(e.located(paths[0], 1, 1)))
             return {"CANCELLED"}
-        except (ValueError, OSError) as e:  # an option out of range: file:line:col all the same
-            self.report({"ERROR"}, f"{paths[0]}:1:1: {e}")
+        except (ValueError, OSError) as e:
+            self.report({"ERROR"}, f"{paths[0]}: {e}")
             return {"CANCELLED"}
         except Exception as e:  # a bug: nothing was imported; say so and keep the traceback
             traceback.print_exc()
@@ -140,7 +240,8 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
         if skipped:
             self.report({"WARNING"}, "mexecute not run (Allow mexecute is off): "
                         + ", ".join(skipped))
-        self.report({"INFO"}, f"Imported {', '.join(r.name for r in roots)}")
+        level = "WARNING" if any(act for act, _text in summaries) else "INFO"
+        self.report({level}, "Imported " + "; ".join(text for _act, text in summaries))
         return {"FINISHED"}
 
 
@@ -156,8 +257,7 @@ def _bump_root(obj):
 
 
 class OBJECT_OT_bump_bake(bpy.types.Operator):
-    """Bake the meval/mexecute geometry of the active object's UNIGRAFIX import over the
-    scene's frame range, so it plays and renders without this extension"""
+    """Bake a UNIGRAFIX import's meval/mexecute geometry so it plays without the extension"""
 
     bl_idname = "object.bump_bake_geometry"
     bl_label = "Bake UNIGRAFIX Geometry"
@@ -166,8 +266,10 @@ class OBJECT_OT_bump_bake(bpy.types.Operator):
     use_scene_range: BoolProperty(
         name="Scene Frame Range", default=True,
         description="Bake the scene's frame range; off bakes Start to End below")
-    frame_start: IntProperty(name="Start", default=1, description="First frame to bake")
-    frame_end: IntProperty(name="End", default=250, description="Last frame to bake")
+    frame_start: IntProperty(name="Start", default=1, min=FRAME_MIN, max=FRAME_MAX,
+                             soft_max=10_000, description="First frame to bake")
+    frame_end: IntProperty(name="End", default=250, min=FRAME_MIN, max=FRAME_MAX,
+                           soft_max=10_000, description="Last frame to bake")
 
     @classmethod
     def poll(cls, context):
@@ -218,8 +320,7 @@ class OBJECT_OT_bump_bake(bpy.types.Operator):
 
 
 class EXPORT_SCENE_OT_bump_farm_blend(bpy.types.Operator, ExportHelper):
-    """Save the scene as a .blend any render farm renders with stock Blender: meval/mexecute
-    geometry baked over the frame range, nothing left that runs code, the output path set"""
+    """Save a copy any render farm renders with stock Blender: geometry baked, no code left"""
 
     bl_idname = "export_scene.bump_farm_blend"
     bl_label = "Export Farm-ready .blend"

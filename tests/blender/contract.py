@@ -29,7 +29,9 @@ def shown_meshes(bpy, root):
 
 
 def blender_faces(bpy, root) -> list[np.ndarray]:
-    """Every polygon of every visible mesh object below ``root``, in UG coordinates."""
+    """Every UG face that the visible mesh objects below ``root`` show, in UG coordinates:
+    each polygon, and again reversed where it also shows a UG face on its back (a two-sided
+    pair merged into one polygon: its ``ug_back_face`` attribute is that face, else -1)."""
     out: list[np.ndarray] = []
     for _obj, me, world, _mtx in shown_meshes(bpy, root):
         loops = np.empty(len(me.loops), dtype=np.int64)
@@ -38,8 +40,13 @@ def blender_faces(bpy, root) -> list[np.ndarray]:
         totals = np.empty(len(me.polygons), dtype=np.int64)
         me.polygons.foreach_get("loop_start", starts)
         me.polygons.foreach_get("loop_total", totals)
-        for s, t in zip(starts.tolist(), totals.tolist(), strict=True):
+        back = np.full(len(me.polygons), -1, dtype=np.int64)
+        if "ug_back_face" in me.attributes:
+            me.attributes["ug_back_face"].data.foreach_get("value", back)
+        for s, t, b in zip(starts.tolist(), totals.tolist(), back.tolist(), strict=True):
             out.append(world[loops[s : s + t]])
+            if b >= 0:
+                out.append(world[loops[s : s + t]][::-1])
     return out
 
 

@@ -13,6 +13,7 @@ the axis and scale options; frame range and rate; Workbench and Cycles renders r
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -371,10 +372,13 @@ def test_operator_menu_entry_and_file_handler(extension):
     assert {"REGISTER", "UNDO"} <= set(cls.bl_options)
     rna = bpy.ops.import_scene.unigrafix.get_rna_type()
     props = {p.identifier: p for p in rna.properties}
-    defaults = {"time_initial": 0.0, "time_increment": 0.0, "frame_count": 0, "frame_start": 1,
-                "fps": 30.0, "up_axis": "Y", "scale": 1.0, "allow_exec": False,
-                "bake_geometry": False}
+    # one set of defaults: the operator's are ImportOptions' (import_ug's), field for field
+    options = extension.module("core.plan.options")
+    defaults = dataclasses.asdict(options.ImportOptions())
+    assert defaults["increment_mode"] == "AUTO" and defaults["range_mode"] == "MOTIONS"
     assert {name: props[name].default for name in defaults} == pytest.approx(defaults)
+    assert set(defaults) == set(props) - {"filepath", "files", "directory", "filter_glob",
+                                          "rna_type"}
     assert {"filepath", "files", "directory", "filter_glob"} <= set(props)
     assert set(props["filter_glob"].default.split(";")) == {"*.ug", "*.ufo"}
     # the File > Import entry
@@ -845,7 +849,7 @@ def test_several_files_at_once(importer, core):
 
 # --- 7. options ---------------------------------------------------------------------------------
 @pytest.mark.parametrize(("up", "scale"), [("Y", 1.0), ("Y", 2.5), ("Z", 1.0), ("Z", 0.5),
-                                           ("Y", -1.0)])
+                                           ("Y", 1e-3)])
 def test_up_axis_and_scale(up, scale, importer, core):
     path = FIXTURES / "hierarchy.ufo"
     reference = importer.import_ug(path)
@@ -880,22 +884,70 @@ def test_up_axis_and_scale(up, scale, importer, core):
 def test_bad_options_change_nothing(extension, importer):
     populate()
     before = data_snapshot()
-    for bad in ({"up_axis": "X"}, {"scale": 0.0}, {"fps": -1.0}, {"nonsense": 1},
-                {"frame_start": -3}, {"time_increment": -0.5}, {"frame_count": -1}):
+    for bad in ({"up_axis": "W"}, {"scale": 0.0}, {"scale": -1.0}, {"fps": -1.0}, {"nonsense": 1},
+                {"frame_start": -3}, {"time_increment": -0.5}, {"frame_count": -1},
+                {"up_axis": "X", "forward_axis": "-X"}):
         with pytest.raises((ValueError, TypeError)):
             importer.import_ug(FIXTURES / "hierarchy.ufo", **bad)
-    with pytest.raises(RuntimeError, match="scale"):
-        bpy.ops.import_scene.unigrafix(filepath=str(FIXTURES / "hierarchy.ufo"), scale=0.0)
     assert data_snapshot() == before
 
 
+def test_an_option_error_is_named_as_the_option_not_located_in_the_file(extension):
+    """A bad option reports the option's name (``Time End (time_end) …``), never
+    ``file:1:1`` as if the file were wrong; the numbers are clamped as Blender's own are."""
+    populate()
+    before = data_snapshot()
+    path = str(FIXTURES / "motion.ufo")
+    with pytest.raises(RuntimeError, match=r"Error: Time End \(time_end\) \(-5\) must not") as e:
+        bpy.ops.import_scene.unigrafix(filepath=path, range_mode="TIME_END", time_end=-5.0)
+    assert ":1:1" not in str(e.value) and path not in str(e.value)
+    assert data_snapshot() == before
+    rna = {p.identifier: p for p in bpy.ops.import_scene.unigrafix.get_rna_type().properties}
+    assert rna["frame_start"].hard_min == 0 and rna["scale"].hard_min > 0
+    assert rna["time_increment"].hard_min > 0
+    for name in ("time_initial", "time_end", "time_increment"):
+        assert rna[name].hard_max <= 1e9, name
+    numbers = [p for p in rna.values() if p.type in ("INT", "FLOAT")]
+    assert all(p.soft_min > -3e38 and p.soft_max < 3e38 for p in numbers), [
+        p.identifier for p in numbers if not (p.soft_min > -3e38 and p.soft_max < 3e38)]
+
+
+def test_tooltips_are_one_clean_line(extension):
+    """Every operator's tooltip and every option's (no docstring's raw newline and indent)."""
+    for op in (bpy.ops.import_scene.unigrafix, bpy.ops.object.bump_bake_geometry,
+               bpy.ops.export_scene.bump_farm_blend):
+        rna = op.get_rna_type()
+        texts = [rna.description] + [p.description for p in rna.properties
+                                     if p.identifier != "rna_type" and not p.is_hidden]
+        for text in texts:
+            assert text and "\n" not in text and "  " not in text, (op.idname(), text)
+        for p in rna.properties:
+            for item in getattr(p, "enum_items", ()):
+                assert "\n" not in item.description, (p.identifier, item.identifier)
+
+
+@pytest.mark.parametrize(("axes", "expected"), [
+    ({}, ((1, 0, 0), (0, 0, 1), (0, -1, 0))),  # Y up, -Z forward: +90° about X
+    ({"up_axis": "Z"}, ((1, 0, 0), (0, 1, 0), (0, 0, 1))),  # Z up (forward Y): no turn
+    ({"up_axis": "Y", "forward_axis": "X"}, ((0, 1, 0), (0, 0, 1), (1, 0, 0))),  # x to +Y
+])
+def test_forward_and_up_axes_turn_the_root(importer, axes, expected):
+    root = importer.import_ug(FIXTURES / "hierarchy.ufo", **axes)
+    got = root.matrix_basis.to_3x3()
+    # columns: where the file's x, y and z go
+    for k, column in enumerate(expected):
+        assert tuple(got.col[k]) == pytest.approx(column, abs=1e-6), (axes, k)
+
+
 @pytest.mark.parametrize(
-    ("options", "start", "end", "rate"),
-    [({}, 1, 11, 30.0),
-     ({"time_increment": 0.5, "frame_start": 5, "fps": 24.0}, 5, 25, 24.0),
-     ({"frame_count": 7, "fps": 29.97}, 1, 7, 29.97),
-     ({"time_initial": 4.0, "frame_start": 0, "fps": 12.5}, 0, 6, 12.5)])
-def test_frame_range_and_rate(options, start, end, rate, importer):
+    ("options", "start", "end", "rate", "dt"),
+    [({}, 1, 26, 30.0, 0.4),  # the operator's defaults: Auto gives T = 0 … 10 26 frames
+     ({"time_increment": 0.5, "frame_start": 5, "fps": 24.0}, 5, 25, 24.0, 0.5),
+     ({"frame_count": 7, "fps": 29.97}, 1, 7, 29.97, 0.4),
+     ({"time_initial": 4.0, "frame_start": 0, "fps": 12.5}, 0, 24, 12.5, 0.25),
+     ({"range_mode": "TIME_END", "time_end": 20.0, "increment_mode": "FIXED"}, 1, 21, 30.0,
+      1.0)])
+def test_frame_range_and_rate(options, start, end, rate, dt, importer):
     path = FIXTURES / "motion.ufo"
     root = importer.import_ug(path, **options)
     scene = bpy.context.scene
@@ -903,7 +955,7 @@ def test_frame_range_and_rate(options, start, end, rate, importer):
     assert scene.render.fps / scene.render.fps_base == pytest.approx(rate, rel=1e-6)
     # frame_start + k shows T = time_initial + k * increment; x moves tx 0 -> 5 over T 0 -> 10
     obj = next(o for o in root.children_recursive if o.type == "MESH")
-    t0, dt = options.get("time_initial", 0.0), options.get("time_increment", 1.0)
+    t0 = options.get("time_initial", 0.0)
     for k in (0, 2, end - start):
         scene.frame_set(start + k)
         t = t0 + k * dt

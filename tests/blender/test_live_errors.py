@@ -68,7 +68,9 @@ def _import_op(path, **options):
 
 
 @pytest.mark.parametrize(("options", "message"), [
-    ({"frame_start": 2_000_000}, "frame_start 2000000 is outside Blender's frame range"),
+    # Start Frame stops at Blender's last frame, as Blender's own numbers do; from there the
+    # motions' frames would run past it
+    ({"frame_start": 2_000_000}, "its 41 frames from frame 1048574 end at 1048614, past"),
     ({"frame_start": 1_048_570, "time_increment": 1.0},
      "end at 1048590, past Blender's last frame 1048574"),
 ])
@@ -86,12 +88,17 @@ def test_operator_refuses_frames_blender_would_clamp(extension, tmp_path, option
 
 @pytest.mark.parametrize("case", ["missing", "folder", "syntax", "option"])
 def test_operator_errors_carry_file_line_col(extension, tmp_path, case):
+    """A file's error is located in it; an option's is named as the option (not file:1:1)."""
     path = {"missing": tmp_path / "nope.ug", "folder": tmp_path}.get(case, tmp_path / "x.ug")
     if case == "syntax":
         path.write_text("v a 0 0 0;\nf (a b);\n")
     if case == "option":
         path.write_text(MOVING)
     with pytest.raises(RuntimeError) as info:
-        _import_op(path, **({"scale": 0.0} if case == "option" else {}))
+        _import_op(path, **({"range_mode": "TIME_END", "time_end": -1.0} if case == "option"
+                            else {}))
     message = str(info.value).strip().removeprefix("Error: ")
+    if case == "option":
+        assert message.startswith("Time End (time_end) (-1) must not be before"), message
+        return
     assert LOCATED.match(message) and message.startswith(str(path)), message

@@ -93,6 +93,21 @@ def test_operator_and_import_ug_agree_on_the_frame_range(extension):
     assert (bpy.context.scene.frame_start, bpy.context.scene.frame_end) == by_script == (1, 21)
 
 
+def test_import_ug_defaults_like_the_operator(extension):
+    """One set of defaults (issue 23): import_ug(path) gave turning_cube 2 frames where the
+    menu gives 26; both now give the operator's (Auto increment, the motions' range)."""
+    importer = extension.module("blender.importer")
+    root = importer.import_ug(str(EXAMPLES / "turning_cube.ufo"))
+    by_script = (bpy.context.scene.frame_start, bpy.context.scene.frame_end,
+                 root["ug_time_increment"])
+    bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
+    bpy.ops.import_scene.unigrafix(filepath=str(EXAMPLES / "turning_cube.ufo"))
+    root = next(o for o in bpy.data.objects if o.parent is None and "ug_time_increment" in o)
+    by_menu = (bpy.context.scene.frame_start, bpy.context.scene.frame_end,
+               root["ug_time_increment"])
+    assert by_menu == by_script == (1, 26, 0.04)
+
+
 # --- a fresh user's Blender in a child process ----------------------------------------------
 IMPORT_AND_RENDER = """
 import os

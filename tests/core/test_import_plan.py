@@ -6,6 +6,7 @@ builders then only copy; and the one options object, from the operator's keyword
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -14,8 +15,8 @@ import pytest
 from bump_blender.core.engine.compiled_scene import CompiledScene
 from bump_blender.core.engine.execute import ExecNotAllowed, ExecPolicy
 from bump_blender.core.errors import UfoError
-from bump_blender.core.plan.import_plan import prepare, prepare_all
-from bump_blender.core.plan.options import ImportOptions, StoredImport
+from bump_blender.core.plan.import_plan import prepare, prepare_all, time_summary
+from bump_blender.core.plan.options import ImportOptions, OptionError, StoredImport
 from bump_blender.core.ufo.parser import parse_text
 
 FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "import"
@@ -94,25 +95,81 @@ def test_the_automatic_increment_and_the_frame_range(tmp_path):
     path = tmp_path / "m.ufo"
     path.write_text("v a 0 0 0; v b 1 0 0; v c 0 1 0;\ndef t; f (a b c); end;\n"
                     "i o (t);\n(move o 0 2 (linear -tx (0 0) (2 4)));\n")
-    plans, opts = prepare_all([path], ImportOptions(time_increment=0.0), fan, BLENDER_RANGE)
-    assert opts.time_increment > 0
+    plans, opts = prepare_all([path], ImportOptions(), fan, BLENDER_RANGE)
+    assert opts.time_increment > 0 and opts.increment_mode == "FIXED"
     assert plans[0].frame_count >= 24
     assert plans[0].frame_range(opts) == (1, plans[0].frame_count)
     with pytest.raises(UfoError, match="past Blender's last frame 40"):
-        prepare_all([path], ImportOptions(time_increment=0.01, frame_start=10), fan, (0, 40))
+        prepare_all([path], ImportOptions.from_any({"time_increment": 0.01, "frame_start": 10}),
+                    fan, (0, 40))
 
 
 @pytest.mark.parametrize("options, message", [
-    ({"up_axis": "X"}, "up_axis must be one of"),
-    ({"time_increment": -1.0}, "time_increment must be 0"),
-    ({"fps": 0.0}, "fps must be positive"),
-    ({"frame_start": -1}, "outside Blender's frame range"),
-    ({"frame_count": -2}, "frame_count must be 0"),
-    ({"scale": 0.0}, "scale must be a non-zero number"),
+    ({"up_axis": "X", "forward_axis": "X"}, r"Forward Axis \(forward_axis\) must be at right"),
+    ({"up_axis": "W"}, r"Up Axis \(up_axis\) must be one of X, Y, Z, -X, -Y, -Z, not 'W'"),
+    ({"increment_mode": "SOMETIMES"}, r"Increment \(increment_mode\) must be one of AUTO"),
+    ({"time_increment": -1.0}, r"Time Increment \(time_increment\) must be a number from"),
+    ({"time_increment": 0.0, "increment_mode": "FIXED"}, r"Time Increment \(time_increment\)"),
+    ({"time_initial": math.inf}, r"Initial Time \(time_initial\) must be a number between"),
+    ({"time_initial": 3.4e38}, r"Initial Time \(time_initial\) must be a number between"),
+    ({"time_end": math.nan}, r"Time End \(time_end\) must be a number between"),
+    ({"time_end": -1.0}, r"Time End \(time_end\) \(-1\) must not be before"),
+    ({"fps": 0.0}, r"Frame Rate \(fps\) must be a positive number"),
+    ({"frame_start": -1}, r"Start Frame \(frame_start\) must lie in Blender's frame range"),
+    ({"frame_count": -2}, r"Frames \(frame_count\) must be at least 1"),
+    ({"scale": 0.0}, r"Scale \(scale\) must lie in"),
+    ({"scale": -1.0}, r"Scale \(scale\) must lie in .* \(a mirror is a Forward or Up axis\)"),
 ])
 def test_bad_options_are_named(options, message):
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(OptionError, match=message):
         ImportOptions.from_any(options).check(BLENDER_RANGE)
+
+
+def test_a_value_given_without_its_mode_selects_it():
+    assert ImportOptions.from_any({"time_increment": 0.5}).increment_mode == "FIXED"
+    assert ImportOptions.from_any({"time_end": 9.0}).range_mode == "TIME_END"
+    assert ImportOptions.from_any({"frame_count": 3}).range_mode == "FRAMES"
+    given = ImportOptions.from_any({"time_increment": 0.5, "increment_mode": "AUTO"})
+    assert given.increment_mode == "AUTO"  # an explicit mode is kept
+    assert ImportOptions.from_any({"up_axis": "Z"}).forward_axis == "Y"  # no turn, as before
+    assert ImportOptions.from_any({}) == ImportOptions()
+    ImportOptions.from_any({"up_axis": "X"}).check(BLENDER_RANGE)  # a forward axis that fits
+
+
+@pytest.mark.parametrize(("options", "range_mode", "frames", "step"), [
+    ({}, "MOTIONS", 25, 0.25),  # T = 0 … 6: Auto takes 0.25
+    ({"time_end": 2.0}, "TIME_END", 41, 0.05),  # Auto from the range 0 … 2
+    ({"time_end": 100.0}, "TIME_END", 101, 1.0),
+    ({"time_end": 2.0, "time_increment": 0.5}, "TIME_END", 5, 0.5),
+    ({"frame_count": 7}, "FRAMES", 7, 0.25),
+])
+def test_the_time_range_modes(tmp_path, options, range_mode, frames, step):
+    path = tmp_path / "m.ufo"
+    path.write_text("v a 0 0 0; v b 1 0 0; v c 0 1 0;\ndef t; f (a b c); end;\n"
+                    "i o (t);\n(move o 0 6 (linear -tx (0 0) (6 4)));\n")
+    plans, opts = prepare_all([path], ImportOptions.from_any(options), fan, BLENDER_RANGE)
+    assert (opts.range_mode, plans[0].frame_count, opts.time_increment) == (range_mode, frames,
+                                                                            step)
+
+
+def test_a_scene_whose_length_no_motion_gives_says_what_it_shows(tmp_path):
+    path = tmp_path / "q.ufo"
+    path.write_text("def q; (meval v a $T$ 0 0; v b 1 0 0; v c 0 1 0; f (a b c);) end;\n"
+                    "i o (q);\n")
+    plans, opts = prepare_all([path], ImportOptions(), fan, BLENDER_RANGE)
+    act, text = time_summary(plans[0], opts)
+    assert act and text.startswith("q: T = 0 … 1 in 26 frames (1–26, 0.04 a frame); no motion ")
+    assert "set Time Range to Time End" in text
+    plans, opts = prepare_all([path], ImportOptions(range_mode="TIME_END", time_end=50.0), fan,
+                              BLENDER_RANGE)
+    assert time_summary(plans[0], opts) == (False, "q: T = 0 … 50 in 51 frames (1–51, 1 a "
+                                                   "frame)")
+    moving = tmp_path / "m.ufo"
+    moving.write_text("v a 0 0 0; v b 1 0 0; v c 0 1 0;\ndef t; f (a b c); end;\n"
+                      "i o (t);\n(move o 0 2 (linear -tx (0 0) (2 4)));\n")
+    plans, opts = prepare_all([moving], ImportOptions(), fan, BLENDER_RANGE)
+    assert time_summary(plans[0], opts) == (False, "m: T = 0 … 2 in 41 frames (1–41, 0.05 a "
+                                                   "frame)")
 
 
 def test_unknown_option_is_a_type_error():
@@ -121,18 +178,37 @@ def test_unknown_option_is_a_type_error():
 
 
 def test_the_stored_options_round_trip_and_old_files_get_defaults(tmp_path):
-    opts = ImportOptions(time_initial=0.5, time_increment=1 / 3, frame_start=7, allow_exec=True)
+    opts = ImportOptions(time_initial=0.5, increment_mode="FIXED", time_increment=1 / 3,
+                         frame_start=7, allow_exec=True, forward_axis="X")
     stored = StoredImport.from_json(opts.stored(tmp_path / "s.ufo"), "root")
     assert stored.options == opts
     assert stored.filename == str(tmp_path / "s.ufo") and stored.folder == str(tmp_path)
     old = json.dumps({"filename": "f.ufo", "folder": "", "time_initial": 0.0,
                       "time_increment": 0.1, "frame_start": 1, "allow_exec": False})
     read = StoredImport.from_json(old, "root")
-    assert read.options == ImportOptions(time_increment=0.1) and read.folder is None
+    assert read.options == ImportOptions(increment_mode="FIXED", time_increment=0.1)
+    assert read.folder is None
+
+
+def test_options_saved_by_the_previous_version_keep_their_meaning():
+    """The previous version's JSON (every field it had, its zeros for Auto and "from the
+    motions", up_axis without a forward axis) reads back as what it meant."""
+    previous = {"allow_exec": False, "bake_geometry": False, "filename": "/x/t.ufo",
+                "folder": "/x", "fps": 30.0, "frame_count": 0, "frame_start": 1,
+                "scale": 1.0, "set_camera": True, "set_frame_range": True, "set_world": True,
+                "time_increment": 0.04, "time_initial": 0.0, "up_axis": "Z"}
+    read = StoredImport.from_json(json.dumps(previous), "root").options
+    assert (read.increment_mode, read.time_increment, read.range_mode) == ("FIXED", 0.04,
+                                                                           "MOTIONS")
+    assert (read.up_axis, read.forward_axis) == ("Z", "Y")
+    zeros = StoredImport.from_json(json.dumps({**previous, "time_increment": 0,
+                                               "frame_count": 5}), "root").options
+    assert (zeros.increment_mode, zeros.range_mode, zeros.frame_count) == ("AUTO", "FRAMES", 5)
 
 
 @pytest.mark.parametrize("raw", ["not json", "[1, 2]", '{"time_increment": "fast"}',
-                                 '{"frame_start": 1.5}', '{"allow_exec": 1}'])
+                                 '{"frame_start": 1.5}', '{"allow_exec": 1}',
+                                 '{"range_mode": "ALWAYS"}'])
 def test_damaged_stored_options_are_a_located_error(raw):
     with pytest.raises(UfoError, match="the import options kept on 'cube' are damaged"):
         StoredImport.from_json(raw, "cube")

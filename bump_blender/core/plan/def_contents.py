@@ -25,7 +25,8 @@ from ..engine.scope import Geometry
 from ..engine.transforms import apply
 from ..ufo import model as m
 from .mesh_arrays import MeshArrays, Tessellate, concat, mesh_arrays
-from .slots import SlotTable
+from .slots import SlotColor, SlotTable
+from .two_sided import merge_two_sided as merge
 
 USE_CACHE = True  # (the tests compare with and without)
 
@@ -53,7 +54,7 @@ class _PieceSource:
 class _Kept:
     pieces: list[_PieceSource]
     arrays: MeshArrays
-    colors: list[m.Color | None]
+    colors: list[SlotColor]
 
     def reuse(self, pieces: Sequence[Piece], flip: bool) -> MeshArrays | None:
         """The kept mesh with the pieces' coordinates now, if nothing else can differ."""
@@ -70,17 +71,20 @@ class _Kept:
         return dataclasses.replace(self.arrays, coords=np.asarray(coords, dtype=np.float64))
 
 
-_KEPT: weakref.WeakKeyDictionary[CompiledScene, dict[tuple[m.Definition | None, bool], _Kept]] = (
+_KeptKey = tuple[m.Definition | None, bool, bool]  # the def, flipped, two-sided faces merged
+_KEPT: weakref.WeakKeyDictionary[CompiledScene, dict[_KeptKey, _Kept]] = (
     weakref.WeakKeyDictionary())
 
 
 def contents_at(anim: CompiledScene, definition: m.Definition | None, T: float, flip: bool,
-                tessellate: Tessellate) -> tuple[MeshArrays, list[m.Color | None]]:
+                tessellate: Tessellate, merge_two_sided: bool = True
+                ) -> tuple[MeshArrays, list[SlotColor]]:
     """The def's contents at T as one mesh's arrays, in the def's own frame, and the colour of
-    each material slot (None: the object's inherited colour)."""
+    each material slot (None: the object's inherited colour); ``merge_two_sided``: a face
+    written twice, once each way round, is one polygon (:mod:`.two_sided`)."""
     frame = anim.frame(T, definition=definition)
     kept = _KEPT.setdefault(anim, {}) if USE_CACHE else None
-    key = (definition, flip)
+    key = (definition, flip, merge_two_sided)
     if kept is not None and key in kept:
         again = kept[key].reuse(frame.pieces, flip)
         if again is not None:
@@ -105,6 +109,8 @@ def contents_at(anim: CompiledScene, definition: m.Definition | None, T: float, 
     if not parts:
         parts.append(mesh_arrays(np.zeros((0, 3)), None, None))
     arrays = concat(parts)
+    if merge_two_sided:
+        arrays = merge(arrays, table.pair)
     if kept is not None:
         kept.pop(key, None)
         if not tessellated:

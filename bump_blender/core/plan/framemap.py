@@ -95,10 +95,11 @@ def auto_increment(span: float, min_frames: int = AUTO_MIN_FRAMES) -> float:
 
 
 def frame_count(anim: CompiledScene, time_initial: float, time_increment: float,
-                requested: int = 0) -> int:
-    """The frames of an import or a run (semantics §22): ``requested`` if it is
-    positive; else, for a scene that moves, ⌊extent/increment + 1e-9⌋ + 1, the extent running
-    from ``time_initial`` to the end of the last motion (0 for a scene that does not move).
+                requested: int = 0, time_end: float | None = None) -> int:
+    """The frames of an import or a run (semantics §22): ``requested`` if it is positive;
+    else, with a ``time_end``, ⌊(time_end − time_initial)/increment + 1e-9⌋ + 1; else, for a
+    scene that moves, the same up to the end of the last motion (0 for a scene that does not
+    move).
 
     Raises a :class:`LimitError` past ``max_frames``, and past ``max_samples`` when the frames
     times what is sampled once per frame (the camera's motions and each matrix motion, which
@@ -112,12 +113,17 @@ def frame_count(anim: CompiledScene, time_initial: float, time_increment: float,
     if requested > 0:
         count, where = requested, (anim.scene.source.filename, None, None)
         why = f"{requested} frames were asked for"
+    elif time_end is not None:
+        count = _frames_to(time_end, time_initial, time_increment)
+        where = (anim.scene.source.filename, None, None)
+        why = (f"Time End {time_end:g} gives {count} frames from T={time_initial:g} at "
+               f"{time_increment:g} a frame")
     else:
         extent = anim.time_extent()
         if extent is None:
             return 0
         hi = extent[1]
-        count = max(1, math.floor((hi - time_initial) / time_increment + 1e-9) + 1)
+        count = _frames_to(hi, time_initial, time_increment)
         where = _last_motion(anim)
         why = (f"the motions run to T={hi:g}: {count} frames from T={time_initial:g} at "
                f"{time_increment:g} a frame")
@@ -130,6 +136,11 @@ def frame_count(anim: CompiledScene, time_initial: float, time_increment: float,
                          f"matrix motions): {count * per_frame} samples, over the limit of "
                          f"{limits.max_samples} (max_samples)", *where)
     return count
+
+
+def _frames_to(end: float, time_initial: float, time_increment: float) -> int:
+    """The frames from ``time_initial`` to ``end`` (at least one)."""
+    return max(1, math.floor((end - time_initial) / time_increment + 1e-9) + 1)
 
 
 def sampled_per_frame(anim: CompiledScene) -> int:

@@ -35,9 +35,10 @@ from .framemap import auto_increment, frame_count
 from .mesh_arrays import MeshArrays, Tessellate, mesh_arrays
 from .object_plan import ObjectPlan
 from .options import ImportOptions
-from .slots import SlotTable
+from .slots import SlotColor, SlotTable
+from .two_sided import merge_two_sided
 
-__all__ = ["FilePlan", "MeshPlan", "ObjectInfo", "prepare", "prepare_all"]
+__all__ = ["FilePlan", "MeshPlan", "ObjectInfo", "prepare", "prepare_all", "time_summary"]
 
 
 @dataclass
@@ -46,7 +47,7 @@ class MeshPlan:
 
     name: str
     arrays: MeshArrays
-    slots: list[m.Color | None]  # a colour, or None for the object-linked inherited slot
+    slots: list[SlotColor]  # a colour (or two), or None for the object-linked inherited slot
     inherited_slot: int | None  # index of that slot (None: every face has its own colour)
 
 
@@ -88,6 +89,11 @@ class FilePlan:
     @property
     def dynamic(self) -> bool:
         return any(p.dynamic for p in self.root.walk())
+
+    @property
+    def has_motions(self) -> bool:
+        """Whether a motion statement (of an instance or the camera) is applied."""
+        return any(self.anim.uses.values()) or any(self.anim.camera_uses.values())
 
     @property
     def has_mexecute(self) -> bool:
@@ -138,17 +144,19 @@ def prepare(path: str | os.PathLike[str], options: ImportOptions,
         if not plan.has_geometry:
             continue
         if plan.dynamic:
-            info.mesh = _dynamic_mesh(anim, plan, t0, info.flipped, tessellate)
+            info.mesh = _dynamic_mesh(anim, plan, t0, info.flipped, tessellate,
+                                      options.merge_two_sided)
             fp.meshes.append(info.mesh)
             continue
         key = (id(plan.scope), info.flipped)
         if key not in static_meshes:
-            static_meshes[key] = _static_mesh(plan, info.flipped, name, tessellate)
+            static_meshes[key] = _static_mesh(plan, info.flipped, name, tessellate,
+                                              options.merge_two_sided)
             fp.meshes.append(static_meshes[key])
         info.mesh = static_meshes[key]
     fp.skipped_faces = sum(mp.arrays.skipped for mp in fp.meshes)
     fp.bounds = bounds(fp.frame, {k[0]: mp.arrays.coords for k, mp in static_meshes.items()})
-    fp.frame_count = _frame_count(anim, options) if options.time_increment > 0 else 0
+    fp.frame_count = 0 if options.auto_increment else _frame_count(anim, options)
     return fp
 
 
@@ -196,8 +204,9 @@ def _scene_text(scene: m.Scene) -> str:
 
 
 def _static_mesh(plan: ObjectPlan, flipped: bool, file_name: str,
-                 tessellate: Tessellate) -> MeshPlan:
-    """A def's own faces and wires; faces without a colour go to a last, inherited slot."""
+                 tessellate: Tessellate, merge: bool) -> MeshPlan:
+    """A def's own faces and wires; faces without a colour go to a last, inherited slot;
+    ``merge``: a face written twice, once each way round, is one polygon (:mod:`.two_sided`)."""
     sc = plan.scope
     assert sc is not None
     faces = sc.faces if sc.faces is not None and sc.faces.face_count else None
@@ -205,17 +214,19 @@ def _static_mesh(plan: ObjectPlan, flipped: bool, file_name: str,
     face_slots = table.face_slots(sc, faces, inherited_last=True) if faces is not None else None
     wires = sc.wires if sc.wires is not None and sc.wires.face_count else None
     arrays = mesh_arrays(sc.coords, faces, wires, face_slots, flipped, tessellate)
+    if merge:
+        arrays = merge_two_sided(arrays, table.pair)
     name = sc.name or file_name
     return MeshPlan(name + (" reversed" if flipped else ""), arrays, table.colors,
                     table.inherited_slot)
 
 
 def _dynamic_mesh(anim: CompiledScene, plan: ObjectPlan, t0: float, flipped: bool,
-                  tessellate: Tessellate) -> MeshPlan:
+                  tessellate: Tessellate, merge: bool) -> MeshPlan:
     """The contents of a meval/mexecute def at T0, in the def's own frame, exactly as the
     frame-change handler rebuilds them (:func:`.def_contents.contents_at`); faces without a
     colour show the instance's inherited one (or the neutral default)."""
-    arrays, slots = contents_at(anim, plan.definition, t0, flipped, tessellate)
+    arrays, slots = contents_at(anim, plan.definition, t0, flipped, tessellate, merge)
     return MeshPlan(plan.name, arrays, [c if c is not None else plan.inherited for c in slots],
                     None)
 
@@ -257,20 +268,43 @@ def _used_coords(sc: Scope) -> np.ndarray:
 
 
 def _resolve_increment(opts: ImportOptions, plans: Sequence[FilePlan]) -> ImportOptions:
-    """An automatic increment (0) made concrete from the motions of all the files imported
-    together, and their frame counts with it; an explicit one is kept exactly."""
-    if opts.time_increment > 0:
+    """An automatic increment made concrete (FIXED) from the time range of all the files
+    imported together (their motions', or up to Time End), and their frame counts with it;
+    an explicit one is kept exactly."""
+    if not opts.auto_increment:
         return opts
-    extents = [e for fp in plans if (e := fp.anim.time_extent()) is not None]
-    span = max((hi - opts.time_initial for _lo, hi in extents), default=0.0)
-    resolved = replace(opts, time_increment=auto_increment(span))
+    if opts.range_mode == "TIME_END":
+        span = opts.time_end - opts.time_initial
+    else:
+        extents = [e for fp in plans if (e := fp.anim.time_extent()) is not None]
+        span = max((hi - opts.time_initial for _lo, hi in extents), default=0.0)
+    resolved = replace(opts, increment_mode="FIXED", time_increment=auto_increment(span))
     for fp in plans:
         fp.frame_count = _frame_count(fp.anim, resolved)
     return resolved
 
 
 def _frame_count(anim: CompiledScene, options: ImportOptions) -> int:
-    return frame_count(anim, options.time_initial, options.time_increment, options.frame_count)
+    requested = options.frame_count if options.range_mode == "FRAMES" else 0
+    time_end = options.time_end if options.range_mode == "TIME_END" else None
+    return frame_count(anim, options.time_initial, options.time_increment, requested, time_end)
+
+
+def time_summary(fp: FilePlan, options: ImportOptions) -> tuple[bool, str]:
+    """What an import shows of a file's time, for the user: (whether they should act on it,
+    the sentence). A scene whose only change is meval/mexecute text that depends on T has no
+    motion to say how long it runs: it shows T = 0 … 1 unless told otherwise, and says so."""
+    if fp.frame_count <= 0:
+        return False, f"{fp.name}: nothing moves (the scene's frame range is kept)"
+    first, last = fp.frame_range(options)
+    t_last = options.frame_map().time(last)
+    text = (f"{fp.name}: T = {options.time_initial:g} … {t_last:g} in {fp.frame_count} frames "
+            f"({first}–{last}, {options.time_increment:g} a frame)")
+    if options.range_mode != "MOTIONS" or fp.has_motions:
+        return False, text
+    return True, (text + "; no motion statement says how long it runs (its meval/mexecute "
+                  "text changes with T): for more, set Time Range to Time End (the file's "
+                  "header may say how far)")
 
 
 def _check_frames(opts: ImportOptions, plans: Sequence[FilePlan], last_frame: int) -> None:

@@ -42,6 +42,9 @@ class MeshArrays:
     edges: np.ndarray  # (m, 2) loose edges (wires)
     skipped: int = 0  # degenerate faces dropped
     vertices: np.ndarray | None = None  # the index in the def of each of ``coords``
+    # per polygon, the UG face shown on its back, -1 for none (:mod:`.two_sided`); None: the
+    # faces were not merged
+    ug_back_face: np.ndarray | None = None
 
     @property
     def polygon_count(self) -> int:
@@ -231,4 +234,6 @@ def concat(parts: list[MeshArrays]) -> MeshArrays:
         ug_face=np.concatenate([p.ug_face for p in parts]),
         edges=np.concatenate([p.edges + v for p, v, _ in pairs]),
         skipped=sum(p.skipped for p in parts),
+        ug_back_face=None if any(p.ug_back_face is None for p in parts)
+        else np.concatenate([p.ug_back_face for p in parts if p.ug_back_face is not None]),
     )

@@ -1,6 +1,15 @@
 """The import options: one object from the operator (or ``import_ug``'s keywords) through the
 import, into the .blend (JSON on the root) and back to the live handler and the bake.
 
+One set of defaults: the operator's properties are these fields with these defaults, so
+``import_ug(path)`` imports exactly what File ▸ Import ▸ UNIGRAFIX does with the dialog's
+defaults (as ``bpy.ops.wm.obj_import`` and its Python call do). Choices are explicit, never a
+magic zero: ``increment_mode`` (``AUTO`` or ``FIXED``: ``time_increment``) and ``range_mode``
+(``MOTIONS``, ``TIME_END``: ``time_end``, or ``FRAMES``: ``frame_count``). A script that gives
+``time_increment``, ``time_end`` or ``frame_count`` without its mode selects that mode (what it
+plainly means); a .blend saved by the previous version (where 0 meant Auto and "from the
+motions") reads back with the same meaning (:func:`normalized`).
+
 bpy-free: Blender's own frame range is passed to :meth:`ImportOptions.check`.
 """
 
@@ -17,7 +26,38 @@ from ..engine.execute import ExecPolicy
 from ..errors import UfoError
 from .framemap import FrameMap
 
-UP_AXES = ("Y", "Z")
+AXES = ("X", "Y", "Z", "-X", "-Y", "-Z")  # as Blender's own importers (bpy_extras.io_utils)
+UP_AXES = AXES
+INCREMENT_MODES = ("AUTO", "FIXED")
+RANGE_MODES = ("MOTIONS", "TIME_END", "FRAMES")
+MAX_TIME = 1e9  # |T| of an initial time or a time end (a FloatProperty holds up to ~3.4e38)
+MIN_INCREMENT = 1e-6  # the smallest time increment (the frames are bounded by max_frames too)
+MAX_SCALE = 1e6  # the root's scale lies in [1/MAX_SCALE, MAX_SCALE]
+
+# the name a user sees beside each option (the operator's labels, and every option error)
+LABELS = {
+    "time_initial": "Initial Time", "increment_mode": "Increment", "time_increment":
+    "Time Increment", "range_mode": "Time Range", "time_end": "Time End", "frame_count":
+    "Frames", "frame_start": "Start Frame", "fps": "Frame Rate", "up_axis": "Up Axis",
+    "forward_axis": "Forward Axis", "scale": "Scale", "merge_two_sided": "Merge Two-Sided Faces",
+    "allow_exec": "Allow mexecute", "bake_geometry": "Bake Geometry", "set_frame_range":
+    "Set Frame Range", "set_camera": "Set Active Camera", "set_world": "Set World Color",
+}
+
+# the forward axis an up axis gets when none is given: -Z for Y-up (the OBJ importer's), Y for
+# Z-up (no turn at all, as the previous version had), else one at right angles
+DEFAULT_FORWARD = {"Y": "-Z", "-Y": "Z", "Z": "Y", "-Z": "-Y", "X": "Y", "-X": "Y"}
+MODE_OF_VALUE = {"time_increment": ("increment_mode", "FIXED"),
+                  "time_end": ("range_mode", "TIME_END"),
+                  "frame_count": ("range_mode", "FRAMES")}
+
+
+class OptionError(ValueError):
+    """An option out of range, named as the user sees it: ``Start Frame (frame_start): …``."""
+
+    def __init__(self, name: str, message: str) -> None:
+        super().__init__(f"{LABELS.get(name, name)} ({name}) {message}")
+        self.option = name
 
 
 @dataclass(frozen=True)
@@ -25,12 +65,17 @@ class ImportOptions:
     """The import options (the operator's properties, or keyword arguments of import_ug)."""
 
     time_initial: float = 0.0  # T at frame_start
-    time_increment: float = 1.0  # T step per frame; 0: automatic (framemap.auto_increment)
-    frame_count: int = 0  # 0: from the motions' extent
+    increment_mode: str = "AUTO"  # AUTO: a round step giving the motions >= 24 frames; FIXED
+    time_increment: float = 1.0  # T step per frame (FIXED)
+    range_mode: str = "MOTIONS"  # MOTIONS: to the end of the last motion; TIME_END; FRAMES
+    time_end: float = 100.0  # the last frame's T at most (TIME_END)
+    frame_count: int = 100  # frames (FRAMES)
     frame_start: int = 1
     fps: float = 30.0
-    up_axis: str = "Y"  # the file's up axis: 'Y' (UG) or 'Z'
+    up_axis: str = "Y"  # the file's up axis: Y (UNIGRAFIX) …
+    forward_axis: str = "-Z"  # … and its forward axis (the one that becomes Blender's +Y)
     scale: float = 1.0
+    merge_two_sided: bool = True  # a face written twice, once each way round, is one face
     allow_exec: bool = False  # run mexecute commands (shell)
     bake_geometry: bool = False  # bake meval/mexecute geometry (no handler, no extension needed)
     # the scene's own settings change only through these (semantics §23)
@@ -41,7 +86,8 @@ class ImportOptions:
     @classmethod
     def from_any(cls, options: ImportOptions | Mapping[str, Any] | None) -> ImportOptions:
         """The options as given: an ImportOptions, a mapping of its field names (an unknown
-        name is a TypeError, as a wrong keyword argument is), or None for the defaults."""
+        name is a TypeError, as a wrong keyword argument is; a value without its mode selects
+        the mode, :func:`normalized`), or None for the defaults."""
         if options is None:
             return cls()
         if isinstance(options, ImportOptions):
@@ -49,27 +95,28 @@ class ImportOptions:
         unknown = set(options) - _FIELD_NAMES
         if unknown:
             raise TypeError(f"unknown import option(s): {', '.join(sorted(unknown))}")
-        return cls(**dict(options))
+        return cls(**normalized(options))
 
     def check(self, frame_range: tuple[int, int]) -> None:
-        """ValueError naming the first option out of range; ``frame_range``: the frames a
-        Blender scene can start at."""
-        if self.up_axis not in UP_AXES:
-            raise ValueError(f"up_axis must be one of {UP_AXES}, not {self.up_axis!r}")
-        if not (self.time_increment >= 0 and math.isfinite(self.time_increment)):
-            raise ValueError("time_increment must be 0 (automatic) or a positive number")
-        if not math.isfinite(self.time_initial):
-            raise ValueError("time_initial must be a finite number")
-        if not (self.fps > 0 and math.isfinite(self.fps)):
-            raise ValueError("fps must be positive")
+        """:class:`OptionError` naming the first option out of range; ``frame_range``: the
+        frames a Blender scene can start at."""
+        _check_choices(self)
+        _check_times(self)
         low, high = frame_range
         if not low <= self.frame_start <= high:
-            raise ValueError(f"frame_start {self.frame_start} is outside Blender's frame range "
-                             f"({low} to {high})")
-        if self.frame_count < 0:
-            raise ValueError("frame_count must be 0 (from the motions) or positive")
-        if not self.scale or not math.isfinite(self.scale):
-            raise ValueError("scale must be a non-zero number")
+            raise OptionError("frame_start", f"must lie in Blender's frame range ({low} to "
+                                             f"{high}), not {self.frame_start}")
+        if self.frame_count < 1:
+            raise OptionError("frame_count", f"must be at least 1, not {self.frame_count}")
+        if not (self.fps > 0 and math.isfinite(self.fps)):
+            raise OptionError("fps", f"must be a positive number, not {self.fps:g}")
+        if not (1 / MAX_SCALE <= self.scale <= MAX_SCALE):
+            raise OptionError("scale", f"must lie in [{1 / MAX_SCALE:g}, {MAX_SCALE:g}], not "
+                                       f"{self.scale:g} (a mirror is a Forward or Up axis)")
+
+    @property
+    def auto_increment(self) -> bool:
+        return self.increment_mode == "AUTO"
 
     @property
     def exec_policy(self) -> ExecPolicy:
@@ -79,7 +126,7 @@ class ImportOptions:
     @property
     def up(self) -> tuple[float, float, float]:
         """The file's up direction, in its own coordinates."""
-        return (0.0, 1.0, 0.0) if self.up_axis == "Y" else (0.0, 0.0, 1.0)
+        return axis_vector(self.up_axis)
 
     def frame_map(self) -> FrameMap:
         return FrameMap(self.time_initial, self.time_increment, self.frame_start)
@@ -91,6 +138,64 @@ class ImportOptions:
 
 
 _FIELD_NAMES = frozenset(f.name for f in fields(ImportOptions))
+
+
+def axis_vector(axis: str) -> tuple[float, float, float]:
+    """``'-Z'`` → (0, 0, -1)."""
+    out = [0.0, 0.0, 0.0]
+    out["XYZ".index(axis[-1])] = -1.0 if axis.startswith("-") else 1.0
+    return (out[0], out[1], out[2])
+
+
+def normalized(values: Mapping[str, Any]) -> dict[str, Any]:
+    """Keyword values with every choice explicit: a value given without its mode selects the
+    mode (``time_increment=0.05`` is FIXED); the previous version's zeros (``time_increment``
+    0: Auto, ``frame_count`` 0: from the motions, as a .blend it saved holds them) keep their
+    meaning; an up axis without a forward axis gets :data:`DEFAULT_FORWARD`'s."""
+    out = dict(values)
+    for name, (mode, choice) in MODE_OF_VALUE.items():
+        if name not in out or mode in out:
+            continue
+        if _legacy_zero(name, out[name]):
+            del out[name]
+            out[mode] = "AUTO" if mode == "increment_mode" else "MOTIONS"
+        else:
+            out[mode] = choice
+    if "up_axis" in out and "forward_axis" not in out:
+        out["forward_axis"] = DEFAULT_FORWARD.get(out["up_axis"], "-Z")
+    return out
+
+
+def _legacy_zero(name: str, value: Any) -> bool:
+    """The previous version's 0 for Auto (time_increment) or from the motions (frame_count)."""
+    return name != "time_end" and not isinstance(value, bool) and value == 0
+
+
+def _check_choices(options: ImportOptions) -> None:
+    for name, choices in (("increment_mode", INCREMENT_MODES), ("range_mode", RANGE_MODES),
+                          ("up_axis", AXES), ("forward_axis", AXES)):
+        if getattr(options, name) not in choices:
+            raise OptionError(name, f"must be one of {', '.join(choices)}, not "
+                                    f"{getattr(options, name)!r}")
+    if options.up_axis[-1] == options.forward_axis[-1]:
+        raise OptionError("forward_axis", f"must be at right angles to the up axis "
+                                          f"({options.up_axis}), not {options.forward_axis}")
+
+
+def _check_times(options: ImportOptions) -> None:
+    for name in ("time_initial", "time_end"):
+        value = getattr(options, name)
+        if not (math.isfinite(value) and abs(value) <= MAX_TIME):
+            raise OptionError(name, f"must be a number between {-MAX_TIME:g} and "
+                                    f"{MAX_TIME:g}, not {value:g}")
+    step = options.time_increment
+    if not (math.isfinite(step) and MIN_INCREMENT <= step <= MAX_TIME):
+        raise OptionError("time_increment", f"must be a number from {MIN_INCREMENT:g} to "
+                                            f"{MAX_TIME:g}, not {step:g} (Increment: Auto "
+                                            "chooses one)")
+    if options.range_mode == "TIME_END" and options.time_end < options.time_initial:
+        raise OptionError("time_end", f"({options.time_end:g}) must not be before the "
+                                      f"Initial Time ({options.time_initial:g})")
 
 
 @dataclass(frozen=True)
@@ -105,15 +210,17 @@ class StoredImport:
     @classmethod
     def from_json(cls, raw: Any, owner: str) -> StoredImport:
         """Read what :meth:`ImportOptions.stored` wrote (a file saved before some option
-        existed gets its default); a damaged entry is a UfoError naming ``owner``."""
+        existed gets its default, one saved by the previous version keeps its meaning:
+        :func:`normalized`); a damaged entry is a UfoError naming ``owner``."""
         try:
             data = json.loads(raw)
             if not isinstance(data, dict):
                 raise ValueError("not a table")
             known = {k: v for k, v in data.items() if k in _FIELD_NAMES}
-            options = ImportOptions(**known)
+            options = ImportOptions(**normalized(known))
             options.frame_map()  # the numbers the handler needs are numbers
             _check_types(options)
+            _check_choices(options)
         except (TypeError, ValueError) as e:
             raise UfoError(f"the import options kept on {owner!r} are damaged ({e})") from None
         return cls(options, _text_or_none(data.get("filename")), _text_or_none(data.get("folder")))

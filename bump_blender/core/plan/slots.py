@@ -9,22 +9,58 @@ scope resolver reports it where it is written.)
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from ..engine.scope import Geometry, Scope
 from ..ufo import model as m
 
 
+@dataclass(frozen=True, eq=False)
+class TwoSided:
+    """The slot of a two-sided polygon whose faces have different colours (:mod:`.two_sided`):
+    ``front`` on the side its normal points to, ``back`` on the other."""
+
+    front: m.Color
+    back: m.Color
+
+    @property
+    def name(self) -> str:
+        """``front|back`` (its material's name)."""
+        return f"{self.front.name or 'UG colour'}|{self.back.name or 'UG colour'}"
+
+
+SlotColor = m.Color | TwoSided | None
+"""What a material slot shows: a colour, both sides' colours, or None (the inherited one)."""
+
+
+def slot_key(color: SlotColor) -> object:
+    """A slot's identity: its colour statement's, or its two colours'."""
+    if isinstance(color, TwoSided):
+        return (id(color.front), id(color.back))
+    return id(color) if color is not None else 0
+
+
 class SlotTable:
     """The slots of one mesh, in first-use order; one lookup per distinct colour name."""
 
     def __init__(self) -> None:
-        self.colors: list[m.Color | None] = []
-        self._index: dict[int, int] = {}
+        self.colors: list[SlotColor] = []
+        self._index: dict[object, int] = {}
 
-    def index(self, color: m.Color | None) -> int:
+    def pair(self, front: int, back: int) -> int | None:
+        """The slot of a two-sided polygon whose front shows slot ``front`` and back slot
+        ``back``; None (not merged) where either side is the object's inherited colour, which
+        only the object knows."""
+        a, b = self.colors[front], self.colors[back]
+        if not (isinstance(a, m.Color) and isinstance(b, m.Color)):
+            return None
+        return self.index(TwoSided(a, b))
+
+    def index(self, color: SlotColor) -> int:
         """The slot of ``color`` (None: the inherited one), added if it is new."""
-        key = id(color) if color is not None else 0
+        key = slot_key(color)
         k = self._index.get(key)
         if k is None:
             k = self._index[key] = len(self.colors)

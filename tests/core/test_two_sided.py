@@ -1,0 +1,103 @@
+"""Two-sided faces (core/plan/two_sided.py): a face written twice, once each way round, is one
+polygon of the imported mesh; ``ug_face`` / ``ug_back_face`` account for every UG face."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from hypothesis import given
+from hypothesis import strategies as st
+
+from bump_blender.core.plan.import_plan import prepare
+from bump_blender.core.plan.options import ImportOptions
+from bump_blender.core.plan.slots import TwoSided
+from bump_blender.core.plan.two_sided import partners
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+
+
+def fan(contours):
+    n = sum(len(c) for c in contours)
+    return [(0, k, k + 1) for k in range(1, n - 1)]
+
+
+def _mesh(fp, name):
+    return next(mp for mp in fp.meshes if mp.name == name)
+
+
+def test_platonic_box_has_one_polygon_per_two_sided_face():
+    """platonic.ufo's box writes each of its 5 faces twice (10 UG faces): 5 polygons, each
+    showing one UG face in front and its reverse behind."""
+    fp = prepare(EXAMPLES / "platonic.ufo", ImportOptions(), fan)
+    box, lid = _mesh(fp, "box").arrays, _mesh(fp, "lid").arrays
+    assert box.polygon_count == 5 and lid.polygon_count == 1
+    assert box.ug_back_face is not None and (box.ug_back_face >= 0).all()
+    assert sorted([*box.ug_face, *box.ug_back_face]) == list(range(10))
+    raw = prepare(EXAMPLES / "platonic.ufo", ImportOptions(merge_two_sided=False), fan)
+    assert _mesh(raw, "box").arrays.polygon_count == 10
+    assert _mesh(raw, "box").arrays.ug_back_face is None
+
+
+def _scene(tmp_path, faces: str):
+    path = tmp_path / "s.ufo"
+    path.write_text("c red 1 0 1; c blue 1 240 1;\n"
+                    f"def d; v a 0 0 0; v b 1 0 0; v c 0 1 0; v e 1 1 0; {faces} end;\n"
+                    "i (d);\n")
+    return _mesh(prepare(path, ImportOptions(), fan), "d")
+
+
+def test_two_colours_make_one_two_sided_slot(tmp_path):
+    mp = _scene(tmp_path, "f (a b c) red; f (c b a) blue; f (b e c) red;")
+    a = mp.arrays
+    assert a.polygon_count == 2
+    assert list(a.ug_face) == [0, 2] and list(a.ug_back_face) == [1, -1]
+    front = mp.slots[a.face_slots[0]]
+    assert isinstance(front, TwoSided) and (front.front.name, front.back.name) == ("red", "blue")
+    assert front.name == "red|blue" and mp.slots[a.face_slots[1]].name == "red"
+    # the corners keep the first face's winding
+    assert list(a.corner_verts[:3]) == [0, 1, 2]
+
+
+def test_a_face_with_an_inherited_side_and_a_coloured_one_is_not_merged(tmp_path):
+    """Only the object knows its inherited colour: such a pair stays two polygons."""
+    a = _scene(tmp_path, "f (a b c) red; f (c b a);").arrays
+    assert a.polygon_count == 2 and list(a.ug_back_face) == [-1, -1]
+
+
+def test_same_winding_and_third_copies_pair_in_file_order(tmp_path):
+    a = _scene(tmp_path, "f (a b c); f (b c a); f (a c b); f (c b a);").arrays
+    # 0 and 1 are one way round, 2 and 3 the other: 0 pairs with 2, 1 with 3
+    assert list(a.ug_face) == [0, 1] and list(a.ug_back_face) == [2, 3]
+
+
+def _reference(polys: list[tuple[int, ...]]) -> list[int]:
+    """Pairs by brute force: in file order, each face takes the first free later face with
+    the same vertices in the reverse cyclic order."""
+    def rotations(p):
+        return {p[k:] + p[:k] for k in range(len(p))}
+
+    out = [-1] * len(polys)
+    for i, p in enumerate(polys):
+        if out[i] >= 0:
+            continue
+        wanted = rotations(tuple(reversed(p)))
+        # the k-th face of p's order pairs with the k-th face of the reverse order
+        same = [j for j in range(len(polys)) if polys[j] in rotations(p)]
+        other = [j for j in range(len(polys)) if polys[j] in wanted]
+        rank = same.index(i)
+        if rank < len(other):
+            out[i], out[other[rank]] = other[rank], i
+    return out
+
+
+POLYGON = st.integers(3, 5).flatmap(
+    lambda n: st.permutations(range(6)).map(lambda p: tuple(p[:n])))
+
+
+@given(st.lists(POLYGON, max_size=12))
+def test_partners_match_the_brute_force_pairing(polys):
+    """The numpy pairing (one sort per polygon length) equals the brute-force one."""
+    corner_verts = np.array([v for p in polys for v in p], dtype=np.int64)
+    starts = np.cumsum([0, *(len(p) for p in polys)])[:-1].astype(np.int64)
+    assert partners(corner_verts, starts).tolist() == _reference(polys)
