@@ -9,6 +9,9 @@ frame, shown only on its frame by CONSTANT visibility keys. Either way the live 
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import TypeVar
+
 import bpy
 import numpy as np
 
@@ -19,13 +22,17 @@ from . import action_api, live, meshes
 
 __all__ = ["bake"]
 
+T = TypeVar("T")
+
 
 def bake(root: bpy.types.Object, frame_start: int, frame_end: int,
-         anim: CompiledScene | None = None) -> dict[str, str]:
+         anim: CompiledScene | None = None,
+         progress: Callable[[int, int], None] | None = None) -> dict[str, str]:
     """Bake every live object of ``root`` over the frames; returns {object: how}.
 
     ``anim``: the compiled scene when the caller has it (the importer), else it is compiled
-    from the text kept in the .blend."""
+    from the text kept in the .blend. ``progress`` hears (frames sampled, frames to sample)
+    after each frame of each object."""
     if anim is not None:
         options = live.stored_import(root).options
     else:
@@ -35,13 +42,15 @@ def bake(root: bpy.types.Object, frame_start: int, frame_end: int,
         anim, options = found
     fmap = options.frame_map()
     done: dict[str, str] = {}
-    for obj, d in list(live.live_objects(anim, root)):
+    objects = list(live.live_objects(anim, root))
+    frames = list(range(frame_start, frame_end + 1))
+    counter = _Counter(len(objects) * len(frames), progress)
+    for obj, d in objects:
         flip = bool(obj.get(live.FLIP_PROP, False))
         inherited = obj.get(live.INHERIT_PROP, "")
-        frames = list(range(frame_start, frame_end + 1))
         try:
-            samples = [contents_at(anim, d, fmap.time(f), flip, meshes.tessellate,
-                                   options.merge_two_sided) for f in frames]
+            samples = [counter.step(contents_at(anim, d, fmap.time(f), flip, meshes.tessellate,
+                                                options.merge_two_sided)) for f in frames]
         except UfoError as e:
             raise live.explain(e) from None
         first = samples[0][0]
@@ -62,6 +71,19 @@ def bake(root: bpy.types.Object, frame_start: int, frame_end: int,
                 del obj[prop]
         obj["bump_baked"] = done[obj.name]
     return done
+
+
+class _Counter:
+    """Counts the frames sampled for ``progress``; :meth:`step` passes its argument through."""
+
+    def __init__(self, total: int, progress: Callable[[int, int], None] | None) -> None:
+        self.total, self.done, self.progress = total, 0, progress
+
+    def step(self, sample: T) -> T:
+        self.done += 1
+        if self.progress is not None:
+            self.progress(self.done, self.total)
+        return sample
 
 
 def _bake_shape_keys(obj, frames, samples, inherited: str) -> None:

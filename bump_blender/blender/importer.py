@@ -42,7 +42,7 @@ def blender_frame_range() -> tuple[int, int]:
 
 
 # --- phase 2: Blender ----------------------------------------------------------------------------
-def _id_collections() -> list[str]:
+def id_collections() -> list[str]:
     """The names of bpy.data's ID collections (meshes, objects, materials, …)."""
     out = []
     for prop in bpy.data.bl_rna.properties:
@@ -68,7 +68,7 @@ class _Transaction:
     """Remembers what the import changes, to undo it all on failure."""
 
     def __init__(self) -> None:
-        self._collections = _id_collections()
+        self._collections = id_collections()
         self._before = {
             name: {idb.as_pointer() for idb in getattr(bpy.data, name)}
             for name in self._collections

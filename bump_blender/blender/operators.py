@@ -332,6 +332,13 @@ class EXPORT_SCENE_OT_bump_farm_blend(bpy.types.Operator, ExportHelper):
         name="Frames", default="//frames/frame_####", subtype="FILE_PATH",
         description="Where the farm writes the frames (Blender's # pattern; // is the "
                     ".blend's folder)")
+    as_job: BoolProperty(
+        name="As a Job", default=False, options={"HIDDEN", "SKIP_SAVE"},
+        description="Run in the background with a progress bar (set when the menu invokes it)")
+
+    def invoke(self, context, event):
+        self.as_job = True  # from the menu: a job with a progress bar that Esc cancels
+        return super().invoke(context, event)
 
     @classmethod
     def poll(cls, context):
@@ -344,12 +351,69 @@ class EXPORT_SCENE_OT_bump_farm_blend(bpy.types.Operator, ExportHelper):
         from . import farm_export
 
         try:
-            summary = farm_export.export(bpy, self.filepath, self.frames_output)
+            job = farm_export.ExportJob(bpy, self.filepath, self.frames_output)
+        except farm_export.ExportError as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        if not self.as_job or bpy.app.background or context.window is None:
+            return self._finished(job)  # a script (or no UI): wait for it here
+        self._job = job
+        wm = context.window_manager
+        self._timer = wm.event_timer_add(JOB_TIMER, window=context.window)
+        wm.modal_handler_add(self)
+        _RUNNING.append(job)
+        _redraw_status(context)
+        return {"RUNNING_MODAL"}
+
+    def modal(self, context, event):
+        job = self._job
+        if event.type == "ESC":
+            job.cancel()
+            self._stop(context)
+            self.report({"WARNING"}, "Farm-ready export cancelled: nothing written")
+            return {"CANCELLED"}
+        if event.type != "TIMER":
+            return {"PASS_THROUGH"}
+        if not job.poll():
+            _redraw_status(context)
+            return {"RUNNING_MODAL"}
+        self._stop(context)
+        return self._finished(job)
+
+    def _stop(self, context) -> None:
+        context.window_manager.event_timer_remove(self._timer)
+        if self._job in _RUNNING:
+            _RUNNING.remove(self._job)
+        _redraw_status(context)
+
+    def _finished(self, job) -> set[str]:
+        from . import farm_export
+
+        try:
+            summary = job.wait()
         except farm_export.ExportError as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
         self.report({"INFO"}, summary)
         return {"FINISHED"}
+
+
+JOB_TIMER = 0.1  # s: how often the running export's progress is looked at
+_RUNNING: list = []  # the farm exports under way (their progress in the status bar)
+
+
+def _draw_status(self, context):
+    """The status bar's progress bar of a running farm export (Esc cancels it)."""
+    for job in _RUNNING:
+        self.layout.progress(factor=job.progress, type="BAR",
+                             text=f"Farm-ready .blend {job.progress:.0%} (Esc to cancel)")
+
+
+def _redraw_status(context) -> None:
+    screen = getattr(context, "screen", None)
+    for area in getattr(screen, "areas", ()):
+        if area.type == "STATUSBAR":
+            area.tag_redraw()
 
 
 def menu_func_export(self, context):
@@ -391,6 +455,7 @@ def register() -> None:
     bpy.types.TOPBAR_MT_file_import.append(menu_func_import)
     bpy.types.TOPBAR_MT_file_export.append(menu_func_export)
     bpy.types.VIEW3D_MT_object_animation.append(menu_func_bake)
+    bpy.types.STATUSBAR_HT_header.append(_draw_status)
     _registered = True
 
 
@@ -402,6 +467,9 @@ def unregister() -> None:
     bpy.types.TOPBAR_MT_file_import.remove(menu_func_import)
     bpy.types.TOPBAR_MT_file_export.remove(menu_func_export)
     bpy.types.VIEW3D_MT_object_animation.remove(menu_func_bake)
+    bpy.types.STATUSBAR_HT_header.remove(_draw_status)
+    while _RUNNING:  # no child outlives the extension
+        _RUNNING.pop().cancel()
     for cls in reversed(_CLASSES):
         if getattr(cls, "is_registered", True):
             bpy.utils.unregister_class(cls)

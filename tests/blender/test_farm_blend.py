@@ -13,6 +13,7 @@ Python Scripts on): scrubbing and rendering it still runs no shell command (sema
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import sys
@@ -219,6 +220,38 @@ def test_the_export_operator_bakes_a_copy_and_leaves_the_session_live(tmp_path, 
     for f, verts in live.items():
         assert np.allclose(got["verts"][f], verts, atol=1e-6), f"frame {f}"
     assert not np.allclose(live["1"], live["5"])  # it moves: the comparison means something
+
+
+def test_the_export_is_a_job_with_progress_and_a_quiet_console(tmp_path, extension, capfd):
+    """The export runs its child as a job whose progress reaches 1, and prints nothing of its
+    own on the session's console (it printed 'Saved copy as "session.blend"')."""
+    src = shutil.copy(ROOT / "examples" / "quadrilateral.ufo", tmp_path / "scene.ufo")
+    _session(extension, src, time_increment=0.25, frame_count=9)
+    farm_export = extension.module("blender.farm_export")
+    capfd.readouterr()
+    job = farm_export.ExportJob(bpy, str(tmp_path / "job.blend"), "//frames/frame_####")
+    assert job.folder.is_dir() and job.progress < 1.0
+    summary = job.wait()
+    assert job.progress == 1.0 and summary.startswith(f"wrote {tmp_path / 'job.blend'}")
+    assert not job.folder.exists()  # the session's copy is gone
+    blend = tmp_path / "farm.blend"
+    assert bpy.ops.export_scene.bump_farm_blend(filepath=str(blend)) == {"FINISHED"}
+    out, err = capfd.readouterr()
+    assert "Saved" not in out + err and "session.blend" not in out + err, (out, err)
+    assert blend.is_file()
+
+
+def test_a_cancelled_export_stops_its_child_and_writes_nothing(tmp_path, extension):
+    src = shutil.copy(ROOT / "examples" / "quadrilateral.ufo", tmp_path / "scene.ufo")
+    _session(extension, src, time_increment=0.01, frame_count=400)
+    farm_export = extension.module("blender.farm_export")
+    target = tmp_path / "cancelled.blend"
+    job = farm_export.ExportJob(bpy, str(target), "//frames/frame_####")
+    assert not job.poll()  # running
+    job.cancel()
+    with pytest.raises(ProcessLookupError):
+        os.killpg(job.pid, 0)  # the child's whole process group is gone
+    assert not job.folder.exists() and not target.exists()
 
 
 def test_the_export_runs_mexecute_only_where_the_session_may(tmp_path, extension):
