@@ -1,8 +1,10 @@
 #!/usr/bin/env python3
-"""Make the README's pictures: ``docs/poster.png`` and ``docs/styles.png``.
+"""Make the README's pictures: ``docs/poster.png``, ``docs/styles.png`` and
+``docs/examples.png``.
 
-    python3 tools/make_pictures.py                 # both
+    python3 tools/make_pictures.py                 # all three
     python3 tools/make_pictures.py --only styles   # just the plot (no Blender needed)
+    python3 tools/make_pictures.py --only contact  # the examples' contact sheet
 
 * ``docs/poster.png``: the report's Appendix A demonstration (``examples/platonic.ufo``) at
   T = 55, rendered with ``bump-render`` (Workbench, 640x480) from ``.venv-bpy45``, which
@@ -14,6 +16,9 @@
   the first key, the last value held after the last key). Drawn without any plotting library:
   numpy rasterises the lines at 3x and averages down, a 5x7 pixel font writes the labels, and
   :func:`write_png` (zlib) writes the file.
+* ``docs/examples.png``: every example imported with the import's defaults (and the README
+  table's settings where the defaults do not show the command's frames), at its first, middle
+  and last frame, in Workbench; platonic in Cycles too (``tools/contact_sheet.py``).
 
 The plot needs numpy and this project: when the interpreter running this script lacks them, it
 runs itself again with ``.venv-bpy45/bin/python`` (or ``.venv/bin/python``).
@@ -55,6 +60,7 @@ FONT = {
     ":": ".....|.##..|.##..|.....|.##..|.##..|.....",
     ";": ".....|.##..|.##..|.....|.##..|..#..|.#...",
     "=": ".....|.....|#####|.....|#####|.....|.....",
+    "_": ".....|.....|.....|.....|.....|.....|#####",
     "0": ".###.|#...#|#..##|#.#.#|##..#|#...#|.###.",
     "1": "..#..|.##..|..#..|..#..|..#..|..#..|.###.",
     "2": ".###.|#...#|....#|...#.|..#..|.#...|#####",
@@ -265,15 +271,22 @@ def _can_plot() -> bool:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--only", choices=("poster", "styles"), default=None)
+    ap.add_argument("--only", choices=("poster", "styles", "contact"), default=None)
     args = ap.parse_args(argv)
-    if args.only != "styles":
+    if args.only in (None, "contact"):
+        import contact_sheet
+
+        code = contact_sheet.main()
+        if code or args.only == "contact":
+            say("the contact sheet failed" if code else "wrote docs/examples.png")
+            return code
+    if args.only in (None, "poster"):
         code = make_poster(DOCS / "poster.png")
         if code:
             say(f"the poster failed (exit status {code})")
             return code
         say(f"wrote docs/poster.png ({(DOCS / 'poster.png').stat().st_size // 1000} KB)")
-    if args.only != "poster":
+    if args.only in (None, "styles"):
         if not _can_plot():
             for venv in (VENV, ROOT / ".venv"):  # (a venv's python links to the system's)
                 py = venv / "bin" / "python"
