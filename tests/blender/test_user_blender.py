@@ -108,6 +108,24 @@ def test_import_ug_defaults_like_the_operator(extension):
     assert by_menu == by_script == (1, 26, 0.04)
 
 
+def test_the_import_says_what_time_range_it_shows(extension, capfd):
+    """truncate.ufo has no motion statement: the import shows T = 0 … 1 and says so, with how
+    to show more (a warning); with Time End 100 it shows its 101 frames and says that."""
+    truncate = str(EXAMPLES / "truncate.ufo")
+    capfd.readouterr()
+    assert bpy.ops.import_scene.unigrafix(filepath=truncate) == {"FINISHED"}
+    out = "".join(capfd.readouterr())
+    assert "truncate: T = 0 … 1 in 26 frames (1–26, 0.04 a frame); no motion statement" in out
+    assert "set Time Range to Time End" in out and "Warning" in out, out
+    bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
+    assert bpy.ops.import_scene.unigrafix(filepath=truncate, range_mode="TIME_END",
+                                          time_end=100.0) == {"FINISHED"}
+    out = "".join(capfd.readouterr())
+    assert "Imported truncate: T = 0 … 100 in 101 frames (1–101, 1 a frame)" in out, out
+    assert "no motion statement" not in out
+    assert (bpy.context.scene.frame_start, bpy.context.scene.frame_end) == (1, 101)
+
+
 # --- a fresh user's Blender in a child process ----------------------------------------------
 IMPORT_AND_RENDER = """
 import os
