@@ -114,12 +114,13 @@ def _mix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def _may_pair(forward: np.ndarray, reverse: np.ndarray) -> np.ndarray:
     """The polygons that may have a partner (a superset, in file order): those whose reverse
-    hash lands in a bucket some forward hash fills, or the other way round (16 buckets a
-    polygon: a mesh without pairs sorts only a few)."""
-    buckets = np.uint64(16 * len(forward))
-    f, r = forward % buckets, reverse % buckets
-    has_f = np.zeros(int(buckets), dtype=bool)
-    has_r = np.zeros(int(buckets), dtype=bool)
+    hash lands in a bucket some forward hash fills, or the other way round (8 to 16 buckets a
+    polygon, a power of two: a mesh without pairs sorts only a few)."""
+    size = 1 << int(8 * len(forward)).bit_length()
+    mask = np.uint64(size - 1)
+    f, r = (forward & mask).astype(np.intp), (reverse & mask).astype(np.intp)
+    has_f = np.zeros(size, dtype=bool)
+    has_r = np.zeros(size, dtype=bool)
     has_f[f] = True
     has_r[r] = True
     return np.flatnonzero(has_f[r] | has_r[f])
