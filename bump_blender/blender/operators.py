@@ -380,6 +380,12 @@ class EXPORT_SCENE_OT_bump_farm_blend(bpy.types.Operator, ExportHelper):
         self._stop(context)
         return self._finished(job)
 
+    def cancel(self, context):
+        """Blender ends the operator (a file loaded, the window closed): stop the child."""
+        if getattr(self, "_job", None) is not None:
+            self._job.cancel()
+            self._stop(context)
+
     def _stop(self, context) -> None:
         context.window_manager.event_timer_remove(self._timer)
         if self._job in _RUNNING:
