@@ -70,7 +70,7 @@ def _import_op(path, **options):
 @pytest.mark.parametrize(("options", "message"), [
     # Start Frame stops at Blender's last frame, as Blender's own numbers do; from there the
     # motions' frames would run past it
-    ({"frame_start": 2_000_000}, "its 41 frames from frame 1048574 end at 1048614, past"),
+    ({"frame_start": 2_000_000}, "1048574: moving.ufo's 41 frames would end at 1048614, past"),
     ({"frame_start": 1_048_570, "time_increment": 1.0},
      "end at 1048590, past Blender's last frame 1048574"),
 ])
@@ -81,7 +81,9 @@ def test_operator_refuses_frames_blender_would_clamp(extension, tmp_path, option
     path.write_text(MOVING)
     with pytest.raises(RuntimeError) as info:
         _import_op(path, **options)
-    assert f"{path}:1:1: " in str(info.value) and message in str(info.value), info.value
+    message_shown = str(info.value)
+    assert message_shown.startswith("Error: Start Frame (frame_start) "), message_shown
+    assert ":1:1" not in message_shown and message in message_shown, message_shown
     assert not bpy.data.objects  # nothing imported
     assert bpy.context.scene.frame_start == 1
 

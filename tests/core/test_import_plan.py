@@ -99,7 +99,8 @@ def test_the_automatic_increment_and_the_frame_range(tmp_path):
     assert opts.time_increment > 0 and opts.increment_mode == "FIXED"
     assert plans[0].frame_count >= 24
     assert plans[0].frame_range(opts) == (1, plans[0].frame_count)
-    with pytest.raises(UfoError, match="past Blender's last frame 40"):
+    with pytest.raises(OptionError,
+                       match=r"Start Frame \(frame_start\) 10: m.ufo's .* Blender's last frame 40"):
         prepare_all([path], ImportOptions.from_any({"time_increment": 0.01, "frame_start": 10}),
                     fan, (0, 40))
 

@@ -34,7 +34,7 @@ from .def_contents import contents_at
 from .framemap import auto_increment, frame_count
 from .mesh_arrays import MeshArrays, Tessellate, mesh_arrays
 from .object_plan import ObjectPlan
-from .options import ImportOptions
+from .options import ImportOptions, OptionError
 from .slots import SlotColor, SlotTable
 from .two_sided import merge_two_sided
 
@@ -308,10 +308,12 @@ def time_summary(fp: FilePlan, options: ImportOptions) -> tuple[bool, str]:
 
 
 def _check_frames(opts: ImportOptions, plans: Sequence[FilePlan], last_frame: int) -> None:
-    """The frames the motions need fit in Blender's range (Blender would clamp silently)."""
+    """The frames the time range needs fit in Blender's range (Blender would clamp silently):
+    else an OptionError naming Start Frame (the options, not a place in the file, are wrong)."""
     for fp in plans:
         last = fp.frame_range(opts)[1]
         if last > last_frame:
-            raise UfoError(f"its {fp.frame_count} frames from frame {opts.frame_start} end at "
-                           f"{last}, past Blender's last frame {last_frame} (lower Start Frame "
-                           "or Frames, or raise Time Increment)", str(fp.path), 1, 1)
+            raise OptionError("frame_start", f"{opts.frame_start}: {fp.path.name}'s "
+                              f"{fp.frame_count} frames would end at {last}, past Blender's "
+                              f"last frame {last_frame} (lower Start Frame, or shorten the "
+                              "Time Range, or raise Time Increment)")
