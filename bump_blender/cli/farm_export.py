@@ -25,6 +25,7 @@ def main(argv: list[str] | None = None) -> int:
 
     register()  # its load_post handler takes the copy's trust marker
     bpy.ops.wm.open_mainfile(filepath=copy, load_ui=False, use_scripts=trusted == "trust")
+    _show_scene(bpy, argv[6] if len(argv) > 6 else None)
     first, last = int(start), int(end)
     roots = live_roots(bpy)
     said = _Said(len(roots))
@@ -43,6 +44,14 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{PROGRESS}1/1", flush=True)
     print(RESULT + (", ".join(left) or "OK"), flush=True)
     return 0
+
+
+def _show_scene(bpy, name: str | None) -> None:
+    """Make the session's scene the current one (the copy holds no window to say which)."""
+    scene = bpy.data.scenes.get(name) if name else None
+    window = getattr(bpy.context, "window", None)
+    if scene is not None and window is not None:
+        window.scene = scene
 
 
 class _Said:

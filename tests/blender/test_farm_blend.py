@@ -241,6 +241,21 @@ def test_the_export_is_a_job_with_progress_and_a_quiet_console(tmp_path, extensi
     assert blend.is_file()
 
 
+def test_the_export_bakes_the_sessions_scene_when_there_are_several(tmp_path, extension):
+    """The copy holds no window saying which scene is open: the child is told."""
+    src = shutil.copy(ROOT / "examples" / "quadrilateral.ufo", tmp_path / "scene.ufo")
+    bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
+    bpy.context.window.scene = bpy.data.scenes.new("second")
+    root = extension.module("blender.importer").import_ug(src, time_increment=0.25,
+                                                          frame_count=5)
+    obj = next(o for o in root.children_recursive if o.get("bump_def"))
+    blend = tmp_path / "farm.blend"
+    assert bpy.ops.export_scene.bump_farm_blend(filepath=str(blend)) == {"FINISHED"}
+    got = _stock_verts(tmp_path, blend, obj.name)
+    assert got["range"] == [1, 5] and got["props"] == []
+    assert not np.allclose(got["verts"]["1"], got["verts"]["5"])  # baked: it moves
+
+
 def test_a_cancelled_export_stops_its_child_and_writes_nothing(tmp_path, extension):
     src = shutil.copy(ROOT / "examples" / "quadrilateral.ufo", tmp_path / "scene.ufo")
     _session(extension, src, time_increment=0.01, frame_count=400)
