@@ -101,3 +101,35 @@ def test_partners_match_the_brute_force_pairing(polys):
     corner_verts = np.array([v for p in polys for v in p], dtype=np.int64)
     starts = np.cumsum([0, *(len(p) for p in polys)])[:-1].astype(np.int64)
     assert partners(corner_verts, starts).tolist() == _reference(polys)
+
+
+def _best_time(fn, repeat: int = 5) -> float:
+    import time
+
+    best = float("inf")
+    for _ in range(repeat):
+        start = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def test_the_merge_scales_linearly():
+    """Four times the faces (half of them two-sided pairs) take about four times as long, not
+    sixteen: the scaling test of 1x against 4x of the same shape."""
+    from bump_blender.core.plan.mesh_arrays import MeshArrays
+    from bump_blender.core.plan.two_sided import merge_two_sided
+
+    def quads(n: int) -> MeshArrays:
+        rows = np.arange(n)[:, None] * 4 + np.arange(4)
+        corners = np.concatenate([rows.ravel(), rows[: n // 2, ::-1].ravel()])
+        count = n + n // 2
+        return MeshArrays(np.zeros((4 * n, 3)), corners, np.arange(count) * 4,
+                          np.zeros(count, dtype=np.int64), np.arange(count),
+                          np.zeros((0, 2), dtype=np.int64))
+
+    small, large = quads(40_000), quads(160_000)
+    assert merge_two_sided(large, lambda a, b: None).polygon_count == 160_000
+    ratio = _best_time(lambda: merge_two_sided(large, lambda a, b: None)) / _best_time(
+        lambda: merge_two_sided(small, lambda a, b: None))
+    assert ratio < 10, ratio  # linear is 4 (3.6-3.7 measured at load 10); quadratic 16
