@@ -14,9 +14,10 @@ import bpy
 from bpy_extras.io_utils import axis_conversion
 from mathutils import Matrix
 
-from ..core.plan.import_plan import FilePlan
+from ..core.plan.import_plan import FilePlan, MeshPlan
 from ..core.plan.object_plan import ObjectPlan
 from ..core.plan.options import ImportOptions
+from ..core.plan.slots import TwoSided
 from ..core.ufo import model as m
 from .materials import MaterialCache
 
@@ -50,16 +51,34 @@ def build_objects(fp: FilePlan, options: ImportOptions, mesh_of: dict[int, bpy.t
             set_channels(obj, plan, options.time_initial)
         if data is None:
             obj.empty_display_size = EMPTY_SIZE
-        elif info.mesh is not None and info.mesh.inherited_slot is not None:
-            slot = obj.material_slots[info.mesh.inherited_slot]
-            slot.link = "OBJECT"
-            slot.material = materials.get(plan.inherited)
+        elif info.mesh is not None:
+            _link_inherited(obj, info.mesh, plan.inherited, materials)
         if not info.visible:
             obj.hide_viewport = obj.hide_render = True
         tag(obj, plan.node, source, plan.label)
         step()
     _tag_root(objects[fp.root], fp, options)
     return objects
+
+
+def _link_inherited(obj: bpy.types.Object, mesh: MeshPlan, inherited: m.Color | None,
+                    materials: MaterialCache) -> None:
+    """The object's own materials in the slots that show its inherited colour: the inherited
+    slot, and each two-sided slot with an inherited side (its other side's colour kept)."""
+    if mesh.inherited_slot is not None:
+        _link(obj, mesh.inherited_slot, materials.get(inherited))
+    for k in mesh.object_slots:
+        two = mesh.slots[k]
+        assert isinstance(two, TwoSided)
+        front = inherited if two.front is None else two.front
+        back = inherited if two.back is None else two.back
+        _link(obj, k, materials.get(TwoSided(front, back)))
+
+
+def _link(obj: bpy.types.Object, k: int, material: bpy.types.Material) -> None:
+    slot = obj.material_slots[k]
+    slot.link = "OBJECT"
+    slot.material = material
 
 
 def _tag_root(root: bpy.types.Object, fp: FilePlan, options: ImportOptions) -> None:

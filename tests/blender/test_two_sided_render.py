@@ -96,3 +96,36 @@ def test_platonic_box_has_no_coincident_faces(importer):
     for me in by_name.values():
         sets = [frozenset(p.vertices) for p in me.polygons]
         assert len(sets) == len(set(sets)), me.name
+
+
+INHERITING = """c_rgb red 0.8 0.1 0.1;
+c_rgb blue 0.1 0.1 0.8;
+c_rgb white 1 1 1;
+l ambient 1 white;
+def card; v a -1 -1 0; v b 1 -1 0; v c 1 1 0; v d -1 1 0;
+f (a b c d) red; f (d c b a); end;
+i one (card blue);
+i two (card -tx 5);
+cam -ep 0 0 10 -vc 0 0 0 -ud 0 1 0 -va 40;
+"""
+
+
+def test_a_pair_with_an_inherited_side_shows_each_objects_colour(importer, tmp_path):
+    """The back face names no colour: each instance shows its own colour there (a two-sided
+    material linked per object), the front stays red; one shared polygon."""
+    path = tmp_path / "card.ufo"
+    path.write_text(INHERITING)
+    root = importer.import_ug(path)
+    one, two = (next(o for o in _mesh_objects(root) if o.name.startswith(n))
+                for n in ("one", "two"))
+    assert one.data is two.data and len(one.data.polygons) == 1
+    k = one.data.polygons[0].material_index
+    assert one.material_slots[k].link == "OBJECT"
+    assert one.material_slots[k].material.name == "red|blue"
+    assert two.material_slots[k].material.name == "red|UG default"
+    front = render_centre(tmp_path, "front")
+    _look_from_behind(bpy.context.scene)
+    behind = render_centre(tmp_path, "behind")
+    assert front.mean(axis=0)[0] > front.mean(axis=0)[2] + 0.3, front.mean(axis=0)
+    assert behind.mean(axis=0)[2] > behind.mean(axis=0)[0] + 0.3, behind.mean(axis=0)
+    assert front.std(axis=0).max() < 0.08 and behind.std(axis=0).max() < 0.08

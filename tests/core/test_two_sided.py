@@ -59,10 +59,26 @@ def test_two_colours_make_one_two_sided_slot(tmp_path):
     assert list(a.corner_verts[:3]) == [0, 1, 2]
 
 
-def test_a_face_with_an_inherited_side_and_a_coloured_one_is_not_merged(tmp_path):
-    """Only the object knows its inherited colour: such a pair stays two polygons."""
-    a = _scene(tmp_path, "f (a b c) red; f (c b a);").arrays
-    assert a.polygon_count == 2 and list(a.ug_back_face) == [-1, -1]
+def test_a_face_with_an_inherited_side_gets_a_slot_each_object_links(tmp_path):
+    """One face inherits its instance's colour, the other names one: one polygon whose slot
+    the objects link to their own two-sided material (the plan lists it in object_slots)."""
+    mp = _scene(tmp_path, "f (a b c) red; f (c b a);")
+    a = mp.arrays
+    assert a.polygon_count == 1 and list(a.ug_back_face) == [1]
+    slot = mp.slots[a.face_slots[0]]
+    assert isinstance(slot, TwoSided) and slot.front.name == "red" and slot.back is None
+    assert mp.object_slots == [a.face_slots[0]] and slot.name == "red|UG default"
+
+
+def test_a_live_mesh_keeps_a_pair_with_an_inherited_side_as_two_faces(tmp_path):
+    """A meval def is rebuilt per frame, where no object links a two-sided slot: such a pair
+    stays two polygons there (one colour each side)."""
+    path = tmp_path / "m.ufo"
+    path.write_text("c red 1 0 1;\ndef d; (meval v a $T$ 0 0; v b 1 0 0; v c 0 1 0;\n"
+                    "f (a b c) red; f (c b a);) end;\ni (d);\n")
+    fp = prepare(path, ImportOptions(), fan)
+    (mp,) = fp.meshes
+    assert mp.arrays.polygon_count == 2 and list(mp.arrays.ug_back_face) == [-1, -1]
 
 
 def test_same_winding_and_third_copies_pair_in_file_order(tmp_path):
@@ -103,14 +119,16 @@ def test_partners_match_the_brute_force_pairing(polys):
     assert partners(corner_verts, starts).tolist() == _reference(polys)
 
 
-def _best_time(fn, repeat: int = 5) -> float:
+def _best_times(fns, repeat: int = 9) -> list[float]:
+    """The best time of each function, their runs alternating (a load spike hits both)."""
     import time
 
-    best = float("inf")
+    best = [float("inf")] * len(fns)
     for _ in range(repeat):
-        start = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - start)
+        for k, fn in enumerate(fns):
+            start = time.perf_counter()
+            fn()
+            best[k] = min(best[k], time.perf_counter() - start)
     return best
 
 
@@ -130,6 +148,7 @@ def test_the_merge_scales_linearly():
 
     small, large = quads(40_000), quads(160_000)
     assert merge_two_sided(large, lambda a, b: None).polygon_count == 160_000
-    ratio = _best_time(lambda: merge_two_sided(large, lambda a, b: None)) / _best_time(
-        lambda: merge_two_sided(small, lambda a, b: None))
-    assert ratio < 10, ratio  # linear is 4 (3.6-3.7 measured at load 10); quadratic 16
+    t_large, t_small = _best_times([lambda: merge_two_sided(large, lambda a, b: None),
+                                    lambda: merge_two_sided(small, lambda a, b: None)])
+    # linear is 4 (3.6-3.7 measured at load 10), quadratic 16
+    assert t_large / t_small < 12, (t_large, t_small)

@@ -14,6 +14,7 @@ object gets a reversed copy of the def's mesh, so every face keeps the side the 
 
 from __future__ import annotations
 
+import functools
 import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -35,7 +36,7 @@ from .framemap import auto_increment, frame_count
 from .mesh_arrays import MeshArrays, Tessellate, mesh_arrays
 from .object_plan import ObjectPlan
 from .options import ImportOptions, OptionError
-from .slots import SlotColor, SlotTable
+from .slots import SlotColor, SlotTable, TwoSided
 from .two_sided import merge_two_sided
 
 __all__ = ["FilePlan", "MeshPlan", "ObjectInfo", "prepare", "prepare_all", "time_summary"]
@@ -49,6 +50,8 @@ class MeshPlan:
     arrays: MeshArrays
     slots: list[SlotColor]  # a colour (or two), or None for the object-linked inherited slot
     inherited_slot: int | None  # index of that slot (None: every face has its own colour)
+    # two-sided slots with an inherited side, linked per object too (:class:`.slots.TwoSided`)
+    object_slots: list[int] = field(default_factory=list)
 
 
 @dataclass
@@ -215,10 +218,11 @@ def _static_mesh(plan: ObjectPlan, flipped: bool, file_name: str,
     wires = sc.wires if sc.wires is not None and sc.wires.face_count else None
     arrays = mesh_arrays(sc.coords, faces, wires, face_slots, flipped, tessellate)
     if merge:
-        arrays = merge_two_sided(arrays, table.pair)
+        arrays = merge_two_sided(arrays, functools.partial(table.pair, inherited_sides=True))
     name = sc.name or file_name
+    inheriting = [k for k, c in enumerate(table.colors) if isinstance(c, TwoSided) and c.inherits]
     return MeshPlan(name + (" reversed" if flipped else ""), arrays, table.colors,
-                    table.inherited_slot)
+                    table.inherited_slot, inheriting)
 
 
 def _dynamic_mesh(anim: CompiledScene, plan: ObjectPlan, t0: float, flipped: bool,

@@ -20,15 +20,25 @@ from ..ufo import model as m
 @dataclass(frozen=True, eq=False)
 class TwoSided:
     """The slot of a two-sided polygon whose faces have different colours (:mod:`.two_sided`):
-    ``front`` on the side its normal points to, ``back`` on the other."""
+    ``front`` on the side its normal points to, ``back`` on the other; None: the object's
+    inherited colour (in a mesh plan's slots), or the neutral default (in a material)."""
 
-    front: m.Color
-    back: m.Color
+    front: m.Color | None
+    back: m.Color | None
 
     @property
     def name(self) -> str:
         """``front|back`` (its material's name)."""
-        return f"{self.front.name or 'UG colour'}|{self.back.name or 'UG colour'}"
+        return f"{_name(self.front)}|{_name(self.back)}"
+
+    @property
+    def inherits(self) -> bool:
+        """Whether a side shows the object's inherited colour (the slot is linked per object)."""
+        return self.front is None or self.back is None
+
+
+def _name(color: m.Color | None) -> str:
+    return "UG default" if color is None else (color.name or "UG colour")
 
 
 SlotColor = m.Color | TwoSided | None
@@ -49,12 +59,15 @@ class SlotTable:
         self.colors: list[SlotColor] = []
         self._index: dict[object, int] = {}
 
-    def pair(self, front: int, back: int) -> int | None:
+    def pair(self, front: int, back: int, inherited_sides: bool = False) -> int | None:
         """The slot of a two-sided polygon whose front shows slot ``front`` and back slot
-        ``back``; None (not merged) where either side is the object's inherited colour, which
-        only the object knows."""
+        ``back``; None (not merged) where a side is already two-sided, or is the object's
+        inherited colour and ``inherited_sides`` is off (a mesh rebuilt per frame: its
+        objects link no per-object two-sided slot)."""
         a, b = self.colors[front], self.colors[back]
-        if not (isinstance(a, m.Color) and isinstance(b, m.Color)):
+        if isinstance(a, TwoSided) or isinstance(b, TwoSided):
+            return None
+        if (a is None or b is None) and not inherited_sides:
             return None
         return self.index(TwoSided(a, b))
 
