@@ -25,7 +25,7 @@ from typing import Any
 
 import bpy
 
-from ..core.plan.import_plan import FilePlan, prepare_all
+from ..core.plan.import_plan import FilePlan, prepare_all, time_summary
 from ..core.plan.object_plan import ObjectPlan
 from ..core.plan.options import ImportOptions
 from ..core.ufo import model as m
@@ -43,7 +43,7 @@ def blender_frame_range() -> tuple[int, int]:
 
 
 # --- phase 2: Blender ----------------------------------------------------------------------------
-def _id_collections() -> list[str]:
+def id_collections() -> list[str]:
     """The names of bpy.data's ID collections (meshes, objects, materials, …)."""
     out = []
     for prop in bpy.data.bl_rna.properties:
@@ -69,7 +69,7 @@ class _Transaction:
     """Remembers what the import changes, to undo it all on failure."""
 
     def __init__(self) -> None:
-        self._collections = _id_collections()
+        self._collections = id_collections()
         self._before = {
             name: {idb.as_pointer() for idb in getattr(bpy.data, name)}
             for name in self._collections
@@ -202,13 +202,17 @@ def import_files(
     filepaths: Iterable[str | os.PathLike[str]],
     options: ImportOptions | Mapping[str, Any] | None = None,
     warn: Callable[[str], None] = _print_warning,
+    on_summary: Callable[[bool, str], None] | None = None,
 ) -> list[bpy.types.Object]:
     """Import every file (atomically: all or nothing); returns the root object of each.
+    ``on_summary`` hears, file by file, what time range the import shows
+    (:func:`~..core.plan.import_plan.time_summary`: whether the user should act, the text).
 
-    Raises :class:`~..core.errors.UfoError` for errors in a file, ``ValueError`` for bad
-    options; bpy.data and the scene are then exactly as before. What a good import has to
-    say (``file:line:col: warning: …``, e.g. an escape that looks like a misspelled bump
-    statement, semantics §25) goes to ``warn``, by default the console (stderr).
+    Raises :class:`~..core.errors.UfoError` for errors in a file, an
+    :class:`~..core.plan.options.OptionError` (a ``ValueError``) naming a bad option; bpy.data
+    and the scene are then exactly as before. What a good import has to say (``file:line:col:
+    warning: …``, e.g. an escape that looks like a misspelled bump statement, semantics §25)
+    goes to ``warn``, by default the console (stderr).
     """
     opts = ImportOptions.from_any(options)
     # pure: errors leave bpy untouched
@@ -234,6 +238,8 @@ def import_files(
     for fp in plans:
         for message in fp.warnings:
             warn(message)
+        if on_summary is not None:
+            on_summary(*time_summary(fp, opts))
     return roots
 
 
@@ -252,5 +258,11 @@ def _select(context: bpy.types.Context, roots: Sequence[bpy.types.Object]) -> No
 
 
 def import_ug(filepath: str | os.PathLike, **options: Any) -> bpy.types.Object:
-    """Import one file into the current scene (for scripts); returns its root object."""
+    """Import one file into the current scene (for scripts); returns its root object.
+
+    The keywords are :class:`~..core.plan.options.ImportOptions`' fields, the operator's
+    properties, with the same defaults: ``import_ug(path)`` imports what File ▸ Import ▸
+    UNIGRAFIX does with the dialog untouched (Auto increment, the motions' time range). A
+    ``time_increment``, ``time_end`` or ``frame_count`` given without ``increment_mode`` /
+    ``range_mode`` selects its mode (FIXED, TIME_END, FRAMES)."""
     return import_files(bpy.context, [filepath], options)[0]

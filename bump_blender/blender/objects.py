@@ -2,21 +2,22 @@
 parented as the plan says, with its channels at T0, its mesh, its inherited colour's slot, its
 visibility and where in the file it comes from (``ug_source``/``ug_line``/``ug_label``).
 
-The root object of each file is named after it and carries the axis conversion (UG is Y-up:
-+90° about X for ``up_axis='Y'``) and ``scale``; everything below it is in UG coordinates.
+The root object of each file is named after it and carries the axis conversion (UG is Y-up,
+-Z forward: +90° about X) and ``scale``; everything below it is in UG coordinates.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 
 import bpy
+from bpy_extras.io_utils import axis_conversion
 from mathutils import Matrix
 
-from ..core.plan.import_plan import FilePlan
+from ..core.plan.import_plan import FilePlan, MeshPlan
 from ..core.plan.object_plan import ObjectPlan
 from ..core.plan.options import ImportOptions
+from ..core.plan.slots import TwoSided
 from ..core.ufo import model as m
 from .materials import MaterialCache
 
@@ -24,9 +25,10 @@ EMPTY_SIZE = 0.25  # display size of the empties that carry a transformation
 
 
 def axis_matrix(options: ImportOptions) -> Matrix:
-    """The root's matrix: UG coordinates → Blender's (Z-up) world, scaled."""
-    rot = Matrix.Rotation(math.pi / 2.0, 4, "X") if options.up_axis == "Y" else Matrix()
-    return rot @ Matrix.Scale(options.scale, 4)
+    """The root's matrix: the file's axes → Blender's (its forward axis to +Y, its up axis to
+    +Z: for UNIGRAFIX's -Z and Y, +90° about X), scaled."""
+    rot = axis_conversion(from_forward=options.forward_axis, from_up=options.up_axis)
+    return rot.to_4x4() @ Matrix.Scale(options.scale, 4)
 
 
 def build_objects(fp: FilePlan, options: ImportOptions, mesh_of: dict[int, bpy.types.Mesh],
@@ -49,16 +51,34 @@ def build_objects(fp: FilePlan, options: ImportOptions, mesh_of: dict[int, bpy.t
             set_channels(obj, plan, options.time_initial)
         if data is None:
             obj.empty_display_size = EMPTY_SIZE
-        elif info.mesh is not None and info.mesh.inherited_slot is not None:
-            slot = obj.material_slots[info.mesh.inherited_slot]
-            slot.link = "OBJECT"
-            slot.material = materials.get(plan.inherited)
+        elif info.mesh is not None:
+            _link_inherited(obj, info.mesh, plan.inherited, materials)
         if not info.visible:
             obj.hide_viewport = obj.hide_render = True
         tag(obj, plan.node, source, plan.label)
         step()
     _tag_root(objects[fp.root], fp, options)
     return objects
+
+
+def _link_inherited(obj: bpy.types.Object, mesh: MeshPlan, inherited: m.Color | None,
+                    materials: MaterialCache) -> None:
+    """The object's own materials in the slots that show its inherited colour: the inherited
+    slot, and each two-sided slot with an inherited side (its other side's colour kept)."""
+    if mesh.inherited_slot is not None:
+        _link(obj, mesh.inherited_slot, materials.get(inherited))
+    for k in mesh.object_slots:
+        two = mesh.slots[k]
+        assert isinstance(two, TwoSided)
+        front = inherited if two.front is None else two.front
+        back = inherited if two.back is None else two.back
+        _link(obj, k, materials.get(TwoSided(front, back)))
+
+
+def _link(obj: bpy.types.Object, k: int, material: bpy.types.Material) -> None:
+    slot = obj.material_slots[k]
+    slot.link = "OBJECT"
+    slot.material = material
 
 
 def _tag_root(root: bpy.types.Object, fp: FilePlan, options: ImportOptions) -> None:

@@ -33,7 +33,7 @@ def test_every_preset_is_a_choice_and_a_bad_one_is_named():
     assert FRAME_RATES[0] == "SCENE" and FRAME_RATES[-1] == "CUSTOM"
     for choice in FRAME_RATES:
         ImportOptions(frame_rate=choice).check((0, 1000))
-    with pytest.raises(ValueError, match="frame_rate must be one of"):
+    with pytest.raises(ValueError, match=r"Frame Rate \(frame_rate\) must be one of"):
         ImportOptions(frame_rate="NTSC").check((0, 1000))
 
 
