@@ -25,10 +25,11 @@ _exit_hook_armed = False
 
 def _steps() -> list[tuple[Callable[[], None], Callable[[], None]]]:
     """(register, unregister) of each Blender-side part, in registration order."""
-    from .blender import handlers, operators, record_panel
+    from .blender import export_operator, handlers, operators, record_panel
 
     return [
         (operators.register, operators.unregister),
+        (export_operator.register, export_operator.unregister),
         (record_panel.register, record_panel.unregister),
         (handlers.add, handlers.remove),
     ]

@@ -1,0 +1,94 @@
+"""Blender's own exporters, chosen by format, with the settings that keep a bump scene's
+animation: what ``bump-convert`` calls after :func:`.export_prep.prepare_for_export`.
+
+Every format samples the scene on every frame of its range (glTF: forced sampling of the
+scene's animation; FBX: baked with no simplification; USD and Alembic: one time sample per
+frame), so what is read back at a frame is what Blender evaluated there. The options are
+filtered by what the running Blender's operator has (4.5 and 5.2 differ: USD's and Alembic's
+``visible_objects_only`` are gone in 5.x).
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from typing import Any
+
+import bpy
+
+__all__ = ["ADDONS", "export"]
+
+# format → the bundled add-on that holds its exporter (USD and Alembic are built in)
+ADDONS = {"gltf": "io_scene_gltf2", "fbx": "io_scene_fbx"}
+
+
+def _gltf(path: str, scene: bpy.types.Scene) -> dict[str, Any]:
+    return {"filepath": path,
+            "export_format": "GLB" if path.lower().endswith(".glb") else "GLTF_SEPARATE",
+            "export_animations": True, "export_animation_mode": "SCENE",
+            "export_force_sampling": True, "export_frame_range": True,
+            "export_optimize_animation_size": False, "export_anim_scene_split_object": False,
+            "export_optimize_animation_keep_anim_object": True, "export_morph": True,
+            "export_morph_animation": True, "export_morph_normal": False,
+            "export_cameras": True, "export_lights": True, "export_yup": True,
+            "use_visible": True, "export_extras": False}
+
+
+def _fbx(path: str, scene: bpy.types.Scene) -> dict[str, Any]:
+    return {"filepath": path, "bake_anim": True, "bake_anim_use_all_bones": False,
+            "bake_anim_use_nla_strips": False, "bake_anim_use_all_actions": False,
+            "bake_anim_force_startend_keying": True, "bake_anim_step": 1.0,
+            "bake_anim_simplify_factor": 0.0, "use_visible": True,
+            "object_types": {"MESH", "EMPTY", "CAMERA", "LIGHT"}, "add_leaf_bones": False}
+
+
+def _usd(path: str, scene: bpy.types.Scene) -> dict[str, Any]:
+    return {"filepath": path, "export_animation": True, "export_shapekeys": False,
+            "visible_objects_only": True, "export_materials": True,
+            "generate_preview_surface": True, "export_textures": False,
+            "export_custom_properties": False, "export_lights": True, "export_cameras": True}
+
+
+def _alembic(path: str, scene: bpy.types.Scene) -> dict[str, Any]:
+    return {"filepath": path, "start": scene.frame_start, "end": scene.frame_end,
+            "visible_objects_only": True, "export_custom_properties": False,
+            "face_sets": True, "evaluation_mode": "RENDER"}
+
+
+# format → (the operator's path under bpy.ops, its options for a path)
+_EXPORTERS: dict[str, tuple[str, Callable[[str, bpy.types.Scene], dict[str, Any]]]] = {
+    "gltf": ("export_scene.gltf", _gltf),
+    "fbx": ("export_scene.fbx", _fbx),
+    "usd": ("wm.usd_export", _usd),
+    "abc": ("wm.alembic_export", _alembic),
+}
+
+
+def operator(path: str) -> Any:
+    """``bpy.ops.<path>`` (e.g. ``export_scene.gltf``)."""
+    group, name = path.split(".")
+    return getattr(getattr(bpy.ops, group), name)
+
+
+def enable_addon(fmt: str) -> None:
+    """Enable the bundled add-on the format's exporter or importer is in (no-op for USD and
+    Alembic, which are built in)."""
+    if fmt in ADDONS:  # addon_utils: Blender's own module, importable once bpy is
+        importlib.import_module("addon_utils").enable(ADDONS[fmt], default_set=True)
+
+
+def supported(op: Any, options: dict[str, Any]) -> dict[str, Any]:
+    """The ``options`` this Blender's operator ``op`` has (the rest are left out)."""
+    known = {p.identifier for p in op.get_rna_type().properties}
+    return {k: v for k, v in options.items() if k in known}
+
+
+def export(fmt: str, path: str, scene: bpy.types.Scene) -> None:
+    """Write ``scene`` to ``path`` with Blender's exporter for ``fmt`` (gltf, fbx, usd, abc).
+    Raises RuntimeError when the exporter reports a failure."""
+    enable_addon(fmt)
+    name, options = _EXPORTERS[fmt]
+    op = operator(name)
+    result = op(**supported(op, options(path, scene)))
+    if result != {"FINISHED"}:
+        raise RuntimeError(f"Blender's {name} exporter did not finish ({', '.join(result)})")

@@ -1,0 +1,89 @@
+"""Run in a fresh bpy process (plain Blender: no extension): import a file with Blender's own
+importer for its format, then write every visible polygon at every frame, in UG coordinates
+(Y up: the inverse of the importer's turn), to an ``.npz`` that :mod:`readback` compares with
+the engine.
+
+    python -P readback_child.py FILE FPS FIRST LAST OUT.npz
+
+A polygon whose vertices all lie at one point (an object scaled to zero: how a converted
+scene hides what disappears) is not shown; neither is an object hidden at that frame.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import bpy
+import numpy as np
+
+IMPORTERS = {  # suffix → (bundled add-on or None, operator under bpy.ops)
+    ".glb": ("io_scene_gltf2", "import_scene.gltf"),
+    ".gltf": ("io_scene_gltf2", "import_scene.gltf"),
+    ".fbx": ("io_scene_fbx", "import_scene.fbx"),
+    ".abc": (None, "wm.alembic_import"),
+    ".usd": (None, "wm.usd_import"),
+    ".usda": (None, "wm.usd_import"),
+    ".usdc": (None, "wm.usd_import"),
+}
+# the importers' options that would change what is read: Blender's FBX importer shifts the
+# animation by one frame by default (Animation Offset 1); the file holds frame f at f/fps s
+OPTIONS = {"import_scene.fbx": {"anim_offset": 0.0}}
+# Blender world (Z up) → UG (Y up): the inverse of the +90° turn about X
+TO_UG = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
+
+
+def import_file(path: str) -> None:
+    suffix = path[path.rfind("."):].lower()
+    addon, op = IMPORTERS[suffix]
+    if addon:
+        import addon_utils  # importable once bpy is
+
+        addon_utils.enable(addon, default_set=True)
+    group, name = op.split(".")
+    result = getattr(getattr(bpy.ops, group), name)(filepath=path, **OPTIONS.get(op, {}))
+    assert result == {"FINISHED"}, result
+
+
+def polygons_now() -> list[np.ndarray]:
+    dg = bpy.context.evaluated_depsgraph_get()
+    out: list[np.ndarray] = []
+    for inst in dg.object_instances:
+        ob = inst.object
+        if ob.type != "MESH" or ob.original.hide_render or ob.original.hide_viewport:
+            continue
+        me = ob.data
+        co = np.empty(len(me.vertices) * 3)
+        me.vertices.foreach_get("co", co)
+        mtx = np.array(inst.matrix_world)
+        ug = (co.reshape(-1, 3) @ mtx[:3, :3].T + mtx[:3, 3]) @ TO_UG.T
+        loops = np.empty(len(me.loops), dtype=np.int64)
+        me.loops.foreach_get("vertex_index", loops)
+        starts = np.empty(len(me.polygons), dtype=np.int64)
+        totals = np.empty(len(me.polygons), dtype=np.int64)
+        me.polygons.foreach_get("loop_start", starts)
+        me.polygons.foreach_get("loop_total", totals)
+        for s, t in zip(starts.tolist(), totals.tolist(), strict=True):
+            face = ug[loops[s : s + t]]
+            if np.ptp(face, axis=0).max() > 0.0:
+                out.append(face)
+    return out
+
+
+def main() -> int:
+    path, fps, first, last, out = sys.argv[-5:]
+    bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
+    scene = bpy.context.scene
+    scene.render.fps = round(float(fps))  # the importers turn seconds into frames by it
+    import_file(path)
+    arrays: dict[str, np.ndarray] = {}
+    for frame in range(int(first), int(last) + 1):
+        scene.frame_set(frame)
+        faces = polygons_now()
+        arrays[f"co_{frame}"] = (np.concatenate(faces) if faces else np.zeros((0, 3)))
+        arrays[f"n_{frame}"] = np.array([len(f) for f in faces], dtype=np.int64)
+    np.savez(out, **arrays)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,147 @@
+"""``bump-convert`` (issue 25): a scene converted to glTF, FBX, USD and Alembic with Blender's
+own exporters, read back with Blender's own importers in a fresh bpy process (no extension
+there), shows at every frame the faces the engine computes at that T (``bump -p``), within
+float32 precision. What a format cannot hold is named in :data:`readback.LOSSES` and only
+that is forgiven (glTF: triangles; glTF and FBX: a two-sided face's twin).
+
+The scenes: every example (the frames its header gives to ``bump``) and hand-written ones
+that mix what the examples do not (two colours in one mesh, a mirrored instance, a scale
+motion with a disappear window on the same object, an array with step and B-spline motions).
+Any scene text works: ``convert_and_compare`` takes the text, so a generated scene plugs in.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import shutil
+from pathlib import Path
+
+import pytest
+
+bpy = pytest.importorskip("bpy")
+
+import readback  # noqa: E402  (tests/blender, beside this file)
+import run_installed  # noqa: E402  (tools/, put on sys.path by conftest.py)
+
+ROOT = Path(__file__).resolve().parents[2]
+EXAMPLES = ROOT / "examples"
+BUMP_LINE = re.compile(r"^\s+bump examples/(\S+) (\S+) (\S+) (\d+) -p \S+( --allow-exec)?$", re.M)
+FORMATS = tuple(readback.SUFFIX)
+
+TWO_COLOURS_SCALED_AND_HIDDEN = """c red 1 0 1;
+c blue 1 240 1;
+l glow 0.3;
+def tile;
+  v a 0 0 0; v b 1 0 0; v c 1 1 0; v d 0 1 0; v e 2 0 0; v g 2 1 0;
+  f (a b c d) red;
+  f (b e g c) blue;
+end;
+def pair;
+  i left (tile -tx -2.5);
+  i right (tile -mx -tz 1);
+end;
+i p (pair -sx 1.5);
+i q (tile red -ty 3);
+(move p 0 10 (cspline -sa (0 1) (5 2) (10 0.5)))
+(move p (disappear 3 2))
+(move q 0 10 (linear -rx (0 0) (10 180)))
+"""
+
+ARRAY_STEP_BSPLINE = """c teal 1 180 0.7;
+l sun 0.7 -1 2 -1;
+def box;
+  include cube;
+end;
+a row (box teal -sa 0.3) 4 -tx 1;
+(move row 0 4 (step -rz (0 0) (1 45) (2 90) (3 135)))
+(move row 0 4 (bspline -ty (0 0) (1 2) (2 -1) (3 1) (4 0)))
+"""
+
+# name: (text, initial, increment, number)
+SCENES = {
+    "two_colours_scaled_and_hidden": (TWO_COLOURS_SCALED_AND_HIDDEN, 0.0, 0.5, 21),
+    "array_step_bspline": (ARRAY_STEP_BSPLINE, 0.0, 0.25, 17),
+}
+
+
+def header_frames(name: str) -> tuple[float, float, int, bool]:
+    """(t0, dt, n, allow_exec) of an example's ``bump … -p`` line."""
+    head = (EXAMPLES / name).read_text().split("}", 1)[0]
+    ((file, t0, dt, n, allow),) = BUMP_LINE.findall(head)
+    assert file == name
+    return float(t0), float(dt), int(n), bool(allow)
+
+
+def bump_convert(installed_run, tmp_path: Path, *args) -> object:
+    """``bump-convert ARGS`` from the installed extension, in a child bpy process."""
+    return installed_run("cli.convert", *args, env=run_installed.child_env(
+        tmp_path / "config"), cwd=tmp_path)
+
+
+def convert_and_compare(installed_run, extension, tmp_path: Path, scene: Path, fmt: str,
+                        t0: float, dt: float, n: int, allow_exec: bool = False
+                        ) -> dict[int, float]:
+    """Convert ``scene`` to ``fmt``, read it back, and return {frame: deviation / size}
+    against the engine (frame 1 is at T = t0)."""
+    out = tmp_path / f"{scene.stem}{readback.SUFFIX[fmt]}"
+    extra = ["--allow-exec"] if allow_exec else []
+    proc = bump_convert(installed_run, tmp_path, scene, out, repr(t0), repr(dt), str(n),
+                        "--quiet", *extra)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert out.stat().st_size > 0
+    parser = extension.module("core.ufo.parser")
+    policy = extension.module("core.engine.execute").ExecPolicy.allowing(allow_exec)
+    anim = extension.module("core.engine.compiled_scene").CompiledScene(
+        parser.parse_file(scene), exec_policy=policy)
+    read = readback.read_back(out, 30.0, 1, n)
+    return readback.frames_compared(anim, read, t0, dt, 1, readback.LOSSES[fmt])
+
+
+def assert_within_precision(deviations: dict[int, float], label: str) -> None:
+    bad = {f: d for f, d in deviations.items() if not d <= readback.PRECISION}
+    assert not bad, f"{label}: frames off (deviation / scene size): {dict(list(bad.items())[:6])}"
+
+
+@pytest.mark.parametrize("fmt", FORMATS)
+@pytest.mark.parametrize("name", sorted(p.name for p in EXAMPLES.glob("*.ufo")))
+def test_example_reads_back_like_the_engine(name, fmt, installed_run, extension, tmp_path):
+    for path in EXAMPLES.iterdir():  # the scene with what it includes and runs
+        if path.is_file():
+            shutil.copy(path, tmp_path / path.name)
+    t0, dt, n, allow = header_frames(name)
+    deviations = convert_and_compare(installed_run, extension, tmp_path, tmp_path / name, fmt,
+                                     t0, dt, n, allow)
+    assert len(deviations) == n
+    assert_within_precision(deviations, f"{name} as {fmt}")
+
+
+@pytest.mark.parametrize("fmt", FORMATS)
+@pytest.mark.parametrize("name", list(SCENES))
+def test_written_scene_reads_back_like_the_engine(name, fmt, installed_run, extension,
+                                                  tmp_path):
+    text, t0, dt, n = SCENES[name]
+    scene = tmp_path / f"{name}.ufo"
+    scene.write_text(text)
+    deviations = convert_and_compare(installed_run, extension, tmp_path, scene, fmt, t0, dt, n)
+    assert_within_precision(deviations, f"{name} as {fmt}")
+
+
+@pytest.mark.parametrize("fmt", ["gltf", "fbx"])
+def test_a_named_loss_is_real(fmt, installed_run, extension, tmp_path):
+    """What LOSSES forgives is what the format loses: compared without forgiving it, the
+    read-back of the report's two-sided box differs (so the comparison can fail)."""
+    shutil.copy(EXAMPLES / "platonic.ufo", tmp_path / "platonic.ufo")
+    out = tmp_path / f"platonic{readback.SUFFIX[fmt]}"
+    proc = bump_convert(installed_run, tmp_path, "platonic.ufo", out, "0", "1", "3", "--quiet")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    parser = extension.module("core.ufo.parser")
+    anim = extension.module("core.engine.compiled_scene").CompiledScene(
+        parser.parse_file(tmp_path / "platonic.ufo"))
+    read = readback.read_back(out, 30.0, 1, 3)
+    forgiven = readback.frames_compared(anim, read, 0.0, 1.0, 1, readback.LOSSES[fmt])
+    assert max(forgiven.values()) <= readback.PRECISION
+    for loss in readback.LOSSES[fmt]:
+        strict = readback.frames_compared(anim, read, 0.0, 1.0, 1,
+                                          readback.LOSSES[fmt] - {loss})
+        assert math.isinf(max(strict.values())), f"{fmt} does not lose {loss}"
