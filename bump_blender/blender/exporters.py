@@ -46,6 +46,7 @@ def _usd(path: str, scene: bpy.types.Scene) -> dict[str, Any]:
     return {"filepath": path, "export_animation": True, "export_shapekeys": False,
             "visible_objects_only": True, "export_materials": True,
             "generate_preview_surface": True, "export_textures": False,
+            "export_textures_mode": "KEEP",
             "export_custom_properties": False, "export_lights": True, "export_cameras": True}
 
 

@@ -199,9 +199,10 @@ def _export(bpy, args: argparse.Namespace, scene, fmt: str, start: float) -> int
 
 def _move_out(tmp: Path, out: Path) -> None:
     """Every file the exporter wrote into ``tmp`` (a .gltf's .bin beside it) to OUTFILE's
-    folder, OUTFILE itself last: once it is there, so is everything it refers to."""
+    folder, OUTFILE itself last: once it is there, so is everything it refers to. (Folders an
+    exporter makes for textures stay empty: the scenes have none.)"""
     for path in sorted(tmp.iterdir()):
-        if path.name != out.name:
+        if path.is_file() and path.name != out.name:
             os.replace(path, out.parent / path.name)
     os.replace(tmp / out.name, out)
 

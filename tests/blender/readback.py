@@ -12,6 +12,8 @@ comparison has to forgive, and :func:`compare_surfaces` forgives exactly that.
 * ``triangles``: glTF holds triangles only; each face comes back as triangles, so every
   read-back triangle must lie in one of the engine's faces (its corners among that face's
   vertices) and the triangles of each face must cover its area.
+* ``colours``: Alembic has no materials: its faces keep their material's name (face sets),
+  Blender's Alembic importer makes empty materials of those names, so no colour comes back.
 * ``twins``: a two-sided face (two faces on the same vertices, one reversed: the report's
   box) comes back as one face — Blender's FBX and glTF importers merge the twin (mesh
   validation) — so both sides are compared as surfaces, twins counted once.
@@ -24,6 +26,7 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -34,7 +37,7 @@ LOSSES: dict[str, frozenset[str]] = {
     "gltf": frozenset({"triangles", "twins"}),
     "fbx": frozenset({"twins"}),
     "usd": frozenset(),
-    "abc": frozenset(),
+    "abc": frozenset({"colours"}),
 }
 SUFFIX = {"gltf": ".glb", "fbx": ".fbx", "usd": ".usdc", "abc": ".abc"}
 # float32 coordinates in every format: a deviation within this much of the scene's size
@@ -42,9 +45,17 @@ PRECISION = 2e-6
 TIMEOUT = 300
 
 
-def read_back(path: Path, fps: float, first: int, last: int) -> dict[int, list[np.ndarray]]:
-    """Every visible polygon (UG coordinates) at every frame, as Blender's importer for the
-    file's format shows it, in a fresh bpy process with a user folder of its own."""
+class Shown(NamedTuple):
+    """What a frame shows: its faces (UG coordinates) and each one's RGBA."""
+
+    faces: list[np.ndarray]
+    rgba: np.ndarray
+
+
+def read_back(path: Path, fps: float, first: int, last: int) -> dict[int, Shown]:
+    """Every visible polygon (UG coordinates) and its colour at every frame, as Blender's
+    importer for the file's format shows it, in a fresh bpy process with a user folder of
+    its own."""
     with tempfile.TemporaryDirectory(prefix="bump-readback-") as tmp:
         out = Path(tmp) / "faces.npz"
         env = dict(os.environ, BLENDER_USER_RESOURCES=str(Path(tmp) / "user"))
@@ -53,21 +64,29 @@ def read_back(path: Path, fps: float, first: int, last: int) -> dict[int, list[n
                               capture_output=True, text=True, timeout=TIMEOUT)
         assert proc.returncode == 0, proc.stderr[-3000:]
         data = np.load(out)
-        return {f: np.split(data[f"co_{f}"], np.cumsum(data[f"n_{f}"])[:-1])
-                if len(data[f"n_{f}"]) else [] for f in range(first, last + 1)}
+        return {f: Shown(_split(data[f"co_{f}"], data[f"n_{f}"]), data[f"rgba_{f}"])
+                for f in range(first, last + 1)}
 
 
-def _drop_twins(faces: list[np.ndarray]) -> list[np.ndarray]:
-    """Faces with the same vertices as an earlier one (its reversed twin) left out."""
+def _split(co: np.ndarray, counts: np.ndarray) -> list[np.ndarray]:
+    return np.split(co, np.cumsum(counts)[:-1]) if len(counts) else []
+
+
+def _twins(faces: list[np.ndarray]) -> np.ndarray:
+    """Which faces have the same vertices as an earlier one (its reversed twin)."""
     seen: set[bytes] = set()
-    out = []
-    for face in faces:
+    out = np.zeros(len(faces), dtype=bool)
+    for k, face in enumerate(faces):
         key = np.round(face, 5)
         key = key[np.lexsort(key.T[::-1])].tobytes()
-        if key not in seen:
-            seen.add(key)
-            out.append(face)
+        out[k] = key in seen
+        seen.add(key)
     return out
+
+
+def _without_twins(shown: Shown) -> Shown:
+    keep = ~_twins(shown.faces)
+    return Shown([f for f, k in zip(shown.faces, keep, strict=True) if k], shown.rgba[keep])
 
 
 def _area(face: np.ndarray) -> float:
@@ -105,23 +124,59 @@ def compare_surfaces(core: list[np.ndarray], read: list[np.ndarray], losses: fro
     ``losses`` (inf when they do not match)."""
     from contract import compare
 
-    if "twins" in losses:
-        core, read = _drop_twins(core), _drop_twins(read)
     if "triangles" in losses:
         return _triangles_cover(core, read, tol)
     return compare(core, read)
 
 
-def frames_compared(anim, read: dict[int, list[np.ndarray]], t0: float, dt: float, first: int,
-                    losses: frozenset[str]) -> dict[int, float]:
-    """The deviation at every read-back frame (frame ``first`` is at T = t0), relative to the
-    scene's size over all of them."""
+def engine_shown(anim, T: float, rgba) -> Shown:
+    """What the engine's frame at T shows (outlines: the scenes compared have no holes), each
+    face's colour as ``rgba`` (the engine's ``core.engine.colors.rgba``) gives it."""
     from contract import core_faces
 
-    cores = {f: core_faces(anim.frame(t0 + (f - first) * dt)) for f in read}
-    size = scene_size_of(cores.values()) if cores else 1.0
+    frame = anim.frame(T)
+    colors = [rgba(color) for color, _, _ in frame.faces()]
+    return Shown(core_faces(frame), np.array(colors, dtype=float).reshape(-1, 4))
+
+
+def colour_areas(shown: Shown) -> dict[tuple[float, ...], float]:
+    """The area of the faces of each colour (RGBA to 4 decimals)."""
+    out: dict[tuple[float, ...], float] = {}
+    for face, color in zip(shown.faces, shown.rgba, strict=True):
+        key = tuple(np.round(color, 4).tolist())
+        out[key] = out.get(key, 0.0) + _area(face)
+    return out
+
+
+def colour_difference(core: Shown, read: Shown) -> float:
+    """The largest difference, per colour, between the area the engine and the read-back
+    give it, as a fraction of the whole area shown (0: every colour on the same area)."""
+    a, b = colour_areas(core), colour_areas(read)
+    total = max(sum(a.values()), 1e-12)
+    return max((abs(a.get(k, 0.0) - b.get(k, 0.0)) / total for k in a.keys() | b.keys()),
+               default=0.0)
+
+
+def engine_frames(anim, rgba, t0: float, dt: float, first: int, last: int
+                  ) -> dict[int, Shown]:
+    """What the engine shows at every frame (frame ``first`` is at T = t0)."""
+    return {f: engine_shown(anim, t0 + (f - first) * dt, rgba) for f in range(first, last + 1)}
+
+
+def frames_compared(cores: dict[int, Shown], read: dict[int, Shown], losses: frozenset[str]
+                    ) -> dict[int, tuple[float, float]]:
+    """(deviation relative to the scene's size, colour difference) at every frame of
+    ``cores`` (the engine's) against ``read`` (the read-back); the colour difference is 0
+    where the format loses colours."""
+    assert read.keys() == cores.keys(), (sorted(read)[:3], sorted(cores)[:3])
+    if "twins" in losses:
+        cores = {f: _without_twins(s) for f, s in cores.items()}
+        read = {f: _without_twins(s) for f, s in read.items()}
+    size = scene_size_of(s.faces for s in cores.values())
     tol = 10 * PRECISION * size
-    return {f: compare_surfaces(cores[f], read[f], losses, tol) / size for f in read}
+    return {f: (compare_surfaces(cores[f].faces, read[f].faces, losses, tol) / size,
+                0.0 if "colours" in losses else colour_difference(cores[f], read[f]))
+            for f in read}
 
 
 def scene_size_of(frames) -> float:

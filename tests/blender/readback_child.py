@@ -1,7 +1,7 @@
 """Run in a fresh bpy process (plain Blender: no extension): import a file with Blender's own
 importer for its format, then write every visible polygon at every frame, in UG coordinates
-(Y up: the inverse of the importer's turn), to an ``.npz`` that :mod:`readback` compares with
-the engine.
+(Y up: the inverse of the importer's turn), with its material's colour, to an ``.npz`` that
+:mod:`readback` compares with the engine.
 
     python -P readback_child.py FILE FPS FIRST LAST OUT.npz
 
@@ -44,9 +44,30 @@ def import_file(path: str) -> None:
     assert result == {"FINISHED"}, result
 
 
-def polygons_now() -> list[np.ndarray]:
+def material_rgba(material) -> tuple[float, ...]:
+    """A material's colour as the importers set it: the Principled BSDF's Base Color and
+    Alpha, else the viewport colour."""
+    tree = getattr(material, "node_tree", None)
+    bsdf = next((n for n in tree.nodes if n.type == "BSDF_PRINCIPLED"), None) if tree else None
+    if bsdf is not None:
+        return (*bsdf.inputs["Base Color"].default_value[:3], bsdf.inputs["Alpha"].default_value)
+    return tuple(material.diffuse_color) if material is not None else (0.8, 0.8, 0.8, 1.0)
+
+
+def face_colors(ob, me) -> np.ndarray:
+    """The RGBA of each polygon's material (n, 4)."""
+    colors = np.array([material_rgba(slot.material) for slot in ob.material_slots]
+                      or [material_rgba(None)])
+    index = np.empty(len(me.polygons), dtype=np.int64)
+    me.polygons.foreach_get("material_index", index)
+    return colors[np.minimum(index, len(colors) - 1)]
+
+
+def polygons_now() -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Every shown polygon (UG coordinates) and its colour."""
     dg = bpy.context.evaluated_depsgraph_get()
     out: list[np.ndarray] = []
+    rgba: list[np.ndarray] = []
     for inst in dg.object_instances:
         ob = inst.object
         if ob.type != "MESH" or ob.original.hide_render or ob.original.hide_viewport:
@@ -62,11 +83,13 @@ def polygons_now() -> list[np.ndarray]:
         totals = np.empty(len(me.polygons), dtype=np.int64)
         me.polygons.foreach_get("loop_start", starts)
         me.polygons.foreach_get("loop_total", totals)
-        for s, t in zip(starts.tolist(), totals.tolist(), strict=True):
+        colors = face_colors(ob, me)
+        for k, (s, t) in enumerate(zip(starts.tolist(), totals.tolist(), strict=True)):
             face = ug[loops[s : s + t]]
             if np.ptp(face, axis=0).max() > 0.0:
                 out.append(face)
-    return out
+                rgba.append(colors[k])
+    return out, rgba
 
 
 def main() -> int:
@@ -78,8 +101,9 @@ def main() -> int:
     arrays: dict[str, np.ndarray] = {}
     for frame in range(int(first), int(last) + 1):
         scene.frame_set(frame)
-        faces = polygons_now()
+        faces, rgba = polygons_now()
         arrays[f"co_{frame}"] = (np.concatenate(faces) if faces else np.zeros((0, 3)))
+        arrays[f"rgba_{frame}"] = np.array(rgba).reshape(-1, 4)
         arrays[f"n_{frame}"] = np.array([len(f) for f in faces], dtype=np.int64)
     np.savez(out, **arrays)
     return 0

@@ -12,7 +12,6 @@ Any scene text works: ``convert_and_compare`` takes the text, so a generated sce
 
 from __future__ import annotations
 
-import math
 import re
 import shutil
 from pathlib import Path
@@ -79,38 +78,60 @@ def bump_convert(installed_run, tmp_path: Path, *args) -> object:
         tmp_path / "config"), cwd=tmp_path)
 
 
-def convert_and_compare(installed_run, extension, tmp_path: Path, scene: Path, fmt: str,
+_ENGINE: dict[tuple[str, float, float, int, bool], dict[int, readback.Shown]] = {}
+
+
+def engine_frames(extension, scene: Path, t0: float, dt: float, n: int, allow_exec: bool
+                  ) -> dict[int, readback.Shown]:
+    """The engine's frames 1…n of ``scene`` (frame 1 at T = t0), computed once per scene text
+    and times for all the formats (a mexecute scene runs its commands once)."""
+    key = (scene.read_text(), t0, dt, n, allow_exec)
+    if key not in _ENGINE:
+        parser = extension.module("core.ufo.parser")
+        policy = extension.module("core.engine.execute").ExecPolicy.allowing(allow_exec)
+        anim = extension.module("core.engine.compiled_scene").CompiledScene(
+            parser.parse_file(scene), exec_policy=policy)
+        rgba = extension.module("core.engine.colors").rgba
+        _ENGINE[key] = readback.engine_frames(anim, rgba, t0, dt, 1, n)
+    return _ENGINE[key]
+
+
+def convert_and_compare(extension, tmp_path: Path, scene: Path, fmt: str,
                         t0: float, dt: float, n: int, allow_exec: bool = False
-                        ) -> dict[int, float]:
-    """Convert ``scene`` to ``fmt``, read it back, and return {frame: deviation / size}
-    against the engine (frame 1 is at T = t0)."""
+                        ) -> dict[int, tuple[float, float]]:
+    """Convert ``scene`` (any scene text in a file) to ``fmt``, read it back, and return
+    {frame: (deviation / scene size, colour difference)} against the engine (frame 1 is at
+    T = t0)."""
     out = tmp_path / f"{scene.stem}{readback.SUFFIX[fmt]}"
     extra = ["--allow-exec"] if allow_exec else []
-    proc = bump_convert(installed_run, tmp_path, scene, out, repr(t0), repr(dt), str(n),
-                        "--quiet", *extra)
-    assert proc.returncode == 0, proc.stderr[-3000:]
+    # in this process (the command's children are tested in test_convert_cli.py): the same
+    # main(), without a bpy start per conversion
+    code = extension.module("cli.convert").main(
+        [str(scene), str(out), repr(t0), repr(dt), str(n), "--quiet", *extra])
+    assert code == 0
     assert out.stat().st_size > 0
-    parser = extension.module("core.ufo.parser")
-    policy = extension.module("core.engine.execute").ExecPolicy.allowing(allow_exec)
-    anim = extension.module("core.engine.compiled_scene").CompiledScene(
-        parser.parse_file(scene), exec_policy=policy)
     read = readback.read_back(out, 30.0, 1, n)
-    return readback.frames_compared(anim, read, t0, dt, 1, readback.LOSSES[fmt])
+    cores = engine_frames(extension, scene, t0, dt, n, allow_exec)
+    return readback.frames_compared(cores, read, readback.LOSSES[fmt])
 
 
-def assert_within_precision(deviations: dict[int, float], label: str) -> None:
-    bad = {f: d for f, d in deviations.items() if not d <= readback.PRECISION}
-    assert not bad, f"{label}: frames off (deviation / scene size): {dict(list(bad.items())[:6])}"
+def assert_within_precision(deviations: dict[int, tuple[float, float]], label: str) -> None:
+    """Every frame's faces within float32 precision of the engine's, and every colour on the
+    same area (to 1e-5 of the whole)."""
+    bad = {f: d for f, d in deviations.items()
+           if not (d[0] <= readback.PRECISION and d[1] <= 1e-5)}
+    assert not bad, (f"{label}: frames off (deviation / scene size, colour difference): "
+                     f"{dict(list(bad.items())[:6])}")
 
 
 @pytest.mark.parametrize("fmt", FORMATS)
 @pytest.mark.parametrize("name", sorted(p.name for p in EXAMPLES.glob("*.ufo")))
-def test_example_reads_back_like_the_engine(name, fmt, installed_run, extension, tmp_path):
+def test_example_reads_back_like_the_engine(name, fmt, extension, tmp_path):
     for path in EXAMPLES.iterdir():  # the scene with what it includes and runs
         if path.is_file():
             shutil.copy(path, tmp_path / path.name)
     t0, dt, n, allow = header_frames(name)
-    deviations = convert_and_compare(installed_run, extension, tmp_path, tmp_path / name, fmt,
+    deviations = convert_and_compare(extension, tmp_path, tmp_path / name, fmt,
                                      t0, dt, n, allow)
     assert len(deviations) == n
     assert_within_precision(deviations, f"{name} as {fmt}")
@@ -118,16 +139,16 @@ def test_example_reads_back_like_the_engine(name, fmt, installed_run, extension,
 
 @pytest.mark.parametrize("fmt", FORMATS)
 @pytest.mark.parametrize("name", list(SCENES))
-def test_written_scene_reads_back_like_the_engine(name, fmt, installed_run, extension,
+def test_written_scene_reads_back_like_the_engine(name, fmt, extension,
                                                   tmp_path):
     text, t0, dt, n = SCENES[name]
     scene = tmp_path / f"{name}.ufo"
     scene.write_text(text)
-    deviations = convert_and_compare(installed_run, extension, tmp_path, scene, fmt, t0, dt, n)
+    deviations = convert_and_compare(extension, tmp_path, scene, fmt, t0, dt, n)
     assert_within_precision(deviations, f"{name} as {fmt}")
 
 
-@pytest.mark.parametrize("fmt", ["gltf", "fbx"])
+@pytest.mark.parametrize("fmt", [f for f in FORMATS if readback.LOSSES[f]])
 def test_a_named_loss_is_real(fmt, installed_run, extension, tmp_path):
     """What LOSSES forgives is what the format loses: compared without forgiving it, the
     read-back of the report's two-sided box differs (so the comparison can fail)."""
@@ -135,13 +156,10 @@ def test_a_named_loss_is_real(fmt, installed_run, extension, tmp_path):
     out = tmp_path / f"platonic{readback.SUFFIX[fmt]}"
     proc = bump_convert(installed_run, tmp_path, "platonic.ufo", out, "0", "1", "3", "--quiet")
     assert proc.returncode == 0, proc.stderr[-3000:]
-    parser = extension.module("core.ufo.parser")
-    anim = extension.module("core.engine.compiled_scene").CompiledScene(
-        parser.parse_file(tmp_path / "platonic.ufo"))
+    cores = engine_frames(extension, tmp_path / "platonic.ufo", 0.0, 1.0, 3, False)
     read = readback.read_back(out, 30.0, 1, 3)
-    forgiven = readback.frames_compared(anim, read, 0.0, 1.0, 1, readback.LOSSES[fmt])
-    assert max(forgiven.values()) <= readback.PRECISION
+    assert_within_precision(readback.frames_compared(cores, read, readback.LOSSES[fmt]), fmt)
     for loss in readback.LOSSES[fmt]:
-        strict = readback.frames_compared(anim, read, 0.0, 1.0, 1,
-                                          readback.LOSSES[fmt] - {loss})
-        assert math.isinf(max(strict.values())), f"{fmt} does not lose {loss}"
+        strict = readback.frames_compared(cores, read, readback.LOSSES[fmt] - {loss})
+        worst = max(max(d) for d in strict.values())
+        assert worst > 1e-3, f"{fmt} does not lose {loss}"

@@ -1,0 +1,129 @@
+"""``bump-convert`` as a command (issue 25): its errors (one line, status 2, nothing written),
+the import's Auto, mexecute only with ``--allow-exec``, the .blend that is ``bump-render
+--save-blend``'s, and the same preparation in Blender before File ▸ Export with the exporters'
+own defaults. The read-back of every format is in test_convert.py."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+bpy = pytest.importorskip("bpy")
+
+import readback  # noqa: E402  (tests/blender, beside this file)
+import run_installed  # noqa: E402  (tools/, put on sys.path by conftest.py)
+from test_convert import bump_convert, engine_frames  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[2]
+EXAMPLES = ROOT / "examples"
+
+LOGGED_SQUARE = """c red 1 0 1;
+def square;
+  (mexecute echo ran >> ran.log && cat square.ug # $T$)
+end;
+i sq (square red);
+(move sq 0 3 (linear -tx (0 -3) (3 3)))
+"""
+SQUARE = "v a 0 0 0; v b 1 0 0; v c 1 1 0; v d 0 1 0; f (a b c d);\n"
+
+BLEND_SUMMARY = """
+import json, sys
+import bpy
+bpy.ops.wm.open_mainfile(filepath=sys.argv[-1])
+scene = bpy.context.scene
+keys = sorted(len(o.data.shape_keys.key_blocks) for o in bpy.data.objects
+              if o.type == "MESH" and o.data.shape_keys)
+print("SUMMARY", json.dumps({"texts": len(bpy.data.texts), "range": [scene.frame_start,
+      scene.frame_end], "engine": scene.render.engine, "shape_keys": keys,
+      "modules": [m for m in sys.modules if "bump_blender" in m]}))
+"""
+
+
+def test_a_bad_scene_is_one_line_and_writes_nothing(installed_run, tmp_path):
+    scene = tmp_path / "bad.ufo"
+    scene.write_text("v a 0 0 0;\nf (a b c);\n")
+    out = tmp_path / "bad.glb"
+    proc = bump_convert(installed_run, tmp_path, scene, out, "0", "1", "3")
+    assert proc.returncode == 2, proc.stderr
+    errors = [line for line in proc.stderr.splitlines() if "bad.ufo:" in line]
+    assert len(errors) == 1 and errors[0].startswith(f"{scene}:2:"), proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name != "config") == ["bad.ufo"]
+
+
+def test_auto_times_are_the_imports(installed_run, extension, tmp_path):
+    """Without the three numbers the import's Auto decides: planets.ufo, T = 0 … 1, is
+    0.04 per frame, 26 frames (README), and the file holds those frames."""
+    out = tmp_path / "planets.usdc"
+    proc = bump_convert(installed_run, tmp_path, EXAMPLES / "planets.ufo", out)
+    assert proc.returncode == 0, proc.stderr
+    assert "frames 1–26 at 30 fps" in proc.stderr and f"wrote {out}" in proc.stderr
+    cores = engine_frames(extension, EXAMPLES / "planets.ufo", 0.0, 0.04, 26, False)
+    read = readback.read_back(out, 30.0, 1, 26)
+    worst = max(max(d) for d in readback.frames_compared(cores, read, frozenset()).values())
+    assert worst <= readback.PRECISION
+
+
+def test_mexecute_runs_only_with_allow_exec(installed_run, tmp_path):
+    (tmp_path / "square.ug").write_text(SQUARE)
+    scene = tmp_path / "logged.ufo"
+    scene.write_text(LOGGED_SQUARE)
+    out = tmp_path / "logged.abc"
+    proc = bump_convert(installed_run, tmp_path, scene, out, "0", "1", "4")
+    assert proc.returncode == 0, proc.stderr
+    assert f"warning: {scene}:3" in proc.stderr and "no --allow-exec" in proc.stderr
+    assert not (tmp_path / "ran.log").exists()
+    proc = bump_convert(installed_run, tmp_path, scene, out, "0", "1", "4", "--allow-exec")
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "ran.log").read_text().count("ran") >= 4  # at least once per frame
+    faces = readback.read_back(out, 30.0, 1, 4)
+    assert all(len(shown.faces) == 1 for shown in faces.values())
+
+
+def test_blend_is_the_farm_ready_file(installed_run, tmp_path):
+    """.blend: what bump-render --save-blend writes (one code path): baked (the quadrilateral's
+    meval as shape keys), no text left, the frame range set; it opens without the extension."""
+    out = tmp_path / "quad.blend"
+    proc = bump_convert(installed_run, tmp_path, EXAMPLES / "quadrilateral.ufo", out, "0",
+                        "0.25", "5")
+    assert proc.returncode == 0, proc.stderr
+    env = run_installed.child_env(tmp_path / "config",
+                                  BLENDER_USER_RESOURCES=str(tmp_path / "stock"))
+    child = subprocess.run([sys.executable, "-P", "-c", BLEND_SUMMARY, str(out)], env=env,
+                           capture_output=True, text=True, timeout=120)
+    assert child.returncode == 0, child.stderr[-2000:]
+    line = next(x for x in child.stdout.splitlines() if x.startswith("SUMMARY "))
+    summary = json.loads(line.removeprefix("SUMMARY "))
+    assert summary == {"texts": 0, "range": [1, 5], "engine": "BLENDER_WORKBENCH",
+                       "shape_keys": [6], "modules": []}
+
+
+@pytest.mark.parametrize("fmt", ["gltf", "usd"])
+def test_prepare_then_file_export_with_the_exporters_defaults(fmt, extension, tmp_path):
+    """In Blender: import, Object ▸ Animation ▸ Prepare UNIGRAFIX for Export, then File ▸
+    Export with the exporter's own defaults (USD: Animation ticked) reads back like the
+    engine: twinkle's appear/disappear and the quadrilateral's meval."""
+    importer = extension.module("blender.importer")
+    for name, dt, n in (("twinkle.ufo", 0.5, 21), ("quadrilateral.ufo", 0.25, 5)):
+        bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
+        importer.import_ug(EXAMPLES / name, time_initial=0, time_increment=dt, frame_count=n)
+        assert bpy.ops.object.bump_prepare_export() == {"FINISHED"}
+        out = tmp_path / f"{Path(name).stem}{readback.SUFFIX[fmt]}"
+        if fmt == "gltf":
+            import addon_utils
+
+            addon_utils.enable("io_scene_gltf2", default_set=True)
+            assert bpy.ops.export_scene.gltf(filepath=str(out)) == {"FINISHED"}
+        else:
+            assert bpy.ops.wm.usd_export(filepath=str(out), export_animation=True) == {
+                "FINISHED"}
+        cores = engine_frames(extension, EXAMPLES / name, 0.0, dt, n, False)
+        read = readback.read_back(out, 30.0, 1, n)
+        deviations = readback.frames_compared(cores, read, readback.LOSSES[fmt])
+        bad = {f: d for f, d in deviations.items()
+               if not (d[0] <= readback.PRECISION and d[1] <= 1e-5)}
+        assert not bad, f"{name} as {fmt}: {bad}"
