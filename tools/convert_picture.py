@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
 """Make ``docs/convert.png``: the report's platonic scene at T = 45 as the extension imports it
 (left) and as Blender's own glTF importer reads back ``bump-convert``'s .glb of it (right),
-both rendered with Workbench through the scene's camera (the one in the .glb on the right).
+both rendered with Workbench through the scene's camera (the one in the .glb on the right),
+with the same view transform. The right one has no World: glTF has none (the ambient light
+is lost), so its background is Blender's empty one.
 
     .venv/bin/python tools/convert_picture.py [--t 45] [--out docs/convert.png]
 
@@ -26,8 +28,8 @@ CHILD = r"""
 import os
 import sys
 import tempfile
-import addon_utils
 import bpy
+import addon_utils
 import numpy as np
 from bump_blender import register
 from bump_blender.blender import importer
@@ -55,11 +57,13 @@ bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
 importer.import_ug(scene_path, time_initial=0, time_increment=1, frame_count=101)
 work = tempfile.mkdtemp()
 left = render(os.path.join(work, "left.png"))
+view = bpy.context.scene.view_settings.view_transform  # a setting of the scene, not the file
 bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
 bpy.context.scene.render.fps = 30
 addon_utils.enable("io_scene_gltf2", default_set=True)
 bpy.ops.import_scene.gltf(filepath=glb)
 bpy.context.scene.camera = next(o for o in bpy.data.objects if o.type == "CAMERA")
+bpy.context.scene.view_settings.view_transform = view
 right = render(os.path.join(work, "right.png"))
 gap = np.ones((height, 8, 4), dtype=np.float32)
 both = np.concatenate([left, gap, right], axis=1)

@@ -33,6 +33,7 @@ from pathlib import Path
 FORMATS = {".glb": "gltf", ".gltf": "gltf", ".usd": "usd", ".usda": "usd", ".usdc": "usd",
            ".abc": "abc", ".fbx": "fbx", ".blend": "blend"}
 PROG = "bump-convert"
+SIZE = (640, 480)  # bump-render's default resolution: the camera's aspect
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -139,7 +140,7 @@ def _say(args: argparse.Namespace, message: str) -> None:
 def _run(bpy, args: argparse.Namespace) -> int:
     from ..blender import importer
     from ..core.errors import UfoError
-    from .render import _register_extension
+    from .render import _register_extension, _setup
 
     times = parse_times(args.times)
     assert not isinstance(times, str)  # bad_arguments has said so already
@@ -161,10 +162,20 @@ def _run(bpy, args: argparse.Namespace) -> int:
     fps = scene.render.fps / scene.render.fps_base
     _say(args, f"imported {args.infile}: frames {scene.frame_start}–{scene.frame_end} at "
                f"{fps:g} fps, {time.monotonic() - start:.1f} s")
+    settings = _render_settings(args, scene)
+    _setup(scene, bpy, settings, *SIZE)  # glTF keeps the camera's aspect from it
     fmt = FORMATS[Path(args.outfile).suffix.lower()]
     if fmt == "blend":
-        return _save_blend(bpy, args, scene, root)
+        return _save_blend(bpy, args, settings, root)
     return _export(bpy, args, scene, fmt, start)
+
+
+def _render_settings(args: argparse.Namespace, scene) -> argparse.Namespace:
+    """bump-render's defaults (Workbench, 640×480), as ``--save-blend`` reads them."""
+    return argparse.Namespace(
+        engine="workbench", samples=16, format="png", quiet=args.quiet,
+        save_blend=args.outfile, frame_start=scene.frame_start,
+        number=scene.frame_end - scene.frame_start + 1)
 
 
 def _export(bpy, args: argparse.Namespace, scene, fmt: str, start: float) -> int:
@@ -207,17 +218,11 @@ def _move_out(tmp: Path, out: Path) -> None:
     os.replace(tmp / out.name, out)
 
 
-def _save_blend(bpy, args: argparse.Namespace, scene, root) -> int:
+def _save_blend(bpy, args: argparse.Namespace, settings: argparse.Namespace, root) -> int:
     """What ``bump-render --save-blend`` writes (baked, stripped, Workbench 640×480), its
     frames going to ``OUTFILE-frames/frame_####``."""
     from .farm_blend import save_farm_blend
-    from .render import _setup
 
-    settings = argparse.Namespace(
-        engine="workbench", samples=16, format="png", quiet=args.quiet,
-        save_blend=args.outfile, frame_start=scene.frame_start,
-        number=scene.frame_end - scene.frame_start + 1)
-    _setup(scene, bpy, settings, 640, 480)
     output = Path(args.outfile).with_name(Path(args.outfile).stem + "-frames")
     return save_farm_blend(bpy, root, settings, output, "frame_####")
 

@@ -59,8 +59,8 @@ def read_back(path: Path, fps: float, first: int, last: int) -> dict[int, Shown]
     with tempfile.TemporaryDirectory(prefix="bump-readback-") as tmp:
         out = Path(tmp) / "faces.npz"
         env = dict(os.environ, BLENDER_USER_RESOURCES=str(Path(tmp) / "user"))
-        proc = subprocess.run([sys.executable, "-P", str(CHILD), str(path), str(fps),
-                               str(first), str(last), str(out)], env=env, cwd=tmp,
+        proc = subprocess.run([sys.executable, "-P", str(CHILD), str(Path(path).resolve()),
+                               str(fps), str(first), str(last), str(out)], env=env, cwd=tmp,
                               capture_output=True, text=True, timeout=TIMEOUT)
         assert proc.returncode == 0, proc.stderr[-3000:]
         data = np.load(out)
@@ -139,19 +139,30 @@ def engine_shown(anim, T: float, rgba) -> Shown:
     return Shown(core_faces(frame), np.array(colors, dtype=float).reshape(-1, 4))
 
 
-def colour_areas(shown: Shown) -> dict[tuple[float, ...], float]:
-    """The area of the faces of each colour (RGBA to 4 decimals)."""
-    out: dict[tuple[float, ...], float] = {}
+COLOUR_TOLERANCE = 1e-4  # float32 colours, written and read back
+
+
+def colour_areas(shown: Shown, palette: list[np.ndarray] | None = None
+                 ) -> dict[int, float]:
+    """The area of the faces of each colour, by its index in ``palette`` (colours within
+    :data:`COLOUR_TOLERANCE` are one); a colour not in it is added."""
+    palette = [] if palette is None else palette
+    out: dict[int, float] = {}
     for face, color in zip(shown.faces, shown.rgba, strict=True):
-        key = tuple(np.round(color, 4).tolist())
-        out[key] = out.get(key, 0.0) + _area(face)
+        near = [k for k, c in enumerate(palette)
+                if np.abs(c - color).max() <= COLOUR_TOLERANCE]
+        if not near:
+            palette.append(np.asarray(color, dtype=float))
+            near = [len(palette) - 1]
+        out[near[0]] = out.get(near[0], 0.0) + _area(face)
     return out
 
 
 def colour_difference(core: Shown, read: Shown) -> float:
     """The largest difference, per colour, between the area the engine and the read-back
     give it, as a fraction of the whole area shown (0: every colour on the same area)."""
-    a, b = colour_areas(core), colour_areas(read)
+    palette: list[np.ndarray] = []
+    a, b = colour_areas(core, palette), colour_areas(read, palette)
     total = max(sum(a.values()), 1e-12)
     return max((abs(a.get(k, 0.0) - b.get(k, 0.0)) / total for k in a.keys() | b.keys()),
                default=0.0)

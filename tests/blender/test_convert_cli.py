@@ -10,6 +10,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 bpy = pytest.importorskip("bpy")
@@ -127,3 +128,39 @@ def test_prepare_then_file_export_with_the_exporters_defaults(fmt, extension, tm
         bad = {f: d for f, d in deviations.items()
                if not (d[0] <= readback.PRECISION and d[1] <= 1e-5)}
         assert not bad, f"{name} as {fmt}: {bad}"
+
+
+@pytest.mark.parametrize(("name", "dt", "n", "allow"), [
+    ("twinkle.ufo", 0.5, 81, False),  # appear/disappear: CONSTANT scale keys
+    ("truncate.ufo", 4.0, 26, True),  # changing topology: one mesh per frame
+    ("two_colours_scaled_and_hidden", 0.5, 21, False),  # a scale motion and a disappear
+])
+def test_prepared_scene_still_shows_what_the_engine_shows(name, dt, n, allow, extension,
+                                                          tmp_path):
+    """The export-ready scene, evaluated by Blender itself at every frame, shows the engine's
+    faces: baking and visibility-as-scale (read from the keys, not sampled) change nothing
+    that is seen, and nothing the exporters then read is hidden from them."""
+    from readback_child import polygons_now
+    from test_convert import SCENES
+
+    if name in SCENES:
+        scene = tmp_path / f"{name}.ufo"
+        scene.write_text(SCENES[name][0])
+    else:
+        scene = EXAMPLES / name
+    extension.module("blender.importer").import_ug(
+        scene, time_initial=0, time_increment=dt, frame_count=n, allow_exec=allow)
+    assert bpy.ops.object.bump_prepare_export() == {"FINISHED"}
+    keyed = [o.name for o in bpy.context.scene.objects
+             for fc in extension.module("blender.action_api").fcurves_of(o)
+             if fc.data_path in ("hide_viewport", "hide_render")]
+    assert keyed == [], "visibility keys are left"
+    cores = engine_frames(extension, scene, 0.0, dt, n, allow)
+    shown = {}
+    for frame in range(1, n + 1):
+        bpy.context.scene.frame_set(frame)
+        faces, rgba = polygons_now()
+        shown[frame] = readback.Shown(faces, np.array(rgba).reshape(-1, 4))
+    deviations = readback.frames_compared(cores, shown, frozenset())
+    bad = {f: d for f, d in deviations.items() if not (d[0] <= 1e-6 and d[1] <= 1e-6)}
+    assert not bad, f"{name}: {dict(list(bad.items())[:6])}"
