@@ -58,14 +58,27 @@ def read_back(path: Path, fps: float, first: int, last: int) -> dict[int, Shown]
     its own."""
     with tempfile.TemporaryDirectory(prefix="bump-readback-") as tmp:
         out = Path(tmp) / "faces.npz"
-        env = dict(os.environ, BLENDER_USER_RESOURCES=str(Path(tmp) / "user"))
-        proc = subprocess.run([sys.executable, "-P", str(CHILD), str(Path(path).resolve()),
-                               str(fps), str(first), str(last), str(out)], env=env, cwd=tmp,
-                              capture_output=True, text=True, timeout=TIMEOUT)
-        assert proc.returncode == 0, proc.stderr[-3000:]
+        _run_child(path, fps, first, last, out, tmp)
         data = np.load(out)
         return {f: Shown(_split(data[f"co_{f}"], data[f"n_{f}"]), data[f"rgba_{f}"])
                 for f in range(first, last + 1)}
+
+
+def camera_views(path: Path, fps: float, first: int, last: int) -> dict[int, np.ndarray]:
+    """Where the read-back camera puts ``readback_child.VIEW_POINTS`` at every frame."""
+    with tempfile.TemporaryDirectory(prefix="bump-readback-") as tmp:
+        out = Path(tmp) / "faces.npz"
+        _run_child(path, fps, first, last, out, tmp)
+        data = np.load(out)
+        return {f: data[f"view_{f}"] for f in range(first, last + 1)}
+
+
+def _run_child(path: Path, fps: float, first: int, last: int, out: Path, tmp: str) -> None:
+    env = dict(os.environ, BLENDER_USER_RESOURCES=str(Path(tmp) / "user"))
+    proc = subprocess.run([sys.executable, "-P", str(CHILD), str(Path(path).resolve()),
+                           str(fps), str(first), str(last), str(out)], env=env, cwd=tmp,
+                          capture_output=True, text=True, timeout=TIMEOUT)
+    assert proc.returncode == 0, proc.stderr[-3000:]
 
 
 def _split(co: np.ndarray, counts: np.ndarray) -> list[np.ndarray]:

@@ -92,6 +92,27 @@ def polygons_now() -> tuple[list[np.ndarray], list[np.ndarray]]:
     return out, rgba
 
 
+# UG points whose place in the camera's view (x, y across the 640×480 frame, depth) the
+# read-back records per frame: the camera's placement, orientation and field of view at once
+VIEW_POINTS = np.array([[0, 0, 0], [3, 0, 0], [0, 3, 0], [0, 0, 3], [-5, 2, 4], [6, -3, -2]],
+                       dtype=float)
+
+
+def camera_view(scene) -> np.ndarray:
+    """Where :data:`VIEW_POINTS` fall in the view of the scene's camera (else its first),
+    rendered at 640×480; NaN without a camera."""
+    from bpy_extras.object_utils import world_to_camera_view
+    from mathutils import Vector
+
+    cam = scene.camera or next((o for o in scene.objects if o.type == "CAMERA"), None)
+    if cam is None:
+        return np.full((len(VIEW_POINTS), 3), np.nan)
+    scene.render.resolution_x, scene.render.resolution_y = 640, 480
+    scene.render.resolution_percentage = 100
+    world = VIEW_POINTS @ TO_UG  # UG → Blender world (TO_UG is a rotation)
+    return np.array([tuple(world_to_camera_view(scene, cam, Vector(p))) for p in world])
+
+
 def main() -> int:
     path, fps, first, last, out = sys.argv[-5:]
     bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
@@ -104,6 +125,7 @@ def main() -> int:
         faces, rgba = polygons_now()
         arrays[f"co_{frame}"] = (np.concatenate(faces) if faces else np.zeros((0, 3)))
         arrays[f"rgba_{frame}"] = np.array(rgba).reshape(-1, 4)
+        arrays[f"view_{frame}"] = camera_view(scene)
         arrays[f"n_{frame}"] = np.array([len(f) for f in faces], dtype=np.int64)
     np.savez(out, **arrays)
     return 0

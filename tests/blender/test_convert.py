@@ -16,6 +16,7 @@ import re
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 bpy = pytest.importorskip("bpy")
@@ -163,3 +164,24 @@ def test_a_named_loss_is_real(fmt, installed_run, extension, tmp_path):
         strict = readback.frames_compared(cores, read, readback.LOSSES[fmt] - {loss})
         worst = max(max(d) for d in strict.values())
         assert worst > 1e-3, f"{fmt} does not lose {loss}"
+
+
+@pytest.mark.parametrize("fmt", FORMATS)
+def test_the_camera_reads_back(fmt, extension, tmp_path):
+    """The scene's camera comes back where it was, looking the same way with the same field
+    of view over a 640×480 frame (bump-render's), at every frame: the points of
+    readback_child.VIEW_POINTS fall on the same places of its view."""
+    from readback_child import camera_view
+
+    shutil.copy(EXAMPLES / "platonic.ufo", tmp_path / "platonic.ufo")
+    out = tmp_path / f"platonic{readback.SUFFIX[fmt]}"
+    code = extension.module("cli.convert").main(
+        [str(tmp_path / "platonic.ufo"), str(out), "0", "1", "3", "--quiet"])
+    assert code == 0
+    views = readback.camera_views(out, 30.0, 1, 3)
+    extension.module("blender.importer").import_ug(
+        tmp_path / "platonic.ufo", time_initial=0, time_increment=1, frame_count=3)
+    for frame, view in views.items():
+        bpy.context.scene.frame_set(frame)
+        want = camera_view(bpy.context.scene)
+        assert np.abs(view - want).max() <= 1e-5, f"{fmt} frame {frame}:\n{view}\n{want}"
