@@ -14,6 +14,7 @@ comparison has to forgive, and :func:`compare_surfaces` forgives exactly that.
   vertices) and the triangles of each face must cover its area.
 * ``colours``: Alembic has no materials: its faces keep their material's name (face sets),
   Blender's Alembic importer makes empty materials of those names, so no colour comes back.
+* ``lights``: Alembic has no lamps; the others keep a sun's direction and strength.
 * ``twins``: a two-sided face (two faces on the same vertices, one reversed: the report's
   box) comes back as one face — Blender's FBX and glTF importers merge the twin (mesh
   validation) — so both sides are compared as surfaces, twins counted once.
@@ -37,7 +38,7 @@ LOSSES: dict[str, frozenset[str]] = {
     "gltf": frozenset({"triangles", "twins"}),
     "fbx": frozenset({"twins"}),
     "usd": frozenset(),
-    "abc": frozenset({"colours"}),
+    "abc": frozenset({"colours", "lights"}),
 }
 SUFFIX = {"gltf": ".glb", "fbx": ".fbx", "usd": ".usdc", "abc": ".abc"}
 # float32 coordinates in every format: a deviation within this much of the scene's size
@@ -64,13 +65,15 @@ def read_back(path: Path, fps: float, first: int, last: int) -> dict[int, Shown]
                 for f in range(first, last + 1)}
 
 
-def camera_views(path: Path, fps: float, first: int, last: int) -> dict[int, np.ndarray]:
-    """Where the read-back camera puts ``readback_child.VIEW_POINTS`` at every frame."""
+def camera_and_suns(path: Path, fps: float, first: int, last: int
+                    ) -> tuple[dict[int, np.ndarray], np.ndarray]:
+    """Where the read-back camera puts ``readback_child.VIEW_POINTS`` at every frame, and the
+    sun lamps read back (``readback_child.suns``)."""
     with tempfile.TemporaryDirectory(prefix="bump-readback-") as tmp:
         out = Path(tmp) / "faces.npz"
         _run_child(path, fps, first, last, out, tmp)
         data = np.load(out)
-        return {f: data[f"view_{f}"] for f in range(first, last + 1)}
+        return {f: data[f"view_{f}"] for f in range(first, last + 1)}, data["suns"]
 
 
 def _run_child(path: Path, fps: float, first: int, last: int, out: Path, tmp: str) -> None:

@@ -113,13 +113,25 @@ def camera_view(scene) -> np.ndarray:
     return np.array([tuple(world_to_camera_view(scene, cam, Vector(p))) for p in world])
 
 
+def suns(scene) -> np.ndarray:
+    """Every sun lamp of the scene as (strength, direction the light travels in UG
+    coordinates), sorted: (k, 4)."""
+    dg = bpy.context.evaluated_depsgraph_get()
+    out = []
+    for ob in scene.objects:
+        if ob.type == "LIGHT" and ob.data.type == "SUN":
+            travel = -np.array(ob.evaluated_get(dg).matrix_world.to_3x3().col[2])
+            out.append((ob.data.energy, *(TO_UG @ (travel / np.linalg.norm(travel)))))
+    return np.array(sorted(out), dtype=float).reshape(-1, 4)
+
+
 def main() -> int:
     path, fps, first, last, out = sys.argv[-5:]
     bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
     scene = bpy.context.scene
     scene.render.fps = round(float(fps))  # the importers turn seconds into frames by it
     import_file(path)
-    arrays: dict[str, np.ndarray] = {}
+    arrays: dict[str, np.ndarray] = {"suns": suns(scene)}
     for frame in range(int(first), int(last) + 1):
         scene.frame_set(frame)
         faces, rgba = polygons_now()

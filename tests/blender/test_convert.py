@@ -167,20 +167,29 @@ def test_a_named_loss_is_real(fmt, installed_run, extension, tmp_path):
 
 
 @pytest.mark.parametrize("fmt", FORMATS)
-def test_the_camera_reads_back(fmt, extension, tmp_path):
+def test_the_camera_and_the_suns_read_back(fmt, extension, tmp_path):
     """The scene's camera comes back where it was, looking the same way with the same field
     of view over a 640×480 frame (bump-render's), at every frame: the points of
-    readback_child.VIEW_POINTS fall on the same places of its view."""
-    from readback_child import camera_view
+    readback_child.VIEW_POINTS fall on the same places of its view. Its sun lamps come back
+    with their directions and strengths, but in Alembic (a named loss: none)."""
+    from readback_child import camera_view, suns
 
     shutil.copy(EXAMPLES / "platonic.ufo", tmp_path / "platonic.ufo")
     out = tmp_path / f"platonic{readback.SUFFIX[fmt]}"
     code = extension.module("cli.convert").main(
         [str(tmp_path / "platonic.ufo"), str(out), "0", "1", "3", "--quiet"])
     assert code == 0
-    views = readback.camera_views(out, 30.0, 1, 3)
+    views, read_suns = readback.camera_and_suns(out, 30.0, 1, 3)
+    bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)  # what main() made goes
     extension.module("blender.importer").import_ug(
         tmp_path / "platonic.ufo", time_initial=0, time_increment=1, frame_count=3)
+    want_suns = suns(bpy.context.scene)
+    assert len(want_suns) == 2  # platonic's two directional lights
+    if "lights" in readback.LOSSES[fmt]:
+        assert len(read_suns) == 0
+    else:
+        assert read_suns.shape == want_suns.shape
+        assert np.abs(read_suns - want_suns).max() <= 1e-5, f"{read_suns}\n{want_suns}"
     for frame, view in views.items():
         bpy.context.scene.frame_set(frame)
         want = camera_view(bpy.context.scene)
