@@ -197,15 +197,17 @@ def _rebuild(me: bpy.types.Mesh, arrays: MeshArrays,
     try:
         # a mesh cannot be swapped under the objects that use it: copy the fresh one over, all
         # of its attributes (flat shading, ug_face, …) at once, through BMesh in C
+        # the slots first: BMesh.to_mesh clamps every face's material index to the slots the
+        # mesh has, so a mesh with fewer slots than ``materials`` would get every face in slot 0
+        me.materials.clear()
+        for mat in materials:
+            me.materials.append(mat)
         bm = bmesh.new()
         try:
             bm.from_mesh(fresh)
             bm.to_mesh(me)
         finally:
             bm.free()
-        me.materials.clear()
-        for mat in materials:
-            me.materials.append(mat)
         me.update()
     finally:
         bpy.data.meshes.remove(fresh)

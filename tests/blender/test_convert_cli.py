@@ -164,3 +164,23 @@ def test_prepared_scene_still_shows_what_the_engine_shows(name, dt, n, allow, ex
     deviations = readback.frames_compared(cores, shown, frozenset())
     bad = {f: d for f, d in deviations.items() if not (d[0] <= 1e-6 and d[1] <= 1e-6)}
     assert not bad, f"{name}: {dict(list(bad.items())[:6])}"
+
+
+@pytest.mark.parametrize("bake", [False, True])
+def test_generated_geometry_keeps_its_face_colours(bake, extension, tmp_path):
+    """The robot's mexecute geometry (mkrobot: three colours in one mesh) shows each face in
+    its own colour, live and baked to shape keys. A mesh rebuilt over one with fewer material
+    slots used to get every face in slot 0 (BMesh.to_mesh clamps the indices to the slots
+    there), which the read-back of every format found."""
+    from readback_child import polygons_now
+
+    extension.module("blender.importer").import_ug(
+        EXAMPLES / "robot.ufo", time_initial=0, time_increment=0.1, frame_count=3,
+        allow_exec=True, bake_geometry=bake)
+    cores = engine_frames(extension, EXAMPLES / "robot.ufo", 0.0, 0.1, 3, True)
+    for frame in (1, 3):
+        bpy.context.scene.frame_set(frame)
+        faces, rgba = polygons_now()
+        shown = readback.Shown(faces, np.array(rgba).reshape(-1, 4))
+        assert len(readback.colour_areas(cores[frame])) == 6  # mkrobot's three among them
+        assert readback.colour_difference(cores[frame], shown) <= 1e-6, f"frame {frame}"
