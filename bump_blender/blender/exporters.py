@@ -10,8 +10,9 @@ filtered by what the running Blender's operator has (4.5 and 5.2 differ: USD's a
 
 from __future__ import annotations
 
+import contextlib
 import importlib
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import bpy
@@ -84,12 +85,31 @@ def supported(op: Any, options: dict[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in options.items() if k in known}
 
 
+@contextlib.contextmanager
+def _lamps_by_strength(scene: bpy.types.Scene, fmt: str) -> Iterator[None]:
+    """glTF: the scene's engine set to EEVEE while exporting, where Blender calls it
+    ``BLENDER_EEVEE`` (5.x). Blender 5's lights all have a Cycles node tree, and its glTF
+    exporter takes a lamp's intensity from that tree's Emission node (1.0, a factor) unless the
+    engine is EEVEE, instead of from the lamp's strength: every sun would be written at 1."""
+    engines = bpy.types.RenderSettings.bl_rna.properties["engine"].enum_items.keys()
+    if fmt != "gltf" or "BLENDER_EEVEE" not in engines or scene.render.engine == "BLENDER_EEVEE":
+        yield
+        return
+    engine = scene.render.engine
+    scene.render.engine = "BLENDER_EEVEE"
+    try:
+        yield
+    finally:
+        scene.render.engine = engine
+
+
 def export(fmt: str, path: str, scene: bpy.types.Scene) -> None:
     """Write ``scene`` to ``path`` with Blender's exporter for ``fmt`` (gltf, fbx, usd, abc).
     Raises RuntimeError when the exporter reports a failure."""
     enable_addon(fmt)
     name, options = _EXPORTERS[fmt]
     op = operator(name)
-    result = op(**supported(op, options(path, scene)))
+    with _lamps_by_strength(scene, fmt):
+        result = op(**supported(op, options(path, scene)))
     if result != {"FINISHED"}:
         raise RuntimeError(f"Blender's {name} exporter did not finish ({', '.join(result)})")

@@ -40,6 +40,8 @@ LOSSES: dict[str, frozenset[str]] = {
     "usd": frozenset(),
     "abc": frozenset({"colours", "lights"}),
 }
+# the losses frames_compared forgives (lights are compared by the camera-and-suns test)
+FACE_LOSSES = frozenset({"triangles", "twins", "colours"})
 SUFFIX = {"gltf": ".glb", "fbx": ".fbx", "usd": ".usdc", "abc": ".abc"}
 # float32 coordinates in every format: a deviation within this much of the scene's size
 PRECISION = 2e-6

@@ -149,7 +149,7 @@ def test_written_scene_reads_back_like_the_engine(name, fmt, extension,
     assert_within_precision(deviations, f"{name} as {fmt}")
 
 
-@pytest.mark.parametrize("fmt", [f for f in FORMATS if readback.LOSSES[f]])
+@pytest.mark.parametrize("fmt", [f for f in FORMATS if readback.LOSSES[f] & readback.FACE_LOSSES])
 def test_a_named_loss_is_real(fmt, installed_run, extension, tmp_path):
     """What LOSSES forgives is what the format loses: compared without forgiving it, the
     read-back of the report's two-sided box differs (so the comparison can fail)."""
@@ -160,7 +160,7 @@ def test_a_named_loss_is_real(fmt, installed_run, extension, tmp_path):
     cores = engine_frames(extension, tmp_path / "platonic.ufo", 0.0, 1.0, 3, False)
     read = readback.read_back(out, 30.0, 1, 3)
     assert_within_precision(readback.frames_compared(cores, read, readback.LOSSES[fmt]), fmt)
-    for loss in readback.LOSSES[fmt]:
+    for loss in readback.LOSSES[fmt] & readback.FACE_LOSSES:
         strict = readback.frames_compared(cores, read, readback.LOSSES[fmt] - {loss})
         worst = max(max(d) for d in strict.values())
         assert worst > 1e-3, f"{fmt} does not lose {loss}"
