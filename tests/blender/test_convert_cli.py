@@ -103,25 +103,41 @@ def test_blend_is_the_farm_ready_file(installed_run, tmp_path):
                        "shape_keys": [6], "modules": []}
 
 
-@pytest.mark.parametrize("fmt", ["gltf", "usd"])
+def _addon_export(addon: str, op: str, **options):
+    def export(path: str):
+        import addon_utils
+
+        addon_utils.enable(addon, default_set=True)
+        group, name = op.split(".")
+        return getattr(getattr(bpy.ops, group), name)(filepath=path, **options)
+
+    return export
+
+
+# File ▸ Export of each format with its defaults, but USD: Animation ticked; FBX: Bake
+# Animation's NLA Strips and All Actions unticked (with them, the meval's shape keys read back
+# frozen at their first frame)
+FILE_EXPORT = {
+    "gltf": _addon_export("io_scene_gltf2", "export_scene.gltf"),
+    "fbx": _addon_export("io_scene_fbx", "export_scene.fbx", bake_anim_use_all_actions=False,
+                         bake_anim_use_nla_strips=False),
+    "usd": lambda path: bpy.ops.wm.usd_export(filepath=path, export_animation=True),
+    "abc": lambda path: bpy.ops.wm.alembic_export(filepath=path),
+}
+
+
+@pytest.mark.parametrize("fmt", list(FILE_EXPORT))
 def test_prepare_then_file_export_with_the_exporters_defaults(fmt, extension, tmp_path):
     """In Blender: import, Object ▸ Animation ▸ Prepare UNIGRAFIX for Export, then File ▸
-    Export with the exporter's own defaults (USD: Animation ticked) reads back like the
-    engine: twinkle's appear/disappear and the quadrilateral's meval."""
+    Export with the exporter's own defaults (but for the options FILE_EXPORT names) reads back
+    like the engine: twinkle's appear/disappear and the quadrilateral's meval."""
     importer = extension.module("blender.importer")
     for name, dt, n in (("twinkle.ufo", 0.5, 21), ("quadrilateral.ufo", 0.25, 5)):
         bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
         importer.import_ug(EXAMPLES / name, time_initial=0, time_increment=dt, frame_count=n)
         assert bpy.ops.object.bump_prepare_export() == {"FINISHED"}
         out = tmp_path / f"{Path(name).stem}{readback.SUFFIX[fmt]}"
-        if fmt == "gltf":
-            import addon_utils
-
-            addon_utils.enable("io_scene_gltf2", default_set=True)
-            assert bpy.ops.export_scene.gltf(filepath=str(out)) == {"FINISHED"}
-        else:
-            assert bpy.ops.wm.usd_export(filepath=str(out), export_animation=True) == {
-                "FINISHED"}
+        assert FILE_EXPORT[fmt](str(out)) == {"FINISHED"}
         cores = engine_frames(extension, EXAMPLES / name, 0.0, dt, n, False)
         read = readback.read_back(out, 30.0, 1, n)
         deviations = readback.frames_compared(cores, read, readback.LOSSES[fmt])
