@@ -10,8 +10,10 @@ Two steps, over the scene's frame range:
 2. **Visibility as scale**: none of the four exporters carries animated visibility (glTF has
    no such channel, FBX writes one static ``Visibility``, USD and Alembic write the attribute
    but Blender reads back only its first sample), so every object whose appear/disappear keys
-   hide it on some frame gets its scale keyed on every frame instead — its own scale where it
-   is shown, zero where it is hidden — and its visibility keys go. Collapsing the object also
+   hide it on some frame gets its scale keyed instead — its own scale where it is shown, zero
+   where it is hidden: CONSTANT keys where its visibility keys were, or one key per frame if
+   its scale moves too — and its visibility keys go. (A lamp scaled to zero still shines: a
+   light's appear/disappear is not carried.) Collapsing the object also
    collapses its children, which the engine hides with it anyway (every object that shows
    geometry carries the visibility of its whole chain).
 
