@@ -200,3 +200,21 @@ def test_generated_geometry_keeps_its_face_colours(bake, extension, tmp_path):
         shown = readback.Shown(faces, np.array(rgba).reshape(-1, 4))
         assert len(readback.colour_areas(cores[frame])) == 6  # mkrobot's three among them
         assert readback.colour_difference(cores[frame], shown) <= 1e-6, f"frame {frame}"
+
+
+@pytest.mark.parametrize("suffix", [".gltf", ".usda", ".usd"])
+def test_the_other_suffixes(suffix, installed_run, extension, tmp_path):
+    """.gltf is glTF with its buffer beside it (a .bin), .usda and .usd are USD: each reads
+    back like the engine, and nothing else is left beside OUTFILE (no temporary folder)."""
+    out = tmp_path / f"platonic{suffix}"
+    proc = bump_convert(installed_run, tmp_path, EXAMPLES / "platonic.ufo", out, "0", "1", "3")
+    assert proc.returncode == 0, proc.stderr
+    left = sorted(p.name for p in tmp_path.iterdir() if p.name != "config")
+    assert left == (["platonic.bin", "platonic.gltf"] if suffix == ".gltf" else [out.name])
+    if suffix == ".usda":
+        assert out.read_text().startswith("#usda")
+    fmt = "gltf" if suffix == ".gltf" else "usd"
+    cores = engine_frames(extension, EXAMPLES / "platonic.ufo", 0.0, 1.0, 3, False)
+    deviations = readback.frames_compared(cores, readback.read_back(out, 30.0, 1, 3),
+                                          readback.LOSSES[fmt])
+    assert max(max(d) for d in deviations.values()) <= readback.PRECISION
