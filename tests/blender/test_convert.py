@@ -58,8 +58,21 @@ a row (box teal -sa 0.3) 4 -tx 1;
 (move row 0 4 (bspline -ty (0 0) (1 2) (2 -1) (3 1) (4 0)))
 """
 
+MOVING_CAMERA_AND_MATRIX = """c green 1 120 1;
+def tri;
+  v a 0 0 0; v b 1 0 0; v c 0 1 0;
+  f (a b c);
+end;
+i x (tri green);
+cam -ep 0 0 10 -vc 0 0 0 -va 60;
+(move x 0 10 (linear -M3 (0 1 0 0 0 1 0 0 0 1) (10 3 0 0 0 1 0 0 0 1)))
+(move -ep 0 10 (step -tx (0 20)) (linear -ry (0 0) (10 360)))
+(move -va 0 10 (linear -sa (0 90) (10 30)))
+"""
+
 # name: (text, initial, increment, number)
 SCENES = {
+    "moving_camera_and_matrix": (MOVING_CAMERA_AND_MATRIX, 0.0, 0.5, 21),
     "two_colours_scaled_and_hidden": (TWO_COLOURS_SCALED_AND_HIDDEN, 0.0, 0.5, 21),
     "array_step_bspline": (ARRAY_STEP_BSPLINE, 0.0, 0.25, 17),
 }
@@ -172,17 +185,10 @@ def test_the_camera_and_the_suns_read_back(fmt, extension, tmp_path):
     of view over a 640×480 frame (bump-render's), at every frame: the points of
     readback_child.VIEW_POINTS fall on the same places of its view. Its sun lamps come back
     with their directions and strengths, but in Alembic (a named loss: none)."""
-    from readback_child import camera_view, suns
+    from readback_child import suns
 
     shutil.copy(EXAMPLES / "platonic.ufo", tmp_path / "platonic.ufo")
-    out = tmp_path / f"platonic{readback.SUFFIX[fmt]}"
-    code = extension.module("cli.convert").main(
-        [str(tmp_path / "platonic.ufo"), str(out), "0", "1", "3", "--quiet"])
-    assert code == 0
-    views, read_suns = readback.camera_and_suns(out, 30.0, 1, 3)
-    bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)  # what main() made goes
-    extension.module("blender.importer").import_ug(
-        tmp_path / "platonic.ufo", time_initial=0, time_increment=1, frame_count=3)
+    read_suns = compare_camera(extension, tmp_path, tmp_path / "platonic.ufo", fmt, 1.0, 3)
     want_suns = suns(bpy.context.scene)
     assert len(want_suns) == 2  # platonic's two directional lights
     if "lights" in readback.LOSSES[fmt]:
@@ -190,7 +196,34 @@ def test_the_camera_and_the_suns_read_back(fmt, extension, tmp_path):
     else:
         assert read_suns.shape == want_suns.shape
         assert np.abs(read_suns - want_suns).max() <= 1e-5, f"{read_suns}\n{want_suns}"
+
+
+@pytest.mark.parametrize("fmt", FORMATS)
+def test_a_moving_camera_reads_back(fmt, extension, tmp_path):
+    """A camera whose eye circles and whose view angle narrows (report Appendix C §8),
+    sampled per frame by the import, comes back the same at every frame."""
+    scene = tmp_path / "moving.ufo"
+    text, _t0, dt, n = SCENES["moving_camera_and_matrix"]
+    scene.write_text(text)
+    compare_camera(extension, tmp_path, scene, fmt, dt, n)
+
+
+def compare_camera(extension, tmp_path: Path, scene: Path, fmt: str, dt: float, n: int):
+    """Convert ``scene`` (T from 0), read its camera back and assert it shows what the
+    import's camera shows at every frame; returns the suns read back (the import is left in
+    this process's scene)."""
+    from readback_child import camera_view
+
+    out = tmp_path / f"{scene.stem}{readback.SUFFIX[fmt]}"
+    code = extension.module("cli.convert").main(
+        [str(scene), str(out), "0", repr(dt), str(n), "--quiet"])
+    assert code == 0
+    views, read_suns = readback.camera_and_suns(out, 30.0, 1, n)
+    bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)  # what main() made goes
+    extension.module("blender.importer").import_ug(
+        scene, time_initial=0, time_increment=dt, frame_count=n)
     for frame, view in views.items():
         bpy.context.scene.frame_set(frame)
         want = camera_view(bpy.context.scene)
         assert np.abs(view - want).max() <= 1e-5, f"{fmt} frame {frame}:\n{view}\n{want}"
+    return read_suns
