@@ -6,8 +6,11 @@ own defaults. The read-back of every format is in test_convert.py."""
 from __future__ import annotations
 
 import json
+import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -218,3 +221,39 @@ def test_the_other_suffixes(suffix, installed_run, extension, tmp_path):
     deviations = readback.frames_compared(cores, readback.read_back(out, 30.0, 1, 3),
                                           readback.LOSSES[fmt])
     assert max(max(d) for d in deviations.values()) <= readback.PRECISION
+
+
+SLOW_SQUARE = """c red 1 0 1;
+def square;
+  (mexecute echo ran >> ran.log && sleep 0.2 && cat square.ug # $T$)
+end;
+i sq (square red);
+(move sq 0 3 (linear -tx (0 -3) (3 3)))
+"""
+
+
+def test_ctrl_c_is_status_130_and_writes_nothing(extension, tmp_path):
+    """Ctrl-C (SIGINT to the command's process group, as a terminal sends it) while the scene
+    is imported and baked: status 130, one line, no OUTFILE and no temporary file beside it."""
+    (tmp_path / "square.ug").write_text(SQUARE)
+    (tmp_path / "slow.ufo").write_text(SLOW_SQUARE)
+    cmd = run_installed.command(extension.repo_dir, run="cli.convert", args=(
+        "slow.ufo", "slow.glb", "0", "0.1", "40", "--allow-exec"))
+    proc = subprocess.Popen(cmd, cwd=tmp_path, env=run_installed.child_env(tmp_path / "config"),
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        log = tmp_path / "ran.log"
+        while not (log.exists() and log.read_text().count("ran") >= 3):
+            assert time.monotonic() < deadline and proc.poll() is None, "never started baking"
+            time.sleep(0.05)
+        os.killpg(proc.pid, signal.SIGINT)
+        _out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 130, err[-2000:]
+    assert err.strip().splitlines()[-1] == "bump-convert: interrupted; nothing written"
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name != "config") == [
+        "ran.log", "slow.ufo", "square.ug"]
