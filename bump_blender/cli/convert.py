@@ -101,10 +101,10 @@ def main(argv: list[str] | None = None) -> int:
         import bpy
     except ImportError:
         return _in_blender(argv)
-    from .render import _quiet
+    from .quiet import quiet_blender
 
     try:
-        with _quiet(args.quiet):
+        with quiet_blender(args.quiet):
             return _run(bpy, args)
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted; nothing written", file=sys.stderr)
