@@ -17,6 +17,11 @@ frames at 320x240, Workbench) into fresh folders:
   of one task end to end (Dask's scheduling, a fresh bpy process, the scene's import); the
   client's own summary line (each task's wall time less its rendering) is kept beside it.
 
+A worker keeps its renderer (a bpy process with the scene imported) across the tasks of a
+run, so a task costs Dask's round trip and a line of JSON each way. Goals (issue 21, item 5):
+a task's overhead end to end at most 0.5 s; ``--workers 2`` within 1.3x of the local run's
+wall time (they share the same cores). Each is printed met or not, with the load average.
+
 Every run's frames are checked: the farm's equal the local ones pixel for pixel (read with
 bpy). Wall times include each command's start (bpy import, the scene's
 import and, for the farm, the cluster's start). Prints a table and writes
@@ -106,6 +111,7 @@ def main() -> int:
         return took, err
 
     k = str(ns.task_frames)
+    load_before = os.getloadavg()[0]
     times: dict[str, float] = {}
     summaries: dict[str, str] = {}
     print(f"{ns.frames} frames of {Path(ns.scene).name} at {ns.resolution}, {ns.engine} "
@@ -140,6 +146,12 @@ def main() -> int:
         "machine": platform.machine(),
         "when": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }
+    result["workers_2_over_local"] = round(times["workers 2"] / times["local"], 3)
+    result["goals"] = {
+        "per-task overhead <= 0.5 s": "met" if per_task <= 0.5 else "not met",
+        "workers 2 within 1.3x of local": ("met" if result["workers_2_over_local"] <= 1.3
+                                           else "not met")}
+    result["load_average_1min"] = {"before": load_before, "after": os.getloadavg()[0]}
     print(json.dumps(result, indent=1))
     Path(ns.out).write_text(json.dumps(result, indent=1) + "\n")
     import shutil

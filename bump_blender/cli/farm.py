@@ -29,6 +29,7 @@ import argparse
 import glob
 import logging
 import math
+import os
 import re
 import sys
 import time
@@ -78,17 +79,18 @@ def renderer_command() -> list[str]:
     return [sys.executable, "-P", "-c", _BOOT, str(package_dir)]
 
 
-def task_function():
-    """:func:`.farm_task.render_frames`, made so that it travels to the workers by value: its
-    module's source run in a namespace of its own named ``__main__``, which Dask's pickling
-    sends whole (with the helpers it calls) instead of by a module name that a worker may not
-    have (the extension's ``bl_ext.<repo>.bump_blender``)."""
+def task_function(name: str = "render_frames"):
+    """:func:`.farm_task.render_frames` (or another function of that module, e.g.
+    ``release_renderers``), made so that it travels to the workers by value: its module's
+    source run in a namespace of its own named ``__main__``, which Dask's pickling sends whole
+    (with the helpers it calls) instead of by a module name that a worker may not have (the
+    extension's ``bl_ext.<repo>.bump_blender``)."""
     from . import farm_task
 
     path = Path(farm_task.__file__)
     namespace = {"__name__": "__main__", "__file__": str(path)}
     exec(compile(path.read_text(encoding="utf-8"), str(path), "exec"), namespace)
-    return namespace["render_frames"]
+    return namespace[name]
 
 
 def _say(args: argparse.Namespace, message: str) -> None:
@@ -142,7 +144,7 @@ def run_farm(args: argparse.Namespace) -> int:
         print(f"bump-render: {e}", file=sys.stderr)
         return 1
     order = InOrder(recorder, frames, paths.__getitem__, manifest.frames.__contains__)
-    cluster = client = None
+    cluster = client = token = None
     try:
         if recorder is not None:
             order.advance()  # frames kept from an earlier run
@@ -150,15 +152,15 @@ def run_farm(args: argparse.Namespace) -> int:
             _say(args, f"all {len(frames)} frames are there already")
             return 0
         cluster, client = _connect(distributed, args)
+        token = f"{time.time_ns():x}-{os.getpid()}"
         spec = {"infile": str(Path(args.infile).resolve()), "initial": args.initial,
                 "increment": args.increment, "number": args.number,
                 "frame_start": args.frame_start, "fps": args.fps,
                 "allow_exec": bool(args.allow_exec), "engine": args.engine,
                 "resolution": [width, height], "samples": args.samples,
                 "format": args.format, "output": str(output.resolve()), "pattern": pattern,
-                "quiet": True, "command": renderer_command()}
+                "quiet": True, "command": renderer_command(), "run": token}
         tasks = chunks(todo, args.task_frames)
-        token = f"{time.time_ns():x}"
         task = task_function()
         futures = [client.submit(task, {**spec, "frames": part},
                                  key=f"bump-frames-{part[0]}-{part[-1]}-{token}",
@@ -168,7 +170,7 @@ def run_farm(args: argparse.Namespace) -> int:
                    f"({len(frames) - len(todo)} kept)")
         start = time.monotonic()
         finished = 0
-        counts = {"frames": 0, "kept": 0, "again": 0}
+        counts = {"frames": 0, "kept": 0, "again": 0, "started": 0}
         overhead: list[float] = []  # per task: its wall time less the time spent rendering
         for future in distributed.as_completed(futures):
             try:
@@ -177,8 +179,9 @@ def run_farm(args: argparse.Namespace) -> int:
                 raise _TaskFailed(f"a task killed every worker it ran on ({e})") from None
             except Exception as e:  # the task's own error, raised again here
                 raise _TaskFailed(str(e).splitlines()[0] if str(e) else repr(e)) from None
-            for key in counts:
+            for key in ("frames", "kept", "again"):
                 counts[key] += len(result.get(key, ()))
+            counts["started"] += result.get("started", 1)
             overhead.append(result["wall"] - (result["seconds"] - result["startup"]))
             done = result["frames"] + result["kept"] + result.get("again", [])
             broken = [f for f in done if not frame_files.is_whole(paths[f], args.format)]
@@ -199,7 +202,8 @@ def run_farm(args: argparse.Namespace) -> int:
         _say(args, f"{len(todo)} frames: {counts['frames']} rendered, {counts['kept']} "
                    f"already whole (a lost worker's), {counts['again']} rendered again; "
                    f"{len(overhead)} tasks, {sum(overhead) / len(overhead):.2f} s overhead "
-                   f"a task (a renderer's start and the scene's import), "
+                   f"a task (Dask's, and the renderers' starts and the scene's import: "
+                   f"{counts['started']} renderers started), "
                    f"{time.monotonic() - start:.1f} s in all")
     except _TaskFailed as e:
         print(f"bump-render: {e}", file=sys.stderr)
@@ -218,6 +222,7 @@ def run_farm(args: argparse.Namespace) -> int:
         return 130
     finally:
         if client is not None:
+            _release_renderers(client, token)
             client.close()
         if cluster is not None:
             cluster.close()
@@ -245,9 +250,21 @@ def _connect(distributed, args: argparse.Namespace):
         except (OSError, TimeoutError, ValueError) as e:
             raise _BadScheduler(f"--scheduler {args.scheduler}: cannot connect ({e})") from None
     cluster = distributed.LocalCluster(
-        n_workers=args.workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-        dashboard_address=None, silence_logs=logging.ERROR)
+        n_workers=args.workers, threads_per_worker=1, processes=False, protocol="tcp",
+        host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR)
     return cluster, distributed.Client(cluster)
+
+
+def _release_renderers(client, token: str | None) -> None:
+    """The run has ended: every worker stops the renderer it kept for it (a worker that
+    cannot be reached stops it when a task of another run comes, when it has idled
+    :data:`.farm_task.RENDERER_IDLE_S` seconds, or when it dies)."""
+    if token is None:
+        return
+    try:
+        client.run(task_function("release_renderers"), token, wait=True)
+    except Exception:  # lost workers, a closing cluster: nothing to stop there
+        pass
 
 
 def _discard_parts(paths) -> None:

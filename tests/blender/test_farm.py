@@ -9,7 +9,9 @@ here from this venv's bin as their own process groups and killed at the end of e
   no frame file is written again after it was first whole (a poller notes each file's inode
   and mtime the moment it is whole), and the task run again elsewhere renders none of the
   frames the lost one had finished (the client's summary counts them);
-* ``--workers 2`` (a LocalCluster) renders the same frames as a local run.
+* ``--workers 2`` (a LocalCluster) renders the same frames as a local run;
+* a worker keeps one renderer for all its tasks of a run, starts another when it is killed
+  between tasks, and stops it when the run ends (issue 21, item 5).
 """
 
 from __future__ import annotations
@@ -66,8 +68,8 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def group_commands(pgid: int) -> list[str]:
-    """The command lines of the processes in a process group (from /proc)."""
+def group_processes(pgid: int) -> list[tuple[int, str]]:
+    """(pid, command line) of the processes in a process group (from /proc)."""
     found = []
     for entry in Path("/proc").iterdir():
         if not entry.name.isdigit():
@@ -75,10 +77,29 @@ def group_commands(pgid: int) -> list[str]:
         try:
             stat = (entry / "stat").read_text()
             if int(stat.rsplit(")", 1)[1].split()[2]) == pgid:
-                found.append((entry / "cmdline").read_bytes().replace(b"\0", b" ").decode())
+                command = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+                if command:  # not a zombie
+                    found.append((int(entry.name), command))
         except (OSError, ValueError, IndexError):
             continue
     return found
+
+
+def group_commands(pgid: int) -> list[str]:
+    """The command lines of the processes in a process group."""
+    return [command for _, command in group_processes(pgid)]
+
+
+def renderers(pgid: int) -> list[int]:
+    """The pids of the farm renderers in a process group."""
+    return [pid for pid, command in group_processes(pgid) if "bump-farm-run=" in command]
+
+
+def wait_until(condition, seconds: float, what: str) -> None:
+    deadline = time.monotonic() + seconds
+    while not condition():
+        assert time.monotonic() < deadline, what
+        time.sleep(0.02)
 
 
 @dataclass
@@ -189,16 +210,12 @@ def test_killing_a_worker_mid_run(tmp_path, farm, extension):
     try:
         deadline = time.monotonic() + TIMEOUT
         victim = None
-        while victim is None:  # a worker whose renderer has written a frame of its task
-            assert proc.poll() is None, f"the run ended before the kill:\n{log.read_text()}"
-            assert time.monotonic() < deadline, "no worker was ever caught mid-task"
-            for worker in farm.workers:
-                for command in group_commands(worker.pid):
-                    label = re.search(r"frames=(\d+)-(\d+)", command)
-                    if label and any(f"frame_{f:04d}.png" in first_whole for f in
-                                     range(int(label[1]), int(label[2]) + 1)):
-                        victim = worker
-            time.sleep(0.02)
+        with distributed.Client(farm.address, timeout=60) as client:
+            while victim is None:  # a worker whose task has some of its frames whole, not all
+                assert proc.poll() is None, f"the run ended before the kill:\n{log.read_text()}"
+                assert time.monotonic() < deadline, "no worker was ever caught mid-task"
+                victim = _worker_mid_task(client, farm, first_whole)
+                time.sleep(0.02)
         whole_at_kill = len(first_whole)
         os.killpg(victim.pid, signal.SIGKILL)
         victim.wait(30)
@@ -228,6 +245,67 @@ def test_killing_a_worker_mid_run(tmp_path, farm, extension):
     rendered, kept, again = map(int, summary.groups())
     assert (rendered + kept, again) == (N, 0), summary[0]
     assert kept >= 1, summary[0]
+
+
+def _worker_mid_task(client, farm: Farm, whole: dict) -> subprocess.Popen | None:
+    """The worker (of ``farm``) on a task some of whose frames are in ``whole`` but not all
+    (tasks are keyed ``bump-frames-FIRST-LAST-…``), or None."""
+    names = {address: info["name"] for address, info in
+             client.scheduler_info()["workers"].items()}
+    for address, keys in client.processing().items():
+        for key in keys:
+            first, last = map(int, re.match(r"bump-frames-(\d+)-(\d+)-", str(key)).groups())
+            done = [f"frame_{f:04d}.png" in whole for f in range(first, last + 1)]
+            if any(done) and not all(done):
+                return farm.workers[int(str(names[address]).lstrip("w")) - 1]
+    return None
+
+
+def test_a_worker_keeps_its_renderer_and_restarts_a_lost_one(tmp_path, extension):
+    """Six tasks on one worker: one renderer serves them all; killed (SIGKILL) once two
+    frames are whole, the next task starts another and the run completes, every frame equal
+    to a local render's; no renderer is left when the run is over."""
+    out, n = tmp_path / "out", 6
+    log = tmp_path / "client.log"
+    with open(log, "w") as err:
+        proc = subprocess.Popen(
+            farm_command(extension, SLOW_SQUARE, 0, 0.5, n, "-o", out, "--allow-exec", *TINY,
+                         "--workers", 1, "--task-frames", 1),
+            stdout=subprocess.DEVNULL, stderr=err, cwd=tmp_path, start_new_session=True,
+            env=run_installed.child_env(tmp_path / "config"))
+    try:
+        wait_until(lambda: (out / "frame_0002.png").exists() or proc.poll() is not None,
+                   TIMEOUT, "frame 2 never came")
+        first = renderers(proc.pid)
+        assert proc.poll() is None and len(first) == 1, (first, log.read_text())
+        os.kill(first[0], signal.SIGKILL)
+        proc.wait(TIMEOUT)
+        left = renderers(proc.pid)
+    finally:
+        _kill(proc)
+    text = log.read_text()
+    assert proc.returncode == 0, text
+    assert sorted(p.name for p in out.glob("frame_*.png")) == names(n)
+    assert "6 tasks" in text and "2 renderers started" in text, text
+    assert left == [], "a renderer outlived the run"
+    local = tmp_path / "local"
+    subprocess.run(farm_command(extension, SLOW_SQUARE, 0, 0.5, n, "-o", local,
+                                "--allow-exec", *TINY), cwd=tmp_path, timeout=TIMEOUT,
+                   env=run_installed.child_env(tmp_path / "config"), check=True,
+                   capture_output=True)
+    assert_same_frames(local, out, names(n))
+
+
+def test_scheduler_workers_release_their_renderers(tmp_path, farm, bump_render):
+    """Through a scheduler: each worker serves its tasks with one renderer, and stops it
+    when the run ends (the workers live on)."""
+    run = bump_render(tmp_path, SQUARE, 0, 0.5, 8, "-o", tmp_path / "out", *TINY,
+                      "--scheduler", farm.address, "--task-frames", 1, timeout=TIMEOUT)
+    started = int(re.search(r"(\d+) renderers started", run.stderr)[1])
+    assert "8 tasks" in run.stderr and 1 <= started <= 2, run.stderr
+    wait_until(lambda: not any(renderers(w.pid) for w in farm.workers), 30,
+               "a renderer outlived the run")
+    assert all(w.poll() is None for w in farm.workers)
 
 
 def test_local_workers_equal_a_local_render(tmp_path, bump_render):
