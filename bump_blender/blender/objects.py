@@ -18,6 +18,7 @@ from ..core.plan.import_plan import FilePlan
 from ..core.plan.object_plan import ObjectPlan
 from ..core.plan.options import ImportOptions
 from ..core.ufo import model as m
+from .instancers import Instancers, points_mesh
 from .materials import MaterialCache
 
 EMPTY_SIZE = 0.25  # display size of the empties that carry a transformation
@@ -36,10 +37,17 @@ def build_objects(fp: FilePlan, options: ImportOptions, mesh_of: dict[int, bpy.t
     datablock of each mesh plan, by ``id``; ``step`` is called once per object (progress)."""
     objects: dict[ObjectPlan, bpy.types.Object] = {}
     source = str(fp.path)
+    instancers = Instancers(collection, fp.name)
     for plan in fp.root.walk():
         info = fp.objects[plan]
         data = mesh_of[id(info.mesh)] if info.mesh is not None else None
-        obj = bpy.data.objects.new(plan.name, data)
+        if plan.instances is not None and info.mesh is not None:
+            obj = bpy.data.objects.new(plan.name, points_mesh(plan.name, plan.instances))
+            instancers.attach(obj, data, info.mesh.inherited_slot,
+                              materials.get(plan.inherited))
+            data = None  # its material slots are the prototype's
+        else:
+            obj = bpy.data.objects.new(plan.name, data)
         collection.objects.link(obj)
         objects[plan] = obj
         if plan.parent is None:
@@ -47,9 +55,9 @@ def build_objects(fp: FilePlan, options: ImportOptions, mesh_of: dict[int, bpy.t
         else:
             obj.parent = objects[plan.parent]
             set_channels(obj, plan, options.time_initial)
-        if data is None:
+        if obj.data is None:
             obj.empty_display_size = EMPTY_SIZE
-        elif info.mesh is not None and info.mesh.inherited_slot is not None:
+        elif data is not None and info.mesh is not None and info.mesh.inherited_slot is not None:
             slot = obj.material_slots[info.mesh.inherited_slot]
             slot.link = "OBJECT"
             slot.material = materials.get(plan.inherited)

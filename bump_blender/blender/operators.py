@@ -22,6 +22,8 @@ from bpy.props import (
 )
 from bpy_extras.io_utils import ExportHelper, ImportHelper, poll_file_object_drop
 
+from ..core.plan.array_instances import DEFAULT_THRESHOLD
+
 __all__ = ["EXPORT_SCENE_OT_bump_farm_blend", "IMPORT_SCENE_OT_unigrafix", "IO_FH_unigrafix",
            "OBJECT_OT_bump_bake", "register", "unregister"]
 
@@ -75,6 +77,12 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
         name="Bake meval/mexecute Geometry", default=False,
         description="Bake changing geometry over the frame range (shape keys, or one mesh per "
                     "frame), so the .blend plays and renders without this extension")
+    array_instances: IntProperty(
+        name="Arrays as Instances From", default=DEFAULT_THRESHOLD, min=0, soft_max=100000,
+        description="An array of at least this many copies whose copies keep their places "
+                    "(no motion in its increment) imports as one object that instances its "
+                    "def's mesh by Geometry Nodes, each copy's full matrix kept; 0 imports "
+                    "every copy as an object of its own")
     set_frame_range: BoolProperty(
         name="Set Frame Range", default=True,
         description="Set the scene's frame range, current frame and frame rate to the "
@@ -99,7 +107,7 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
             ("UG_import_time", "Time", ("time_initial", "time_increment", "frame_count",
                                         "frame_start", "fps", "set_frame_range")),
             ("UG_import_scene", "Scene", ("set_camera", "set_world")),
-            ("UG_import_transform", "Transform", ("up_axis", "scale")),
+            ("UG_import_transform", "Transform", ("up_axis", "scale", "array_instances")),
             ("UG_import_geometry", "Changing Geometry", ("allow_exec", "bake_geometry")),
         ):
             header, body = layout.panel(panel_id, default_closed=False)

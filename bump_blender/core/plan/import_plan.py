@@ -127,7 +127,7 @@ def prepare(path: str | os.PathLike[str], options: ImportOptions,
     scene = parser.parse_file(path)
     anim = CompiledScene(scene, exec_policy=options.exec_policy)
     name = file_name(path)
-    root = object_plan.plan(anim, name)
+    root = object_plan.plan(anim, name, options.array_instances)
     fp = FilePlan(path, name, anim, root, anim.frame(t0))
     if fp.dynamic:
         fp.text = _scene_text(scene)
@@ -174,7 +174,8 @@ def _object_info(fp: FilePlan, plan: ObjectPlan, t0: float,
     info.visible = all(state_of(inst).visible for inst in object_plan.visibility_chain(plan))
     if plan.has_geometry:
         parity = mirror_parity(state_of, plan.path, plan.copies)
-        info.flipped = bool((np.linalg.det(world[:3, :3]) < 0.0) != parity)
+        shown = world if plan.instances is None else world @ plan.instances[0]  # its 1st copy
+        info.flipped = bool((np.linalg.det(shown[:3, :3]) < 0.0) != parity)
     return info
 
 

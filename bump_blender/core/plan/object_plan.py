@@ -29,6 +29,7 @@ from ..engine.scope import Scope
 from ..engine.transforms import compose
 from ..engine.transforms import matrix as transform_matrix
 from ..ufo import model as m
+from .array_instances import copy_groups, copy_matrices, instanceable
 from .matrices import decompose, split_matrix
 
 if TYPE_CHECKING:
@@ -197,6 +198,7 @@ class ObjectPlan:
     label: str = ""  # what it carries, for names and custom properties
     node: m.Node | None = None
     children: list[ObjectPlan] = field(default_factory=list)
+    instances: np.ndarray | None = None  # (n, 4, 4): copies it instances (.array_instances)
 
     @property
     def has_geometry(self) -> bool:
@@ -335,8 +337,9 @@ def _euler_mode(axes: list[int]) -> str:
 class PlanBuilder:
     """Walks the resolved scene (``CompiledScene``) and plans its objects."""
 
-    def __init__(self, anim: CompiledScene, name: str) -> None:
+    def __init__(self, anim: CompiledScene, name: str, array_instances: int = 0) -> None:
         self.anim = anim
+        self.array_instances = array_instances  # arrays of this many copies: instances
         self.root = ObjectPlan(name, None, scope=anim.root, label="file", node=None)
 
     def build(self) -> ObjectPlan:
@@ -413,6 +416,9 @@ class PlanBuilder:
         increment's matrix to the power k as one constant slot, so a long array is a flat list
         of siblings instead of a parent chain as deep as the array (which Blender evaluates
         slowly). A pure translation stays a ``-ta`` that shares the copy's channels."""
+        if instanceable(inst, child, self.array_instances):
+            self._instancers(inst, parent, child, d, color, name, path, copies, label)
+            return
         inc, _flips = compose(inst.increment)  # the faces' side is the importer's business
         power = np.eye(4)
         for k in range(cast(int, inst.count)):  # an array's
@@ -431,6 +437,18 @@ class PlanBuilder:
             obj = self._chain(parent, slots, f"{name} [{k}]", inst, path, (*copies, k), label)
             self._fill(obj, child, d, color, path, (*copies, k))
 
+    def _instancers(self, inst: m.Instance, parent: ObjectPlan, child: Scope,
+                    d: m.Definition, color: m.Color | None, name: str,
+                    path: tuple[m.Instance, ...], copies: tuple[int, ...], label: str) -> None:
+        """One object instancing the copies (two: the even and the odd, if sides alternate)."""
+        matrices, groups = copy_matrices(inst), list(copy_groups(inst))
+        for which, ks in zip(("", " odd"), groups, strict=False):
+            obj = ObjectPlan(f"{name}{which} ×{len(ks)}", parent, path=path,
+                             copies=(*copies, int(ks[0])),
+                             label=f"{label} instances", node=inst, instances=matrices[ks])
+            parent.children.append(obj)
+            self._fill(obj, child, d, color, path, (*copies, int(ks[0])))
+
     def _fill(self, obj: ObjectPlan, sc: Scope, d: m.Definition, color: m.Color | None,
               path: tuple[m.Instance, ...], copies: tuple[int, ...]) -> None:
         obj.scope, obj.definition, obj.inherited = sc, d, color
@@ -441,9 +459,10 @@ class PlanBuilder:
         self._place(sc, obj, color, path, copies)
 
 
-def plan(anim: CompiledScene, name: str) -> ObjectPlan:
-    """The object tree for a compiled scene; ``name`` names the root (the file)."""
-    return PlanBuilder(anim, name).build()
+def plan(anim: CompiledScene, name: str, array_instances: int = 0) -> ObjectPlan:
+    """The object tree for a compiled scene; ``name`` names the root (the file); arrays of
+    ``array_instances`` copies or more (0: none) instance their def (.array_instances)."""
+    return PlanBuilder(anim, name, array_instances).build()
 
 
 def visibility_chain(obj: ObjectPlan) -> tuple[m.Instance, ...]:

@@ -15,6 +15,7 @@ from typing import Any
 
 from ..engine.execute import ExecPolicy
 from ..errors import UfoError
+from .array_instances import DEFAULT_THRESHOLD
 from .framemap import FrameMap
 
 UP_AXES = ("Y", "Z")
@@ -33,6 +34,8 @@ class ImportOptions:
     scale: float = 1.0
     allow_exec: bool = False  # run mexecute commands (shell)
     bake_geometry: bool = False  # bake meval/mexecute geometry (no handler, no extension needed)
+    array_instances: int = DEFAULT_THRESHOLD  # arrays of this many copies or more whose
+    # increment does not move: one object instancing the def (Geometry Nodes); 0: never
     # the scene's own settings change only through these (semantics §23)
     set_frame_range: bool = True  # frame range, current frame and fps from the motions
     set_camera: bool = True  # the file's cam (or a camera fitted to the scene) becomes active
@@ -70,6 +73,8 @@ class ImportOptions:
             raise ValueError("frame_count must be 0 (from the motions) or positive")
         if not self.scale or not math.isfinite(self.scale):
             raise ValueError("scale must be a non-zero number")
+        if self.array_instances < 0:
+            raise ValueError("array_instances must be 0 (never) or a number of copies")
 
     @property
     def exec_policy(self) -> ExecPolicy:
