@@ -159,7 +159,8 @@ def run_farm(args: argparse.Namespace) -> int:
                 "allow_exec": bool(args.allow_exec), "engine": args.engine,
                 "resolution": [width, height], "samples": args.samples,
                 "format": args.format, "output": str(output.resolve()), "pattern": pattern,
-                "quiet": True, "command": renderer_command(), "run": token}
+                "quiet": True, "command": renderer_command(), "run": token,
+                "client_pid": os.getpid()}
         tasks = chunks(todo, args.task_frames)
         task = task_function()
         futures = [client.submit(task, {**spec, "frames": part},

@@ -23,7 +23,8 @@ Which renderer a worker starts, first found:
 2. ``python -m bump_blender.cli.farm_worker`` with the worker's own Python, when the project
    is installed there;
 3. the command the client sent (how the client itself would start one: right on the client's
-   machine and on machines laid out like it).
+   machine and on machines laid out like it); first of all when the task runs in the client's
+   own process (``--workers``), whose ``sys.path`` a fresh Python would not share.
 """
 
 from __future__ import annotations
@@ -52,11 +53,14 @@ RUN_KEYS = ("infile", "initial", "increment", "number", "frame_start", "fps", "a
 _REGISTRY_ATTR = "_bump_farm_renderers"
 
 
-def renderer_command(client_command: list[str]) -> list[str]:
-    """The command that starts a renderer on this worker (see the module's docstring)."""
+def renderer_command(client_command: list[str], client_pid: int | None = None) -> list[str]:
+    """The command that starts a renderer on this worker (see the module's docstring); in
+    the client's own process (``--workers``: its workers are threads of it) the client's."""
     configured = os.environ.get(RENDER_ENV, "").strip()
     if configured:
         return shlex.split(configured)
+    if client_pid == os.getpid() and client_command:
+        return list(client_command)
     if importlib.util.find_spec("bump_blender") is not None:
         return [sys.executable, "-m", "bump_blender.cli.farm_worker"]
     if client_command and os.path.exists(client_command[0]):
@@ -239,7 +243,8 @@ def _registry() -> Renderers | None:
 def _start(spec: dict, registry: Renderers | None) -> Renderer:
     """A new renderer for the run of ``spec``, its scene imported (RuntimeError if not)."""
     spawner = registry.spawner if registry is not None else _one_shot_spawner()
-    renderer = Renderer(renderer_command(spec.get("command") or []), spec, spawner)
+    command = renderer_command(spec.get("command") or [], spec.get("client_pid"))
+    renderer = Renderer(command, spec, spawner)
     run = {k: v for k, v in spec.items() if k not in ("frames", "command")}
     try:
         answer = renderer.ask({"run": run}, timeout=spec.get("start_timeout", START_TIMEOUT_S))

@@ -317,6 +317,20 @@ def test_local_workers_equal_a_local_render(tmp_path, bump_render):
     assert_same_frames(local, farmed, names(n))
 
 
+def test_local_workers_from_a_pip_layout(tmp_path, extension):
+    """The package imported as a top-level ``bump_blender`` from files of its own (as a pip
+    install's console script runs it, not on a fresh Python's sys.path): --workers runs its
+    workers in this process, which must start renderers as this process was started, not by
+    ``python -m bump_blender`` (which only this process can import)."""
+    out = tmp_path / "out"
+    cmd = run_installed.command(extension.repo_dir, run="cli.render", enable=False, args=tuple(
+        map(str, (SQUARE, 0, 0.5, 3, "-o", out, *TINY, "--workers", 1))))
+    proc = subprocess.run(cmd, cwd=tmp_path, env=run_installed.child_env(tmp_path / "config"),
+                          capture_output=True, text=True, timeout=TIMEOUT)
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(p.name for p in out.glob("frame_*.png")) == names(3)
+
+
 def test_local_workers_record_in_frame_order(tmp_path, bump_render):
     """--record on a farm run: the tasks finish in any order, the recorder gets the frames in
     frame order, each once, journalled; a re-run sends nothing."""
