@@ -3,7 +3,8 @@
 task costs besides its frames.
 
     .venv-bpy45/bin/python bench/bench_farm.py [--frames N] [--task-frames K]
-        [--resolution WxH] [--scene FILE] [--engine E] [--samples N] [--out FILE.json]
+        [--resolution WxH] [--scene FILE] [--engine E] [--samples N] [--repeat R]
+        [--out FILE.json]
 
 Builds the extension zip and installs it into a user folder of its own (as the tests do,
 tools/run_installed.py), then renders the same frames (default: examples/platonic.ufo, 24
@@ -22,9 +23,13 @@ run, so a task costs Dask's round trip and a line of JSON each way. Goals (issue
 a task's overhead end to end at most 0.5 s; ``--workers 2`` within 1.3x of the local run's
 wall time (they share the same cores). Each is printed met or not, with the load average.
 
-Every run's frames are checked: the farm's equal the local ones pixel for pixel (read with
-bpy). Wall times include each command's start (bpy import, the scene's
-import and, for the farm, the cluster's start). Prints a table and writes
+The local run is bump-render in a bpy process with the extension enabled; the farm
+runs' client is bump-render as its console script runs (``--workers`` imports no bpy in
+the client: the renderers do). Every run's frames are checked: the farm's equal the local
+ones pixel for pixel (read with bpy). Wall times include each command's start (bpy import,
+the scene's import and, for the farm, the cluster's start); each is the best of ``--repeat``
+rounds (default 3, the runs of a round one after another), every run's time kept too.
+Prints a table and writes
 ``bench/results/bench_farm.json``. The machine has 2 cores, shared: expect noise of ±20 %.
 """
 
@@ -78,6 +83,15 @@ def run(cmd: list[str], env: dict, cwd: Path) -> tuple[float, str]:
     return took, proc.stderr
 
 
+def console_script(package: Path, args: tuple[str, ...]) -> list[str]:
+    """``bump-render ARGS`` as the console script of a pip install runs it (the installed
+    files as a top-level package, their wheels on sys.path): a farm client imports no bpy."""
+    boot = ("import glob, os, sys; d = sys.argv[1]; sys.path[:0] = [os.path.dirname(d), "
+            "*sorted(glob.glob(os.path.join(d, 'wheels', '*.whl')))]; "
+            "from bump_blender.cli.render import main; sys.exit(main(sys.argv[2:]))")
+    return [sys.executable, "-P", "-c", boot, str(package), *args]
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--frames", type=int, default=24)
@@ -86,6 +100,7 @@ def main() -> int:
     ap.add_argument("--scene", default=str(ROOT / "examples" / "platonic.ufo"))
     ap.add_argument("--engine", default="workbench", choices=("workbench", "cycles", "eevee"))
     ap.add_argument("--samples", type=int, default=16)
+    ap.add_argument("--repeat", type=int, default=3, help="rounds; each run's best is kept")
     ap.add_argument("--out", default=str(RESULTS), help="the JSON file (default %(default)s)")
     ns = ap.parse_args()
     try:
@@ -103,26 +118,32 @@ def main() -> int:
     subprocess.run(install, env=env, check=True, capture_output=True, timeout=600)
 
     def render(name: str, *extra: str) -> tuple[float, str]:
-        cmd = run_installed.command(user / "repo", run="cli.render", args=(
-            ns.scene, "0", "1", str(ns.frames), "-o", str(work / name), "--resolution",
-            ns.resolution, "--engine", ns.engine, "--samples", str(ns.samples), *extra))
+        args = (ns.scene, "0", "1", str(ns.frames), "-o", str(work / name), "--resolution",
+                ns.resolution, "--engine", ns.engine, "--samples", str(ns.samples), *extra)
+        cmd = (console_script(user / "repo" / "bump_blender", args) if extra else
+               run_installed.command(user / "repo", run="cli.render", args=args))
         took, err = run(cmd, env, work)
         print(f"  {name}: {took:.1f} s", flush=True)
         return took, err
 
     k = str(ns.task_frames)
     load_before = os.getloadavg()[0]
-    times: dict[str, float] = {}
     summaries: dict[str, str] = {}
     print(f"{ns.frames} frames of {Path(ns.scene).name} at {ns.resolution}, {ns.engine} "
           f"({ns.samples} samples):")
-    for name, extra in (("local", ()),
-                        ("workers 1", ("--workers", "1", "--task-frames", k)),
-                        ("workers 2", ("--workers", "2", "--task-frames", k)),
-                        ("one task a frame", ("--workers", "1", "--task-frames", "1")),
-                        ("one task", ("--workers", "1", "--task-frames", str(ns.frames)))):
-        times[name], err = render(name.replace(" ", "_"), *extra)
-        summaries[name] = next((line for line in err.splitlines() if "overhead" in line), "")
+    runs = (("local", ()),
+            ("workers 1", ("--workers", "1", "--task-frames", k)),
+            ("workers 2", ("--workers", "2", "--task-frames", k)),
+            ("one task a frame", ("--workers", "1", "--task-frames", "1")),
+            ("one task", ("--workers", "1", "--task-frames", str(ns.frames))))
+    every: dict[str, list[float]] = {name: [] for name, _ in runs}
+    for _ in range(ns.repeat):  # rounds interleaved, so that a burst of load hits all alike
+        for name, extra in runs:
+            took, err = render(name.replace(" ", "_"), "--overwrite", *extra)
+            every[name].append(took)
+            if took <= min(every[name]):
+                summaries[name] = next((ln for ln in err.splitlines() if "overhead" in ln), "")
+    times = {name: min(seconds) for name, seconds in every.items()}
     names = [f"frame_{f:04d}.png" for f in range(1, ns.frames + 1)]
     local = {n: pixels(work / "local" / n) for n in names}
     for name in times:
@@ -138,6 +159,8 @@ def main() -> int:
         "task_frames": ns.task_frames, "engine": ns.engine,
         "samples": ns.samples,
         "seconds": {name: round(t, 2) for name, t in times.items()},
+        "repeat": ns.repeat,
+        "every_run_s": {name: [round(t, 2) for t in seconds] for name, seconds in every.items()},
         "speedup_2_vs_1_workers": round(times["workers 1"] / times["workers 2"], 3),
         "workers_2_vs_local": round(times["local"] / times["workers 2"], 3),
         "per_task_overhead_end_to_end_s": round(per_task, 3),
