@@ -4,7 +4,8 @@ whether the arrays import as objects or as instances, and equals ``bump -p`` at 
 checked: each face's world-space vertices (through the root's inverse, in UG coordinates), the
 side Blender shows as front (semantics §2) and its colour (semantics §5). The fixture has plain
 copies, copies mirrored by ``-sx -1`` (their sides alternate), by ``-mx``, sheared by ``-M4``,
-faces inheriting the array's colour, and motions of the whole array.
+faces inheriting the array's colour, motions of the whole array and an array hidden for a
+while (``disappear``).
 """
 
 from __future__ import annotations
@@ -105,7 +106,8 @@ def import_as(extension, array_instances: int):
 
 
 def test_arrays_as_instances_show_what_objects_and_bump_show(extension, tmp_path):
-    want = {f: bump_faces(extension, tmp_path, f) for f in (1, 2, 4, 5)}
+    want = {f: bump_faces(extension, tmp_path, f) for f in (1, 2, 3, 4, 5)}
+    assert len(want[3]) == len(want[1]) - 12  # T = 2: the 6 plain copies hidden
     pts = np.concatenate([face for faces in want.values() for _, face in faces])
     size = float(np.ptp(pts, axis=0).max())
     seen = {}
@@ -120,7 +122,7 @@ def test_arrays_as_instances_show_what_objects_and_bump_show(extension, tmp_path
         for frame, faces in want.items():
             bpy.context.scene.frame_set(frame)
             got = evaluated_faces(root)
-            assert len(got) == 2 * 20
+            assert len(got) == len(faces)
             dev = deviation(faces, got)
             assert dev <= TOL * size, f"array_instances={mode}, frame {frame}: {dev}"
             seen[mode, frame] = got
