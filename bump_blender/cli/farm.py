@@ -9,10 +9,12 @@ No ``bpy`` here, and ``distributed`` only when a farm run starts (``pip install
    the folder is always one this run wrote;
 2. splits the rest into tasks of ``--task-frames`` frames and submits them
    (:func:`.farm_task.render_frames`, sent by value: :func:`task_function`) to a local
-   cluster (``--workers``: ``LocalCluster`` of worker processes, one thread each, on
-   127.0.0.1, no dashboard) or to the scheduler given; each task starts a fresh bpy
-   process on its worker (:mod:`.farm_worker`) that imports the scene once and renders its
-   frames with bump-render's atomic write, skipping frames already whole;
+   cluster (``--workers``: ``LocalCluster`` of N workers that are threads of this process,
+   one task at a time each, on 127.0.0.1, no dashboard; their renderers are started first
+   thing, :class:`_Warm`) or to the scheduler given; each worker keeps a renderer, a bpy
+   process of its own (:mod:`.farm_worker`), that imports the scene once per run and renders
+   the frames of every task it gets with bump-render's atomic write, skipping frames already
+   whole (:mod:`.farm_task`);
 3. as tasks finish, checks each of their frames whole and adds it to the manifest (only the
    client writes it), prints the progress and the time left, and sends the frames now ready to
    the recorder, in frame order (``--record``: :class:`.record.InOrder`).
@@ -27,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import glob
+import importlib.util
 import logging
 import math
 import os
@@ -99,17 +102,12 @@ def _say(args: argparse.Namespace, message: str) -> None:
 
 
 def run_farm(args: argparse.Namespace) -> int:
-    try:
-        import distributed
-    except ImportError:
+    if importlib.util.find_spec("distributed") is None:  # imported once renderers start
         print("bump-render: --workers and --scheduler need Dask's distributed package: "
               "pip install 'bump-blender[farm]'", file=sys.stderr)
         return 2
-    from ..core.errors import UfoError
-    from ..record import JOURNAL_NAME, RecordError
     from . import frames as frame_files
-    from .output import frame_path, run_settings, split_output
-    from .record import InOrder, recorder_for_render
+    from .output import split_output
 
     width, height = (int(x) for x in str(args.resolution).lower().split("x"))
     output, pattern = split_output(args.output)
@@ -117,6 +115,69 @@ def run_farm(args: argparse.Namespace) -> int:
     if problem:
         print(f"bump-render: -o {args.output}: {problem}", file=sys.stderr)
         return 2
+    token = f"{time.time_ns():x}-{os.getpid()}"
+    spec = _run_spec(args, (width, height), output, pattern, token)
+    warm = _Warm(spec, args.workers if not args.scheduler else 0)
+    try:
+        return _run_farm(args, spec, warm)
+    finally:
+        warm.discard()
+
+
+def _run_spec(args: argparse.Namespace, size: tuple[int, int], output: Path, pattern: str,
+              token: str) -> dict:
+    """What every task of the run is given (its frames besides)."""
+    return {"infile": str(Path(args.infile).resolve()), "initial": args.initial,
+            "increment": args.increment, "number": args.number,
+            "frame_start": args.frame_start, "fps": args.fps,
+            "allow_exec": bool(args.allow_exec), "engine": args.engine,
+            "resolution": list(size), "samples": args.samples,
+            "format": args.format, "output": str(output.resolve()), "pattern": pattern,
+            "quiet": True, "command": renderer_command(), "run": token,
+            "client_pid": os.getpid()}
+
+
+class _Warm:
+    """``--workers N``: N renderers started at once, importing the scene while the client
+    checks it, reads the manifest and starts its cluster, then handed to the cluster's
+    workers (threads of this process) as the renderers they keep (:mod:`.farm_task`)."""
+
+    def __init__(self, spec: dict, count: int) -> None:
+        from . import farm_task
+
+        self.registries = []
+        for _ in range(count):
+            registry = farm_task.Renderers()
+            registry.kept = farm_task.starting_renderer(spec, registry.spawner)
+            self.registries.append(registry)
+
+    def hand_over(self, cluster) -> None:
+        from . import farm_task
+
+        workers = list(getattr(cluster, "workers", {}).values())
+        for worker, registry in zip(workers, self.registries, strict=False):
+            setattr(worker, farm_task.REGISTRY_ATTR, registry)
+        self.registries = self.registries[len(workers):]
+
+    def discard(self) -> None:
+        """Kill the renderers no worker took (a bad scene, nothing to do, an error)."""
+        for registry in self.registries:
+            if registry.kept is not None:
+                registry.kept.stop(wait=0)
+        self.registries = []
+
+
+def _run_farm(args: argparse.Namespace, spec: dict, warm: _Warm) -> int:
+    import distributed
+
+    from ..core.errors import UfoError
+    from ..record import JOURNAL_NAME, RecordError
+    from . import frames as frame_files
+    from .output import frame_path, run_settings
+    from .record import InOrder, recorder_for_render
+
+    width, height = spec["resolution"]
+    output, pattern, token = Path(spec["output"]), spec["pattern"], spec["run"]
     try:
         settings = run_settings(args, width, height)
     except (UfoError, OSError, ValueError) as e:
@@ -144,7 +205,7 @@ def run_farm(args: argparse.Namespace) -> int:
         print(f"bump-render: {e}", file=sys.stderr)
         return 1
     order = InOrder(recorder, frames, paths.__getitem__, manifest.frames.__contains__)
-    cluster = client = token = None
+    cluster = client = None
     try:
         if recorder is not None:
             order.advance()  # frames kept from an earlier run
@@ -152,15 +213,8 @@ def run_farm(args: argparse.Namespace) -> int:
             _say(args, f"all {len(frames)} frames are there already")
             return 0
         cluster, client = _connect(distributed, args)
-        token = f"{time.time_ns():x}-{os.getpid()}"
-        spec = {"infile": str(Path(args.infile).resolve()), "initial": args.initial,
-                "increment": args.increment, "number": args.number,
-                "frame_start": args.frame_start, "fps": args.fps,
-                "allow_exec": bool(args.allow_exec), "engine": args.engine,
-                "resolution": [width, height], "samples": args.samples,
-                "format": args.format, "output": str(output.resolve()), "pattern": pattern,
-                "quiet": True, "command": renderer_command(), "run": token,
-                "client_pid": os.getpid()}
+        if cluster is not None:
+            warm.hand_over(cluster)
         tasks = chunks(todo, args.task_frames)
         task = task_function()
         futures = [client.submit(task, {**spec, "frames": part},
@@ -256,12 +310,10 @@ def _connect(distributed, args: argparse.Namespace):
     return cluster, distributed.Client(cluster)
 
 
-def _release_renderers(client, token: str | None) -> None:
+def _release_renderers(client, token: str) -> None:
     """The run has ended: every worker stops the renderer it kept for it (a worker that
     cannot be reached stops it when a task of another run comes, when it has idled
     :data:`.farm_task.RENDERER_IDLE_S` seconds, or when it dies)."""
-    if token is None:
-        return
     try:
         client.run(task_function("release_renderers"), token, wait=True)
     except Exception:  # lost workers, a closing cluster: nothing to stop there

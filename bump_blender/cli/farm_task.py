@@ -50,7 +50,7 @@ START_TIMEOUT_S = 600.0  # a renderer's bpy start and the scene's import, at mos
 STOP_WAIT_S = 10.0  # a renderer asked to stop (its stdin closed) is killed after this
 RUN_KEYS = ("infile", "initial", "increment", "number", "frame_start", "fps", "allow_exec",
             "engine", "resolution", "samples", "format", "output", "pattern", "quiet")
-_REGISTRY_ATTR = "_bump_farm_renderers"
+REGISTRY_ATTR = "_bump_farm_renderers"
 
 
 def renderer_command(client_command: list[str], client_pid: int | None = None) -> list[str]:
@@ -100,6 +100,7 @@ class Renderer:
     def __init__(self, command: list[str], run: dict, spawner) -> None:
         self.run_key = run_key(run)
         self.answers: queue.Queue = queue.Queue()
+        self.starting = False  # the run was sent, its answer not yet read (see begin)
         self.errors: collections.deque[str] = collections.deque(maxlen=40)
         label = f"bump-farm-run={run.get('run', '')}"  # shows in ps which run it serves
         self.proc = spawner.submit(
@@ -121,12 +122,18 @@ class Renderer:
 
     def ask(self, message: dict, timeout: float | None) -> dict:
         """Send one message; its answer (RendererLost if the renderer ends first)."""
+        self.send(message)
+        return self.answer(timeout)
+
+    def send(self, message: dict) -> None:
         try:
             assert self.proc.stdin is not None
             self.proc.stdin.write(json.dumps(message) + "\n")
             self.proc.stdin.flush()
         except (BrokenPipeError, OSError, ValueError):
             raise RendererLost(self.why()) from None
+
+    def answer(self, timeout: float | None) -> dict:
         try:
             line = self.answers.get(timeout=timeout)
         except queue.Empty:
@@ -136,6 +143,20 @@ class Renderer:
             self.stop(wait=STOP_WAIT_S)
             raise RendererLost(self.why())
         return json.loads(line[len(RESULT_PREFIX):])
+
+    def begin(self, spec: dict) -> Renderer:
+        """Send the run (the renderer starts importing its scene); :meth:`ready` waits."""
+        self.send({"run": {k: v for k, v in spec.items() if k not in ("frames", "command")}})
+        self.starting = True
+        return self
+
+    def ready(self, spec: dict) -> None:
+        """Wait until the scene is imported (RendererLost; RuntimeError: the scene's error)."""
+        answer = self.answer(spec.get("start_timeout", START_TIMEOUT_S))
+        self.starting = False
+        if "error" in answer:
+            self.stop()
+            raise RuntimeError(answer["error"])
 
     def why(self) -> str:
         """The renderer's last words, or its exit status."""
@@ -233,26 +254,27 @@ def _registry() -> Renderers | None:
         worker = get_worker()
     except (ImportError, ValueError):
         return None
-    registry = getattr(worker, _REGISTRY_ATTR, None)
+    registry = getattr(worker, REGISTRY_ATTR, None)
     if registry is None:
         registry = Renderers()
-        setattr(worker, _REGISTRY_ATTR, registry)
+        setattr(worker, REGISTRY_ATTR, registry)
     return registry
+
+
+def starting_renderer(spec: dict, spawner) -> Renderer:
+    """A new renderer for the run of ``spec``, importing its scene (not waited for)."""
+    command = renderer_command(spec.get("command") or [], spec.get("client_pid"))
+    return Renderer(command, spec, spawner).begin(spec)
 
 
 def _start(spec: dict, registry: Renderers | None) -> Renderer:
     """A new renderer for the run of ``spec``, its scene imported (RuntimeError if not)."""
     spawner = registry.spawner if registry is not None else _one_shot_spawner()
-    command = renderer_command(spec.get("command") or [], spec.get("client_pid"))
-    renderer = Renderer(command, spec, spawner)
-    run = {k: v for k, v in spec.items() if k not in ("frames", "command")}
+    renderer = starting_renderer(spec, spawner)
     try:
-        answer = renderer.ask({"run": run}, timeout=spec.get("start_timeout", START_TIMEOUT_S))
+        renderer.ready(spec)
     except RendererLost as e:
         raise RuntimeError(f"the renderer could not start: {e}") from None
-    if "error" in answer:
-        renderer.stop()
-        raise RuntimeError(answer["error"])
     return renderer
 
 
@@ -290,16 +312,20 @@ def _on_renderer(spec: dict, registry: Renderers | None) -> dict:
     renderer = registry.take(spec) if registry is not None else None
     message = {"frames": spec["frames"]}
     result = None
+    started, startup, began = 0, 0.0, time.monotonic()
     if renderer is not None:
         try:
+            if renderer.starting:  # started ahead of the run's tasks (--workers): it is ours
+                started = 1
+                renderer.ready(spec)
+                startup = time.monotonic() - began
             result = renderer.ask(message, timeout=spec.get("timeout"))
         except RendererLost:  # killed between tasks or in this one: start one again
             renderer = None
-    began = time.monotonic()
-    started = 0
     if renderer is None:
-        renderer, started = _start(spec, registry), 1
-    startup = time.monotonic() - began if started else 0.0
+        began = time.monotonic()
+        renderer = _start(spec, registry)
+        started, startup = started + 1, startup + time.monotonic() - began
     if result is None:
         try:
             result = renderer.ask(message, timeout=spec.get("timeout"))
@@ -319,5 +345,5 @@ def _on_renderer(spec: dict, registry: Renderers | None) -> dict:
 def release_renderers(run: str | None = None, dask_worker=None) -> int:
     """The run ``run`` has ended: stop this worker's renderer of it (of any run when None);
     how many stopped. The client calls it on every worker (``Client.run``)."""
-    registry = getattr(dask_worker, _REGISTRY_ATTR, None) if dask_worker is not None else None
+    registry = getattr(dask_worker, REGISTRY_ATTR, None) if dask_worker is not None else None
     return registry.release(run) if registry is not None else 0
