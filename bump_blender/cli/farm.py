@@ -306,7 +306,10 @@ def _connect(distributed, args: argparse.Namespace):
             raise _BadScheduler(f"--scheduler {args.scheduler}: cannot connect ({e})") from None
     cluster = distributed.LocalCluster(
         n_workers=args.workers, threads_per_worker=1, processes=False, protocol="tcp",
-        host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR)
+        host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR,
+        # the scheduler's HTTP server (health, metrics) on a free port of 127.0.0.1, not
+        # :8787, which another cluster may hold (Dask then warns on stderr)
+        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})
     return cluster, distributed.Client(cluster)
 
 

@@ -309,11 +309,20 @@ def test_scheduler_workers_release_their_renderers(tmp_path, farm, bump_render):
 
 
 def test_local_workers_equal_a_local_render(tmp_path, bump_render):
+    """… and say nothing of Dask's own: with :8787 taken (here, or by another cluster), the
+    local scheduler's HTTP server takes a free port of 127.0.0.1 without a warning."""
     local, farmed = tmp_path / "local", tmp_path / "farm"
     n = 6
     bump_render(tmp_path, SQUARE, 0, 0.5, n, "-o", local, *TINY, timeout=TIMEOUT)
-    bump_render(tmp_path, SQUARE, 0, 0.5, n, "-o", farmed, *TINY, "--workers", 2,
-                "--task-frames", 2, timeout=TIMEOUT)
+    with socket.socket() as taken:
+        try:
+            taken.bind(("127.0.0.1", 8787))
+            taken.listen()
+        except OSError:
+            pass  # someone else holds it
+        run = bump_render(tmp_path, SQUARE, 0, 0.5, n, "-o", farmed, *TINY, "--workers", 2,
+                          "--task-frames", 2, timeout=TIMEOUT)
+    assert "already in use" not in run.stderr and "warn" not in run.stderr, run.stderr
     assert_same_frames(local, farmed, names(n))
 
 
