@@ -5,10 +5,13 @@ tests/blender/test_array_instances.py, holds the evaluated scene against ``bump 
 
 from __future__ import annotations
 
+import tempfile
 from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from bump_blender.core.plan.import_plan import FilePlan, prepare
 from bump_blender.core.plan.options import ImportOptions
@@ -72,6 +75,39 @@ def test_the_threshold_and_what_qualifies(tmp_path):
     assert [p.name for p in fp.objects if p.instances is not None] == ["big ×4"]
     assert [len(p.instances) for p in fp.objects if p.instances is not None] == [4]
     assert not any(p.instances is not None for p in plan_of(path, 0).objects)
+
+
+NUMBER = st.sampled_from([-2.5, -1.0, -0.5, 0.0, 0.25, 1.0, 3.0])
+SCALE = st.sampled_from([-2.0, -1.0, -0.5, 0.5, 1.0, 1.5])
+TRANSFORM = st.one_of(
+    st.builds("-{}{} {}".format, st.just("t"), st.sampled_from("xyz"), NUMBER),
+    st.builds("-r{} {}".format, st.sampled_from("xyz"), st.sampled_from([-90, 30, 45, 120])),
+    st.builds("-s{} {}".format, st.sampled_from("xyza"), SCALE),
+    st.builds("-m{}".format, st.sampled_from("xyz")),
+    st.builds(lambda a, b, c: f"-M4 1 {a} 0 0  0 1 {b} 0  {c} 0 1 0  0.5 -1 0.25 1",
+              NUMBER, NUMBER, NUMBER))
+TRANSFORMS = st.lists(TRANSFORM, max_size=3).map(" ".join)
+
+
+@given(base=TRANSFORMS, step=TRANSFORMS.filter(bool), outer=TRANSFORMS,
+       count=st.integers(1, 6))
+def test_instancers_equal_objects_on_generated_arrays(base, step, outer, count):
+    """The differential test: any array of translations, rotations, scales (negative ones
+    among them), mirrors and -M4 shears, in a def placed by an instance of its own, puts
+    every copy at the same matrix and face side as instances as it does as objects."""
+    text = (TRI + f"def rows; a row (tri {base}) {count} {step}; end;\n"
+            f"i all (rows {outer});\n")
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "row.ufo"
+        path.write_text(text)
+        objects, instances = plan_of(path, 0), plan_of(path, 1)
+    assert any(p.instances is not None for p in instances.objects), text
+    want, got = copies_shown(objects), copies_shown(instances)
+    assert sorted(want) == sorted(got) == [("row", k) for k in range(count)]
+    for key, (world, flipped) in want.items():
+        scale = max(1.0, float(np.abs(world).max()))
+        assert np.allclose(got[key][0], world, rtol=0, atol=1e-12 * scale), (key, text)
+        assert got[key][1] == flipped, (key, text)
 
 
 def test_a_bad_threshold_names_the_option():
