@@ -296,6 +296,41 @@ def test_a_worker_keeps_its_renderer_and_restarts_a_lost_one(tmp_path, extension
     assert_same_frames(local, out, names(n))
 
 
+def _parent(pid: int) -> int:
+    return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[1])
+
+
+def test_a_renderer_dies_with_its_worker_process(tmp_path, farm, extension):
+    """SIGKILL to a worker process alone (not its group: the nanny lives on and starts
+    another): its kept renderer ends too (SIGKILL by PR_SET_PDEATHSIG, from the thread that
+    started it and lives as long as the worker; else its stdin ends), and the run completes."""
+    out = tmp_path / "out"
+    log = tmp_path / "client.log"
+    with open(log, "w") as err:
+        proc = subprocess.Popen(
+            farm_command(extension, SLOW_SQUARE, 0, 0.5, 8, "-o", out, "--allow-exec", *TINY,
+                         "--scheduler", farm.address, "--task-frames", 1),
+            stdout=subprocess.DEVNULL, stderr=err, cwd=tmp_path,
+            env=run_installed.child_env(tmp_path / "config"))
+    try:
+        wait_until(lambda: (out / "frame_0001.png").exists() or proc.poll() is not None,
+                   TIMEOUT, "frame 1 never came")
+        found = [pid for w in farm.workers for pid in renderers(w.pid)]
+        assert found and proc.poll() is None, log.read_text()
+        renderer = found[0]
+        os.kill(_parent(renderer), signal.SIGKILL)
+        wait_until(lambda: not Path(f"/proc/{renderer}/cmdline").exists()
+                   or not Path(f"/proc/{renderer}/cmdline").read_bytes(), 30,
+                   "the renderer outlived its worker")
+        proc.wait(TIMEOUT)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(30)
+    assert proc.returncode == 0, log.read_text()
+    assert sorted(p.name for p in out.glob("frame_*.png")) == names(8)
+
+
 def test_scheduler_workers_release_their_renderers(tmp_path, farm, bump_render):
     """Through a scheduler: each worker serves its tasks with one renderer, and stops it
     when the run ends (the workers live on)."""
