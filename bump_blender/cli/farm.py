@@ -117,7 +117,8 @@ def run_farm(args: argparse.Namespace) -> int:
         return 2
     token = f"{time.time_ns():x}-{os.getpid()}"
     spec = _run_spec(args, (width, height), output, pattern, token)
-    warm = _Warm(spec, args.workers if not args.scheduler else 0)
+    tasks_at_most = math.ceil(args.number / args.task_frames)
+    warm = _Warm(spec, min(args.workers, tasks_at_most) if not args.scheduler else 0)
     try:
         return _run_farm(args, spec, warm)
     finally:
