@@ -280,14 +280,14 @@ def test_a_worker_keeps_its_renderer_and_restarts_a_lost_one(tmp_path, extension
         assert proc.poll() is None and len(first) == 1, (first, log.read_text())
         os.kill(first[0], signal.SIGKILL)
         proc.wait(TIMEOUT)
-        left = renderers(proc.pid)
+        # gone with the client (SIGKILL at its exit), though not always in the same instant
+        wait_until(lambda: not renderers(proc.pid), 30, "a renderer outlived the run")
     finally:
         _kill(proc)
     text = log.read_text()
     assert proc.returncode == 0, text
     assert sorted(p.name for p in out.glob("frame_*.png")) == names(n)
     assert "6 tasks" in text and "2 renderers started" in text, text
-    assert left == [], "a renderer outlived the run"
     local = tmp_path / "local"
     subprocess.run(farm_command(extension, SLOW_SQUARE, 0, 0.5, n, "-o", local,
                                 "--allow-exec", *TINY), cwd=tmp_path, timeout=TIMEOUT,
