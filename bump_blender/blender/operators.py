@@ -20,7 +20,7 @@ from bpy.props import (
     IntProperty,
     StringProperty,
 )
-from bpy_extras.io_utils import ExportHelper, ImportHelper, poll_file_object_drop
+from bpy_extras.io_utils import ImportHelper, poll_file_object_drop
 
 from ..core.limits import Limits
 from ..core.plan.options import (
@@ -32,8 +32,9 @@ from ..core.plan.options import (
     MODE_OF_VALUE,
     ImportOptions,
 )
+from . import farm_export_operator
 
-__all__ = ["EXPORT_SCENE_OT_bump_farm_blend", "IMPORT_SCENE_OT_unigrafix", "IO_FH_unigrafix",
+__all__ = ["IMPORT_SCENE_OT_unigrafix", "IO_FH_unigrafix",
            "OBJECT_OT_bump_bake", "register", "unregister"]
 
 EXTENSIONS = (".ug", ".ufo")
@@ -161,6 +162,12 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
         name="Bake meval/mexecute Geometry", default=_D.bake_geometry,
         description="Bake changing geometry over the frame range (shape keys, or one mesh per "
                     "frame), so the .blend plays and renders without this extension")
+    array_instances: IntProperty(
+        name=LABELS["array_instances"], default=_D.array_instances, min=0, soft_max=100000,
+        description="An array of at least this many copies whose copies keep their places "
+                    "(no motion in its increment) imports as one object that instances its "
+                    "def's mesh by Geometry Nodes, each copy's full matrix kept; 0 imports "
+                    "every copy as an object of its own")
     set_frame_range: BoolProperty(
         name=LABELS["set_frame_range"], default=_D.set_frame_range,
         description="Set the scene's frame range, current frame and frame rate to the "
@@ -184,7 +191,8 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
         for panel_id, title, draw_body in (
             ("UG_import_time", "Time", self._draw_time),
             ("UG_import_scene", "Scene", ("set_camera", "set_world")),
-            ("UG_import_transform", "Transform", ("forward_axis", "up_axis", "scale")),
+            ("UG_import_transform", "Transform", ("forward_axis", "up_axis", "scale",
+                                                  "array_instances")),
             ("UG_import_geometry", "Geometry", ("merge_two_sided", "allow_exec",
                                                 "bake_geometry")),
         ):
@@ -336,114 +344,6 @@ class OBJECT_OT_bump_bake(bpy.types.Operator):
         return {"FINISHED"}
 
 
-class EXPORT_SCENE_OT_bump_farm_blend(bpy.types.Operator, ExportHelper):
-    """Save a copy any render farm renders with stock Blender: geometry baked, no code left"""
-
-    bl_idname = "export_scene.bump_farm_blend"
-    bl_label = "Export Farm-ready .blend"
-    bl_options = {"REGISTER"}  # noqa: RUF012 (Blender wants a set)
-
-    filename_ext = ".blend"
-    filter_glob: StringProperty(default="*.blend", options={"HIDDEN"})
-    frames_output: StringProperty(
-        name="Frames", default="//frames/frame_####", subtype="FILE_PATH",
-        description="Where the farm writes the frames (Blender's # pattern; // is the "
-                    ".blend's folder)")
-    as_job: BoolProperty(
-        name="As a Job", default=False, options={"HIDDEN", "SKIP_SAVE"},
-        description="Run in the background with a progress bar (set when the menu invokes it)")
-
-    def invoke(self, context, event):
-        self.as_job = True  # from the menu: a job with a progress bar that Esc cancels
-        return super().invoke(context, event)
-
-    @classmethod
-    def poll(cls, context):
-        if context.scene is None:
-            cls.poll_message_set("No scene")
-            return False
-        return True
-
-    def execute(self, context):
-        from . import farm_export
-
-        try:
-            job = farm_export.ExportJob(bpy, self.filepath, self.frames_output)
-        except farm_export.ExportError as e:
-            self.report({"ERROR"}, str(e))
-            return {"CANCELLED"}
-        if not self.as_job or bpy.app.background or context.window is None:
-            return self._finished(job)  # a script (or no UI): wait for it here
-        self._job = job
-        wm = context.window_manager
-        self._timer = wm.event_timer_add(JOB_TIMER, window=context.window)
-        wm.modal_handler_add(self)
-        _RUNNING.append(job)
-        _redraw_status(context)
-        return {"RUNNING_MODAL"}
-
-    def modal(self, context, event):
-        job = self._job
-        if event.type == "ESC":
-            job.cancel()
-            self._stop(context)
-            self.report({"WARNING"}, "Farm-ready export cancelled: nothing written")
-            return {"CANCELLED"}
-        if event.type != "TIMER":
-            return {"PASS_THROUGH"}
-        if not job.poll():
-            _redraw_status(context)
-            return {"RUNNING_MODAL"}
-        self._stop(context)
-        return self._finished(job)
-
-    def cancel(self, context):
-        """Blender ends the operator (a file loaded, the window closed): stop the child."""
-        if getattr(self, "_job", None) is not None:
-            self._job.cancel()
-            self._stop(context)
-
-    def _stop(self, context) -> None:
-        context.window_manager.event_timer_remove(self._timer)
-        if self._job in _RUNNING:
-            _RUNNING.remove(self._job)
-        _redraw_status(context)
-
-    def _finished(self, job) -> set[str]:
-        from . import farm_export
-
-        try:
-            summary = job.wait()
-        except farm_export.ExportError as e:
-            self.report({"ERROR"}, str(e))
-            return {"CANCELLED"}
-        self.report({"INFO"}, summary)
-        return {"FINISHED"}
-
-
-JOB_TIMER = 0.1  # s: how often the running export's progress is looked at
-_RUNNING: list = []  # the farm exports under way (their progress in the status bar)
-
-
-def _draw_status(self, context):
-    """The status bar's progress bar of a running farm export (Esc cancels it)."""
-    for job in _RUNNING:
-        self.layout.progress(factor=job.progress, type="BAR",
-                             text=f"Farm-ready .blend {job.progress:.0%} (Esc to cancel)")
-
-
-def _redraw_status(context) -> None:
-    screen = getattr(context, "screen", None)
-    for area in getattr(screen, "areas", ()):
-        if area.type == "STATUSBAR":
-            area.tag_redraw()
-
-
-def menu_func_export(self, context):
-    self.layout.operator(EXPORT_SCENE_OT_bump_farm_blend.bl_idname,
-                         text="Farm-ready .blend (UNIGRAFIX bump)")
-
-
 def menu_func_bake(self, context):
     self.layout.operator(OBJECT_OT_bump_bake.bl_idname)
 
@@ -463,8 +363,7 @@ def menu_func_import(self, context):
     self.layout.operator(IMPORT_SCENE_OT_unigrafix.bl_idname, text="UNIGRAFIX (.ug, .ufo)")
 
 
-_CLASSES = (IMPORT_SCENE_OT_unigrafix, IO_FH_unigrafix, OBJECT_OT_bump_bake,
-            EXPORT_SCENE_OT_bump_farm_blend)
+_CLASSES = (IMPORT_SCENE_OT_unigrafix, IO_FH_unigrafix, OBJECT_OT_bump_bake)
 _registered = False
 
 
@@ -476,9 +375,8 @@ def register() -> None:
     for cls in _CLASSES:
         bpy.utils.register_class(cls)
     bpy.types.TOPBAR_MT_file_import.append(menu_func_import)
-    bpy.types.TOPBAR_MT_file_export.append(menu_func_export)
     bpy.types.VIEW3D_MT_object_animation.append(menu_func_bake)
-    bpy.types.STATUSBAR_HT_header.append(_draw_status)
+    farm_export_operator.register()
     _registered = True
 
 
@@ -488,11 +386,8 @@ def unregister() -> None:
     if not _registered:
         return
     bpy.types.TOPBAR_MT_file_import.remove(menu_func_import)
-    bpy.types.TOPBAR_MT_file_export.remove(menu_func_export)
     bpy.types.VIEW3D_MT_object_animation.remove(menu_func_bake)
-    bpy.types.STATUSBAR_HT_header.remove(_draw_status)
-    while _RUNNING:  # no child outlives the extension
-        _RUNNING.pop().cancel()
+    farm_export_operator.unregister()
     for cls in reversed(_CLASSES):
         if getattr(cls, "is_registered", True):
             bpy.utils.unregister_class(cls)

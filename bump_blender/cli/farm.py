@@ -9,10 +9,12 @@ No ``bpy`` here, and ``distributed`` only when a farm run starts (``pip install
    the folder is always one this run wrote;
 2. splits the rest into tasks of ``--task-frames`` frames and submits them
    (:func:`.farm_task.render_frames`, sent by value: :func:`task_function`) to a local
-   cluster (``--workers``: ``LocalCluster`` of worker processes, one thread each, on
-   127.0.0.1, no dashboard) or to the scheduler given; each task starts a fresh bpy
-   process on its worker (:mod:`.farm_worker`) that imports the scene once and renders its
-   frames with bump-render's atomic write, skipping frames already whole;
+   cluster (``--workers``: ``LocalCluster`` of N workers that are threads of this process,
+   one task at a time each, on 127.0.0.1, no dashboard; their renderers are started first
+   thing, :class:`_Warm`) or to the scheduler given; each worker keeps a renderer, a bpy
+   process of its own (:mod:`.farm_worker`), that imports the scene once per run and renders
+   the frames of every task it gets with bump-render's atomic write, skipping frames already
+   whole (:mod:`.farm_task`);
 3. as tasks finish, checks each of their frames whole and adds it to the manifest (only the
    client writes it), prints the progress and the time left, and sends the frames now ready to
    the recorder, in frame order (``--record``: :class:`.record.InOrder`).
@@ -27,8 +29,10 @@ from __future__ import annotations
 
 import argparse
 import glob
+import importlib.util
 import logging
 import math
+import os
 import re
 import sys
 import time
@@ -78,17 +82,18 @@ def renderer_command() -> list[str]:
     return [sys.executable, "-P", "-c", _BOOT, str(package_dir)]
 
 
-def task_function():
-    """:func:`.farm_task.render_frames`, made so that it travels to the workers by value: its
-    module's source run in a namespace of its own named ``__main__``, which Dask's pickling
-    sends whole (with the helpers it calls) instead of by a module name that a worker may not
-    have (the extension's ``bl_ext.<repo>.bump_blender``)."""
+def task_function(name: str = "render_frames"):
+    """:func:`.farm_task.render_frames` (or another function of that module, e.g.
+    ``release_renderers``), made so that it travels to the workers by value: its module's
+    source run in a namespace of its own named ``__main__``, which Dask's pickling sends whole
+    (with the helpers it calls) instead of by a module name that a worker may not have (the
+    extension's ``bl_ext.<repo>.bump_blender``)."""
     from . import farm_task
 
     path = Path(farm_task.__file__)
     namespace = {"__name__": "__main__", "__file__": str(path)}
     exec(compile(path.read_text(encoding="utf-8"), str(path), "exec"), namespace)
-    return namespace["render_frames"]
+    return namespace[name]
 
 
 def _say(args: argparse.Namespace, message: str) -> None:
@@ -97,17 +102,12 @@ def _say(args: argparse.Namespace, message: str) -> None:
 
 
 def run_farm(args: argparse.Namespace) -> int:
-    try:
-        import distributed
-    except ImportError:
+    if importlib.util.find_spec("distributed") is None:  # imported once renderers start
         print("bump-render: --workers and --scheduler need Dask's distributed package: "
               "pip install 'bump-blender[farm]'", file=sys.stderr)
         return 2
-    from ..core.errors import UfoError
-    from ..record import JOURNAL_NAME, RecordError
     from . import frames as frame_files
-    from .output import frame_path, run_settings, split_output
-    from .record import InOrder, recorder_for_render
+    from .output import split_output
 
     width, height = (int(x) for x in str(args.resolution).lower().split("x"))
     output, pattern = split_output(args.output)
@@ -115,6 +115,70 @@ def run_farm(args: argparse.Namespace) -> int:
     if problem:
         print(f"bump-render: -o {args.output}: {problem}", file=sys.stderr)
         return 2
+    token = f"{time.time_ns():x}-{os.getpid()}"
+    spec = _run_spec(args, (width, height), output, pattern, token)
+    tasks_at_most = math.ceil(args.number / args.task_frames)
+    warm = _Warm(spec, min(args.workers, tasks_at_most) if not args.scheduler else 0)
+    try:
+        return _run_farm(args, spec, warm)
+    finally:
+        warm.discard()
+
+
+def _run_spec(args: argparse.Namespace, size: tuple[int, int], output: Path, pattern: str,
+              token: str) -> dict:
+    """What every task of the run is given (its frames besides)."""
+    return {"infile": str(Path(args.infile).resolve()), "initial": args.initial,
+            "increment": args.increment, "number": args.number,
+            "frame_start": args.frame_start, "fps": args.fps,
+            "allow_exec": bool(args.allow_exec), "engine": args.engine,
+            "resolution": list(size), "samples": args.samples,
+            "format": args.format, "output": str(output.resolve()), "pattern": pattern,
+            "quiet": True, "command": renderer_command(), "run": token,
+            "client_pid": os.getpid()}
+
+
+class _Warm:
+    """``--workers N``: N renderers started at once, importing the scene while the client
+    checks it, reads the manifest and starts its cluster, then handed to the cluster's
+    workers (threads of this process) as the renderers they keep (:mod:`.farm_task`)."""
+
+    def __init__(self, spec: dict, count: int) -> None:
+        from . import farm_task
+
+        self.registries = []
+        for _ in range(count):
+            registry = farm_task.Renderers()
+            registry.kept = farm_task.starting_renderer(spec, registry.spawner)
+            self.registries.append(registry)
+
+    def hand_over(self, cluster) -> None:
+        from . import farm_task
+
+        workers = list(getattr(cluster, "workers", {}).values())
+        for worker, registry in zip(workers, self.registries, strict=False):
+            setattr(worker, farm_task.REGISTRY_ATTR, registry)
+        self.registries = self.registries[len(workers):]
+
+    def discard(self) -> None:
+        """Kill the renderers no worker took (a bad scene, nothing to do, an error)."""
+        for registry in self.registries:
+            if registry.kept is not None:
+                registry.kept.stop(wait=0)
+        self.registries = []
+
+
+def _run_farm(args: argparse.Namespace, spec: dict, warm: _Warm) -> int:
+    import distributed
+
+    from ..core.errors import UfoError
+    from ..record import JOURNAL_NAME, RecordError
+    from . import frames as frame_files
+    from .output import frame_path, run_settings
+    from .record import InOrder, recorder_for_render
+
+    width, height = spec["resolution"]
+    output, pattern, token = Path(spec["output"]), spec["pattern"], spec["run"]
     try:
         settings = run_settings(args, width, height)
     except (UfoError, OSError, ValueError) as e:
@@ -150,15 +214,9 @@ def run_farm(args: argparse.Namespace) -> int:
             _say(args, f"all {len(frames)} frames are there already")
             return 0
         cluster, client = _connect(distributed, args)
-        spec = {"infile": str(Path(args.infile).resolve()), "initial": args.initial,
-                "increment": args.increment, "number": args.number,
-                "frame_start": args.frame_start, "fps": args.fps,
-                "allow_exec": bool(args.allow_exec), "engine": args.engine,
-                "resolution": [width, height], "samples": args.samples,
-                "format": args.format, "output": str(output.resolve()), "pattern": pattern,
-                "quiet": True, "command": renderer_command()}
+        if cluster is not None:
+            warm.hand_over(cluster)
         tasks = chunks(todo, args.task_frames)
-        token = f"{time.time_ns():x}"
         task = task_function()
         futures = [client.submit(task, {**spec, "frames": part},
                                  key=f"bump-frames-{part[0]}-{part[-1]}-{token}",
@@ -168,7 +226,7 @@ def run_farm(args: argparse.Namespace) -> int:
                    f"({len(frames) - len(todo)} kept)")
         start = time.monotonic()
         finished = 0
-        counts = {"frames": 0, "kept": 0, "again": 0}
+        counts = {"frames": 0, "kept": 0, "again": 0, "started": 0}
         overhead: list[float] = []  # per task: its wall time less the time spent rendering
         for future in distributed.as_completed(futures):
             try:
@@ -177,8 +235,9 @@ def run_farm(args: argparse.Namespace) -> int:
                 raise _TaskFailed(f"a task killed every worker it ran on ({e})") from None
             except Exception as e:  # the task's own error, raised again here
                 raise _TaskFailed(str(e).splitlines()[0] if str(e) else repr(e)) from None
-            for key in counts:
+            for key in ("frames", "kept", "again"):
                 counts[key] += len(result.get(key, ()))
+            counts["started"] += result.get("started", 1)
             overhead.append(result["wall"] - (result["seconds"] - result["startup"]))
             done = result["frames"] + result["kept"] + result.get("again", [])
             broken = [f for f in done if not frame_files.is_whole(paths[f], args.format)]
@@ -199,7 +258,8 @@ def run_farm(args: argparse.Namespace) -> int:
         _say(args, f"{len(todo)} frames: {counts['frames']} rendered, {counts['kept']} "
                    f"already whole (a lost worker's), {counts['again']} rendered again; "
                    f"{len(overhead)} tasks, {sum(overhead) / len(overhead):.2f} s overhead "
-                   f"a task (a renderer's start and the scene's import), "
+                   f"a task (Dask's, and the renderers' starts and the scene's import: "
+                   f"{counts['started']} renderers started), "
                    f"{time.monotonic() - start:.1f} s in all")
     except _TaskFailed as e:
         print(f"bump-render: {e}", file=sys.stderr)
@@ -218,6 +278,7 @@ def run_farm(args: argparse.Namespace) -> int:
         return 130
     finally:
         if client is not None:
+            _release_renderers(client, token)
             client.close()
         if cluster is not None:
             cluster.close()
@@ -245,9 +306,22 @@ def _connect(distributed, args: argparse.Namespace):
         except (OSError, TimeoutError, ValueError) as e:
             raise _BadScheduler(f"--scheduler {args.scheduler}: cannot connect ({e})") from None
     cluster = distributed.LocalCluster(
-        n_workers=args.workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-        dashboard_address=None, silence_logs=logging.ERROR)
+        n_workers=args.workers, threads_per_worker=1, processes=False, protocol="tcp",
+        host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR,
+        # the scheduler's HTTP server (health, metrics) on a free port of 127.0.0.1, not
+        # :8787, which another cluster may hold (Dask then warns on stderr)
+        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})
     return cluster, distributed.Client(cluster)
+
+
+def _release_renderers(client, token: str) -> None:
+    """The run has ended: every worker stops the renderer it kept for it (a worker that
+    cannot be reached stops it when a task of another run comes, when it has idled
+    :data:`.farm_task.RENDERER_IDLE_S` seconds, or when it dies)."""
+    try:
+        client.run(task_function("release_renderers"), token, wait=True)
+    except Exception:  # lost workers, a closing cluster: nothing to stop there
+        pass
 
 
 def _discard_parts(paths) -> None:

@@ -24,6 +24,7 @@ from typing import Any
 
 from ..engine.execute import ExecPolicy
 from ..errors import UfoError
+from .array_instances import DEFAULT_THRESHOLD
 from .framemap import FrameMap
 
 AXES = ("X", "Y", "Z", "-X", "-Y", "-Z")  # as Blender's own importers (bpy_extras.io_utils)
@@ -50,6 +51,7 @@ LABELS = {
     "forward_axis": "Forward Axis", "scale": "Scale", "merge_two_sided": "Merge Two-Sided Faces",
     "allow_exec": "Allow mexecute", "bake_geometry": "Bake Geometry", "set_frame_range":
     "Set Frame Range", "set_camera": "Set Active Camera", "set_world": "Set World Color",
+    "array_instances": "Arrays as Instances From",
 }
 
 # the forward axis an up axis gets when none is given: -Z for Y-up (the OBJ importer's), Y for
@@ -87,6 +89,8 @@ class ImportOptions:
     merge_two_sided: bool = True  # a face written twice, once each way round, is one face
     allow_exec: bool = False  # run mexecute commands (shell)
     bake_geometry: bool = False  # bake meval/mexecute geometry (no handler, no extension needed)
+    array_instances: int = DEFAULT_THRESHOLD  # arrays of this many copies or more whose
+    # increment does not move: one object instancing the def (Geometry Nodes); 0: never
     # the scene's own settings change only through these (semantics §23)
     set_frame_range: bool = True  # frame range and current frame from the motions
     set_camera: bool = True  # the file's cam (or a camera fitted to the scene) becomes active
@@ -122,6 +126,9 @@ class ImportOptions:
         if not (1 / MAX_SCALE <= self.scale <= MAX_SCALE):
             raise OptionError("scale", f"must lie in [{1 / MAX_SCALE:g}, {MAX_SCALE:g}], not "
                                        f"{self.scale:g} (a mirror is a Forward or Up axis)")
+        if self.array_instances < 0:
+            raise OptionError("array_instances", "must be 0 (never) or a number of copies, "
+                                                 f"not {self.array_instances}")
 
     @property
     def auto_increment(self) -> bool:
