@@ -43,13 +43,15 @@ def bake(root: bpy.types.Object, frame_start: int, frame_end: int,
             samples = [contents_at(anim, d, fmap.time(f), flip, meshes.tessellate) for f in frames]
         except UfoError as e:
             raise live.explain(e) from None
-        first = samples[0][0]
+        first, first_slots = samples[0]
         constant = all(
             len(a.coords) == len(first.coords)
             and np.array_equal(a.corner_verts, first.corner_verts)
             and np.array_equal(a.face_starts, first.face_starts)
             and np.array_equal(a.face_slots, first.face_slots)
-            for a, _ in samples)
+            and len(slots) == len(first_slots)  # the slots' colours too: shape keys hold one
+            and all(c is d for c, d in zip(slots, first_slots, strict=True))
+            for a, slots in samples)
         if constant:
             _bake_shape_keys(obj, frames, samples, inherited)
             done[obj.name] = f"{len(frames)} shape keys"

@@ -13,7 +13,7 @@ since Blender does not hide children with their parent.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 
 import bpy
 import numpy as np
@@ -33,19 +33,23 @@ def animate(
     objects: dict[rig.ObjectPlan, bpy.types.Object],
     fmap: FrameMap,
     frame_range: tuple[int, int] | None = None,
+    lights: Mapping[rig.ObjectPlan, list[bpy.types.Object]] | None = None,
 ) -> int:
     """Key every moving object and every object whose visibility changes; return the number of
-    F-curves written. ``frame_range`` bounds the per-frame samples of matrix motions.
+    F-curves written. ``frame_range`` bounds the per-frame samples of matrix motions;
+    ``lights``: the Suns below each object, which show and hide with its geometry.
 
     The keys of every channel motion of the file are computed in one pass
     (:func:`.core.plan.fcurve_batch.file_keys`) and written per object in bulk
     (:func:`.action_api.new_fcurves`, which makes each object's slot with its first curve)."""
     moving = {p: p.segment for p in objects if p.segment is not None and p.segment.animated}
     visible = _Visible(anim)
-    shown = {p: co for p in objects if p.has_geometry
+    lit = {p: suns for p, suns in (lights or {}).items() if suns}
+    shown = {p: co for p in objects if (p.has_geometry or p in lit)
              and (co := _visibility_points(anim, visible, p, fmap)) is not None}
-    action_api.share_action([o for p, o in objects.items() if p in moving or p in shown],
-                            f"{root.name} motion")
+    suns = [(sun, shown[p]) for p, group in lit.items() if p in shown for sun in group]
+    action_api.share_action([o for p, o in objects.items() if p in moving or p in shown]
+                            + [sun for sun, _co in suns], f"{root.name} motion")
     keys = file_keys([s for p, seg in moving.items() if p.matrix_part is None
                       for s in seg.slots if s.animated], fmap)
     block = action_api.KeyBlock.of(keys.co, keys.handle_left, keys.handle_right,
@@ -65,12 +69,12 @@ def animate(
                 specs, curve = runs(curve, slots_seen)
                 written = writer.write(obj, specs)
             obj["bump_motion"] = plan_obj.label
-        if plan_obj in shown:
+        if plan_obj in shown and plan_obj.has_geometry:
             written += _visibility(obj, shown[plan_obj])
         elif seg is not None and not written:
             action_api.ensure_slot(obj)  # one whose motions never act: a slot, no curve
         count += written
-    return count
+    return count + sum(_visibility(sun, co) for sun, co in suns)
 
 
 def _runs(keys: FileKeys) -> Callable[[int, int], tuple[list[action_api.CurveSpec], int]]:
@@ -160,13 +164,22 @@ def _visibility_points(anim, visible: _Visible, plan_obj: rig.ObjectPlan, fmap: 
         return 0.0 if all(visible(i, t) for i in plan_obj.path) else 1.0
 
     points = [(times[0] - fmap.time_increment, hidden(times[0] - fmap.time_increment))]
-    for t in times:
-        h = hidden(t)
+    for t, probe in zip(times, _probes(times, fmap.time_increment), strict=True):
+        h = hidden(probe)
         if h != points[-1][1]:
             points.append((t, h))
     if len(points) == 1 and points[0][1] == 0.0:
         return None  # visible throughout
     return np.array([(fmap.frame(t), h) for t, h in points], dtype=float)
+
+
+def _probes(times: list[float], step: float) -> list[float]:
+    """A time inside each interval that starts at one of ``times`` (sorted), where the
+    visibility holds the value it takes from that time on: not the time itself, which is a
+    window's edge mapped from local time and may round a hair to either side of it (T =
+    2.2857142857142856 is local 0.49999… of a window whose disappear starts at 0.5)."""
+    ends = [*times[1:], times[-1] + 2.0 * step]
+    return [(a + b) / 2.0 for a, b in zip(times, ends, strict=True)]
 
 
 def _visibility(obj: bpy.types.Object, co: np.ndarray) -> int:

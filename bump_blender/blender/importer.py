@@ -154,10 +154,10 @@ class _Builders:
         root = objs[fp.root]
         if fp.text:
             self._live(fp, objs)
-        lights_camera.build_lights(fp, objs, collection)
+        suns = lights_camera.build_lights(fp, objs, collection)
         camera = lights_camera.build_camera(fp, root, opts, self.scene, collection)
         self.cameras.offer(camera, fp.frame.camera is not None)
-        self._animate(fp, objs, camera)
+        self._animate(fp, objs, camera, suns)
         return root
 
     def _live(self, fp: FilePlan, objs: dict[ObjectPlan, bpy.types.Object]) -> None:
@@ -179,13 +179,15 @@ class _Builders:
             live.tag_dynamic(obj, path, inherited, fp.objects[plan].flipped)
 
     def _animate(self, fp: FilePlan, objs: dict[ObjectPlan, bpy.types.Object],
-                 camera: bpy.types.Object | None) -> None:
-        """Motions as F-curves (:mod:`.fcurves`); meval/mexecute geometry baked when the
-        import asks for it."""
+                 camera: bpy.types.Object | None,
+                 suns: dict[ObjectPlan, list[bpy.types.Object]]) -> None:
+        """Motions as F-curves (:mod:`.fcurves`), the Suns' visibility with their objects';
+        meval/mexecute geometry baked when the import asks for it."""
         opts = self.options
         frame_map = opts.frame_map()
         frame_range = fp.frame_range(opts)
-        fcurves.animate(fp.anim, fp.root, objs, frame_map, frame_range=frame_range)
+        fcurves.animate(fp.anim, fp.root, objs, frame_map, frame_range=frame_range,
+                        lights=suns)
         if fp.anim.camera_uses:
             fcurves.animate_camera(fp.anim, camera, frame_map, frame_range, opts.up)
         if opts.bake_geometry and fp.text:

@@ -182,10 +182,12 @@ def new_camera(
 
 # --- the builders: objects from the plan -------------------------------------------------------
 def build_lights(fp: FilePlan, objects: dict[ObjectPlan, bpy.types.Object],
-                 collection: bpy.types.Collection) -> None:
+                 collection: bpy.types.Collection) -> dict[ObjectPlan, list[bpy.types.Object]]:
     """A Sun object for every directed light, below the object of the scope that holds it
-    (one light datablock per statement, shared by its instances)."""
+    (one light datablock per statement, shared by its instances); returns the Suns of each
+    object (they show and hide with it: :func:`.fcurves.animate`)."""
     datas: dict[int, bpy.types.Light] = {}
+    suns: dict[ObjectPlan, list[bpy.types.Object]] = {}
     for plan, obj in objects.items():
         for light in plan.lights:
             if len(light.values) < 4:
@@ -204,6 +206,8 @@ def build_lights(fp: FilePlan, objects: dict[ObjectPlan, bpy.types.Object],
             if not fp.objects[plan].visible:
                 lo.hide_viewport = lo.hide_render = True
             tag(lo, light, str(fp.path), f"l {light.name or ''}".strip())
+            suns.setdefault(plan, []).append(lo)
+    return suns
 
 
 def build_camera(fp: FilePlan, root: bpy.types.Object, options: ImportOptions,

@@ -184,11 +184,30 @@ def _write_in_place(me: bpy.types.Mesh, left: _Left, arrays: MeshArrays,
         me.update()
         state.attributes["position"] = (position[0], position[1], co)
     if tuple(me.materials) != tuple(materials):
-        me.materials.clear()
-        for mat in materials:
-            me.materials.append(mat)
+        set_slots(me, materials, arrays.face_slots)
         state.materials = _slots(me)
     left.arrays = arrays
+
+
+def set_slots(me: bpy.types.Mesh, materials: list[bpy.types.Material | None],
+              face_slots: np.ndarray) -> None:
+    """Give ``me`` the material slots ``materials``, its faces keeping slots ``face_slots``.
+
+    A slot is assigned in place where the count holds: clearing a mesh's materials drops its
+    ``material_index`` attribute (every face would show the first slot), so after a clear the
+    faces' slots are written again."""
+    if len(me.materials) == len(materials):
+        for k, mat in enumerate(materials):
+            if me.materials[k] != mat:
+                me.materials[k] = mat
+        return
+    me.materials.clear()
+    for mat in materials:
+        me.materials.append(mat)
+    if len(materials) > 1 and len(me.polygons):
+        mi = me.attributes.get("material_index") or me.attributes.new(
+            "material_index", "INT", "FACE")
+        mi.data.foreach_set("value", face_slots.astype(np.int32))
 
 
 def _rebuild(me: bpy.types.Mesh, arrays: MeshArrays,
@@ -203,9 +222,7 @@ def _rebuild(me: bpy.types.Mesh, arrays: MeshArrays,
             bm.to_mesh(me)
         finally:
             bm.free()
-        me.materials.clear()
-        for mat in materials:
-            me.materials.append(mat)
+        set_slots(me, materials, arrays.face_slots)
         me.update()
     finally:
         bpy.data.meshes.remove(fresh)

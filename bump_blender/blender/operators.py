@@ -116,7 +116,7 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
         return [self.filepath]
 
     def execute(self, context):
-        from ..core.errors import UfoError
+        from ..core.errors import OptionError, UfoError
         from ..core.plan.framemap import intended_double
         from . import importer
 
@@ -129,7 +129,7 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
         except UfoError as e:
             self.report({"ERROR"}, str(e.located(paths[0], 1, 1)))
             return {"CANCELLED"}
-        except (ValueError, OSError) as e:  # an option out of range: file:line:col all the same
+        except (OptionError, OSError) as e:  # an option out of range: file:line:col all the same
             self.report({"ERROR"}, f"{paths[0]}:1:1: {e}")
             return {"CANCELLED"}
         except Exception as e:  # a bug: nothing was imported; say so and keep the traceback

@@ -46,3 +46,8 @@ class UfoError(Exception):
 
 class LimitError(UfoError):
     """A hostile size (array count, nesting depth, expansion product) passed a stated limit."""
+
+
+class OptionError(ValueError):
+    """An import option out of range (a ``ValueError``, as before, naming the option): the
+    operator reports it against the file, where any other ``ValueError`` is a bug."""

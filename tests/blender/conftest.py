@@ -39,6 +39,7 @@ except ImportError:  # core venv: every test module here skips itself with impor
 
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "tools"))  # run_installed.py: child processes of the installed zip
+sys.path.insert(0, str(ROOT / "tests"))  # scenegen.py: random scenes, as text (no bump_blender)
 EXTENSION_ID = "bump_blender"
 REPO_NAME = "bump_test_repo"
 

@@ -14,6 +14,8 @@ default profile. Choose another with ``HYPOTHESIS_PROFILE=NAME``:
 from __future__ import annotations
 
 import os
+import sys
+from pathlib import Path
 
 from hypothesis import HealthCheck, settings
 
@@ -21,3 +23,5 @@ settings.register_profile("core", max_examples=100, deadline=None,
                           suppress_health_check=[HealthCheck.too_slow])
 settings.register_profile("thorough", settings.get_profile("core"), max_examples=1000)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "core"))
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/scenegen.py, shared

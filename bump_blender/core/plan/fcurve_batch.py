@@ -90,7 +90,7 @@ def _window(slot: Slot, source: int, fmap: FrameMap) -> _Window | None:
     if not math.isfinite(t_on):
         return None
     tm = slot.timing
-    lo = tm.local(t_on)
+    lo = slot.local_at(t_on)
     top = min(tm.hi, float(tr.times[-1]))
     if tm.b > 0:
         single = fmap.frame((lo - tm.a) / tm.b) if top <= lo else None

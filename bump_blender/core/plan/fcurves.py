@@ -88,7 +88,7 @@ def slot_keys(slot: Slot, fmap: FrameMap) -> list[ChannelKeys]:
         return out  # it never acts: the object's channel stays at the identity
     tm = slot.timing
     ts = tr.times
-    lo = tm.local(t_on)
+    lo = slot.local_at(t_on)
     top = min(tm.hi, float(ts[-1]))
     xs = [lo] if top <= lo else [lo, *[float(x) for x in ts if lo < x < top], top]
     xs = sorted(set(xs))

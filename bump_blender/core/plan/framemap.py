@@ -10,7 +10,7 @@ from fractions import Fraction
 from typing import TYPE_CHECKING, cast
 
 from ..engine.motion import Track, Use
-from ..errors import LimitError
+from ..errors import LimitError, OptionError
 from .object_plan import CHANNEL_OPS  # what Blender's channels carry; -rv is an axis-angle channel
 
 if TYPE_CHECKING:
@@ -31,7 +31,7 @@ class FrameMap:
 
     def __post_init__(self) -> None:
         if not self.time_increment > 0:
-            raise ValueError("time_increment must be positive")
+            raise OptionError("time_increment must be positive")
 
     def frame(self, T: float) -> float:
         return self.frame_start + (T - self.time_initial) / self.time_increment
@@ -107,7 +107,7 @@ def frame_count(anim: CompiledScene, time_initial: float, time_increment: float,
     where: tuple[str, int | None, int | None]  # for the error
     if not (math.isfinite(time_initial) and math.isfinite(time_increment)
             and time_increment > 0):
-        raise ValueError("time_initial and time_increment must be finite numbers, the "
+        raise OptionError("time_initial and time_increment must be finite numbers, the "
                          "increment positive")
     if requested > 0:
         count, where = requested, (anim.scene.source.filename, None, None)

@@ -104,8 +104,15 @@ class Slot:
             return self.static if self.timing.acts(t) else None
         if t < self.t_on():
             return None
-        tr = self.track.at(self.timing.local(t))
+        tr = self.track.at(self.local_at(t))
         return None if tr is None else tr.args
+
+    def local_at(self, t: float) -> float:
+        """The track's local time at a global time t at or after :meth:`t_on`: never before
+        its first key (``t_on`` is that key's time mapped to global time, and mapping it back
+        may round a hair below it: 1.1 → 0.99999… for a window 0.5…3.5 onto 0.5…3)."""
+        assert self.track is not None, "only animated slots have a local time"
+        return max(self.timing.local(t), float(self.track.times[0]))
 
     @property
     def channel_op(self) -> bool:

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from ..engine.execute import ExecPolicy
-from ..errors import UfoError
+from ..errors import OptionError, UfoError
 from .framemap import FrameMap
 
 UP_AXES = ("Y", "Z")
@@ -52,24 +52,24 @@ class ImportOptions:
         return cls(**dict(options))
 
     def check(self, frame_range: tuple[int, int]) -> None:
-        """ValueError naming the first option out of range; ``frame_range``: the frames a
+        """OptionError naming the first option out of range; ``frame_range``: the frames a
         Blender scene can start at."""
         if self.up_axis not in UP_AXES:
-            raise ValueError(f"up_axis must be one of {UP_AXES}, not {self.up_axis!r}")
+            raise OptionError(f"up_axis must be one of {UP_AXES}, not {self.up_axis!r}")
         if not (self.time_increment >= 0 and math.isfinite(self.time_increment)):
-            raise ValueError("time_increment must be 0 (automatic) or a positive number")
+            raise OptionError("time_increment must be 0 (automatic) or a positive number")
         if not math.isfinite(self.time_initial):
-            raise ValueError("time_initial must be a finite number")
+            raise OptionError("time_initial must be a finite number")
         if not (self.fps > 0 and math.isfinite(self.fps)):
-            raise ValueError("fps must be positive")
+            raise OptionError("fps must be positive")
         low, high = frame_range
         if not low <= self.frame_start <= high:
-            raise ValueError(f"frame_start {self.frame_start} is outside Blender's frame range "
-                             f"({low} to {high})")
+            raise OptionError(f"frame_start {self.frame_start} is outside Blender's frame "
+                              f"range ({low} to {high})")
         if self.frame_count < 0:
-            raise ValueError("frame_count must be 0 (from the motions) or positive")
+            raise OptionError("frame_count must be 0 (from the motions) or positive")
         if not self.scale or not math.isfinite(self.scale):
-            raise ValueError("scale must be a non-zero number")
+            raise OptionError("scale must be a non-zero number")
 
     @property
     def exec_policy(self) -> ExecPolicy:
