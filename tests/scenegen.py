@@ -106,6 +106,34 @@ class _Scene:
     def t_end(self) -> float:
         return self.t0 + (self.frames - 1) * self.dt
 
+    def span(self, make):
+        """``make()`` with its draws in a span of their own, which the shrinker deletes as one
+        (a statement with all its numbers)."""
+
+        @st.composite
+        def one(draw):
+            outer, self.draw = self.draw, draw
+            try:
+                return make()
+            finally:
+                self.draw = outer
+
+        return self.draw(one())
+
+    def items(self, least: int, most: int, make) -> list:
+        """``make(k)`` for k = 0, 1, …: at least ``least``, then while a "more?" says so, up
+        to ``most``; each item a span."""
+        out = []
+        for k in range(most):
+            if k >= least and not self.draw(st.booleans()):
+                break
+            out.append(self.span(lambda k=k: make(k)))
+        return out
+
+    def sometimes(self, n: int) -> bool:
+        """True one time in n, and False once shrunk (Hypothesis shrinks integers to 0)."""
+        return bool(self.draw(st.integers(0, n - 1)) == n - 1)
+
     def color(self) -> str:
         """A colour name, or '' (the face or instance inherits)."""
         if not self.colors or not self.draw(st.booleans()):
@@ -123,30 +151,35 @@ class _Scene:
 
 
 def _colors(s: _Scene) -> None:
-    for k in range(s.draw(st.integers(0, 4))):
-        hue = 60 * k + 20 * s.draw(st.integers(0, 2))
-        if s.draw(st.integers(0, 4)) == 0:
-            s.lines.append(f"c_rgb k{k} 0.2 {0.25 * (k % 4)} 1;")
-        elif s.draw(st.integers(0, 4)) == 0:
-            s.lines.append(f"c k{k} 1 {hue} 1 0.5;")  # translucent
-        else:
-            s.lines.append(f"c k{k} 1 {hue} 1;")
-        s.colors.append(f"k{k}")
+    s.items(0, 4, lambda k: _color(s, k))
+
+
+def _color(s: _Scene, k: int) -> None:
+    hue = 60 * k + 20 * s.draw(st.integers(0, 2))
+    if s.sometimes(5):
+        s.lines.append(f"c_rgb k{k} 0.2 {0.25 * (k % 4)} 1;")
+    elif s.sometimes(5):
+        s.lines.append(f"c k{k} 1 {hue} 1 0.5;")  # translucent
+    else:
+        s.lines.append(f"c k{k} 1 {hue} 1;")
+    s.colors.append(f"k{k}")
 
 
 def _faces(s: _Scene, prefix: str) -> list[str]:
     """One to three faces (and perhaps a wire), each over vertices of its own."""
-    out = []
-    for j in range(s.draw(st.integers(1, 3))):
-        shape = SHAPES[s.draw(st.integers(0, len(SHAPES) - 1))]
-        ox, oy, oz = (s.draw(st.integers(-4, 4)) for _ in range(3))
-        names = [f"{prefix}{j}_{k}" for k in range(len(shape))]
-        for name, (x, y, z) in zip(names, shape, strict=True):
-            out.append(f"v {name} {_num(ox + 4 * x)} {_num(oy + 4 * y)} {_num(oz + 4 * z)};")
-        out.append(f"f ({' '.join(names)}){s.color()};")
-        if s.draw(st.integers(0, 5)) == 0:
-            out.append(f"w ({' '.join(names[:2])}){s.color()};")
-            s.kinds.add("wire")
+    return [ln for face in s.items(1, 3, lambda j: _face(s, f"{prefix}{j}")) for ln in face]
+
+
+def _face(s: _Scene, prefix: str) -> list[str]:
+    shape = SHAPES[s.draw(st.integers(0, len(SHAPES) - 1))]
+    ox, oy, oz = (s.draw(st.integers(-4, 4)) for _ in range(3))
+    names = [f"{prefix}_{k}" for k in range(len(shape))]
+    out = [f"v {name} {_num(ox + 4 * x)} {_num(oy + 4 * y)} {_num(oz + 4 * z)};"
+           for name, (x, y, z) in zip(names, shape, strict=True)]
+    out.append(f"f ({' '.join(names)}){s.color()};")
+    if s.sometimes(6):
+        out.append(f"w ({' '.join(names[:2])}){s.color()};")
+        s.kinds.add("wire")
     return out
 
 
@@ -159,17 +192,17 @@ def _transforms(s: _Scene, most: int = 3) -> str:
 def _static_def(s: _Scene) -> None:
     name = f"d{len(s.defs)}"
     body = _faces(s, f"{name}v")
-    if s.draw(st.integers(0, 3)) == 0:  # a def nested in this one, instanced in it
+    if s.sometimes(4):  # a def nested in this one, instanced in it
         body = [f"def {name}n;", *_faces(s, f"{name}n"), "end;", *body,
                 f"i ({name}n{s.color()}{_transforms(s, 2)});"]
         s.kinds.add("nested def")
-    if s.defs and s.draw(st.integers(0, 3)) == 0:  # an instance of an earlier def
+    if s.defs and s.sometimes(4):  # an instance of an earlier def
         inner = s.draw(st.sampled_from(s.defs))
         body.append(f"i ({inner}{s.color()}{_transforms(s, 2)});")
         s.kinds.add("instance in def")
         if inner in s.lit:
             s.lit.add(name)
-    if s.draw(st.integers(0, 5)) == 0:
+    if s.sometimes(6):
         body.append(f"l {name}l 0.5 1 {_num(s.draw(st.integers(-4, 4)))} 1{s.color()};")
         s.kinds.add("light in def")
         s.lit.add(name)
@@ -182,15 +215,17 @@ def _expression(s: _Scene) -> str:
                                    "T*T/4", "(T > 0.5) ? (T/2) : (1-T)", "floor(T)/2"]))
 
 
+def _meval_face(s: _Scene, prefix: str) -> list[str]:
+    verts = [f"{prefix}_{k}" for k in range(3)]
+    base = s.draw(st.integers(-2, 2))
+    return [f"v {verts[0]} {base} 0 0; v {verts[1]} ${base}+1+({_expression(s)})$ 0 0; "
+            f"v {verts[2]} {base} 1 ${_expression(s)}$;", f"f ({' '.join(verts)}){s.color()};"]
+
+
 def _meval_def(s: _Scene) -> None:
     name = f"d{len(s.defs)}"
-    lines = []
-    for j in range(s.draw(st.integers(1, 3))):
-        verts = [f"{name}m{j}_{k}" for k in range(3)]
-        base = s.draw(st.integers(-2, 2))
-        lines.append(f"v {verts[0]} {base} 0 0; v {verts[1]} ${base}+1+({_expression(s)})$ 0 0; "
-                     f"v {verts[2]} {base} 1 ${_expression(s)}$;")
-        lines.append(f"f ({' '.join(verts)}){s.color()};")
+    lines = [ln for face in s.items(1, 3, lambda j: _meval_face(s, f"{name}m{j}"))
+             for ln in face]
     if s.defs and s.draw(st.booleans()):  # topology that changes with T: an array's count
         d = s.draw(st.sampled_from(s.defs))
         lines.append(f"a ({d}{s.color()}) $T < {_num(s.draw(st.integers(0, 8)))} ? 1 : 2$ "
@@ -198,6 +233,9 @@ def _meval_def(s: _Scene) -> None:
         s.kinds.add("meval topology")
         if d in s.lit:
             s.kinds.add("light in meval")
+    if s.sometimes(3):  # a light the meval text makes: Blender shows none
+        lines.append(f"l {name}l 0.5 $T$ 1 0{s.color()};")
+        s.kinds.add("light in meval")
     s.lines += [f"def {name};", " (meval", *("  " + x for x in lines), " )", "end;"]
     s.defs.append(name)
     s.kinds.add("meval")
@@ -262,17 +300,17 @@ def _visibility(s: _Scene, start: float, dur: float) -> str:
 
 
 def _components(s: _Scene, start: float, dur: float, refs: bool) -> list[str]:
-    out = []
-    for _ in range(s.draw(st.integers(1, 3))):
-        kind = s.draw(st.integers(0, 5))
-        if kind == 4:
-            out.append(_visibility(s, start, dur))
-        elif kind == 5 and refs and s.mdefs:
-            out.append(_reference(s, start, dur))
-            s.kinds.add("nested motion")
-        else:
-            out.append(_track(s, start, dur))
-    return out
+    return s.items(1, 3, lambda _k: _component(s, start, dur, refs))
+
+
+def _component(s: _Scene, start: float, dur: float, refs: bool) -> str:
+    kind = s.draw(st.integers(0, 5))
+    if kind == 4:
+        return _visibility(s, start, dur)
+    if kind == 5 and refs and s.mdefs:
+        s.kinds.add("nested motion")
+        return _reference(s, start, dur)
+    return _track(s, start, dur)
 
 
 def _reference(s: _Scene, start: float, dur: float) -> str:
@@ -297,7 +335,7 @@ def _mdef(s: _Scene) -> None:
 def _object(s: _Scene) -> None:
     name = f"o{len(s.objects)}"
     d = s.draw(st.sampled_from(s.defs))
-    if s.draw(st.integers(0, 3)) == 0:
+    if s.sometimes(4):
         n = s.draw(st.integers(1, 3))
         s.lines.append(f"a {name} ({d}{s.color()}{_transforms(s)}) {n}"
                        f"{_transforms(s, 2) or ' -tx 1.5'};")
@@ -313,7 +351,7 @@ def _motion(s: _Scene) -> None:
     start, dur = s.window()
     if s.mdefs and s.draw(st.booleans()):
         parts = [_reference(s, start, dur)]
-        if s.draw(st.integers(0, 3)) == 0:
+        if s.sometimes(4):
             parts.append(_visibility(s, start, dur))
         s.lines.append(f"(mapply {obj} {' '.join(parts)})")
         s.kinds.add("mapply")
@@ -325,12 +363,12 @@ def _motion(s: _Scene) -> None:
 
 
 def _lights_camera(s: _Scene) -> None:
-    if s.draw(st.integers(0, 3)) == 0:
+    if s.sometimes(4):
         s.lines.append(f"l sun 0.7 -1 1 {_num(s.draw(st.integers(-4, 4)))}{s.color()};")
         s.kinds.add("light")
-    if s.draw(st.integers(0, 4)) == 0:
+    if s.sometimes(5):
         s.lines.append("l glow 0.2;")
-    if s.draw(st.integers(0, 3)) == 0:
+    if s.sometimes(4):
         s.lines.append("cam view -ep 4 3 12 -vc 0 0 0 -ud 0 1 0 -va 40;")
         s.kinds.add("camera")
         if s.draw(st.booleans()):
@@ -352,14 +390,10 @@ def scenes(draw, exec_allowed: bool = True) -> GeneratedScene:
     if exec_allowed:
         makers.append(_mexecute_def)
     _static_def(s)
-    for _ in range(draw(st.integers(0, 3))):
-        draw(st.sampled_from(makers))(s)
-    for _ in range(draw(st.integers(0, 2))):
-        _mdef(s)
-    for _ in range(draw(st.integers(1, 3))):
-        _object(s)
-    for _ in range(draw(st.integers(0, 3))):
-        _motion(s)
+    s.items(0, 3, lambda _k: s.draw(st.sampled_from(makers))(s))
+    s.items(0, 2, lambda _k: _mdef(s))
+    s.items(1, 3, lambda _k: _object(s))
+    s.items(0, 3, lambda _k: _motion(s))
     _lights_camera(s)
     return GeneratedScene("\n".join(s.lines) + "\n", tuple(s.files), s.t0, s.dt, s.frames,
                           s.allow_exec, s.camera_moves, frozenset(s.kinds))

@@ -86,9 +86,21 @@ def _bake_shape_keys(obj, frames, samples, inherited: str) -> None:
                               group_name="baked meval/mexecute")
 
 
+def _hidden_at(obj):
+    """``hidden(frame)``: 1.0 where the object itself is hidden (its appear/disappear keys,
+    which its frames' meshes must follow: they are objects of their own), else 0.0."""
+    curve = next((fc for fc in action_api.fcurves_of(obj) if fc.data_path == "hide_render"),
+                 None)
+    if curve is None:
+        return lambda f: float(obj.hide_render)
+    return lambda f: float(curve.evaluate(f) >= 0.5)
+
+
 def _bake_sequence(obj, frames, samples, inherited: str) -> None:
-    """One child mesh object per frame, each visible on its own frame only."""
+    """One child mesh object per frame, each visible on its own frame only (and only where
+    the object itself is visible)."""
     coll = obj.users_collection[0] if obj.users_collection else bpy.context.scene.collection
+    hidden = _hidden_at(obj)
     for f, (arrays, slots) in zip(frames, samples, strict=True):
         me = meshes.new_mesh(f"{obj.data.name} {f}", arrays,
                              live.slot_materials(slots, inherited))
@@ -96,7 +108,7 @@ def _bake_sequence(obj, frames, samples, inherited: str) -> None:
         coll.objects.link(child)
         child.parent = obj
         action_api.ensure_action(child, f"{child.name} visibility")
-        co = [(f - 1, 1.0), (f, 0.0), (f + 1, 1.0)]
+        co = [(f - 1, 1.0), (f, hidden(f)), (f + 1, 1.0)]  # on its frame, as the object is
         keys = action_api.Keys(np.array(co, dtype=float), interpolation="CONSTANT")
         for path in ("hide_viewport", "hide_render"):
             action_api.new_fcurve(child, path, 0, keys, group_name="baked meval/mexecute")

@@ -14,6 +14,7 @@ from collections.abc import Callable
 import bpy
 from mathutils import Matrix
 
+from ..core.plan.approximations import approximations
 from ..core.plan.import_plan import FilePlan
 from ..core.plan.object_plan import ObjectPlan
 from ..core.plan.options import ImportOptions
@@ -21,6 +22,8 @@ from ..core.ufo import model as m
 from .materials import MaterialCache
 
 EMPTY_SIZE = 0.25  # display size of the empties that carry a transformation
+APPROXIMATIONS_PROP = "bump_approximations"  # on the root: file:line of what Blender
+# shows only approximately (core/plan/approximations.py), reported by the operator
 
 
 def axis_matrix(options: ImportOptions) -> Matrix:
@@ -70,6 +73,11 @@ def _tag_root(root: bpy.types.Object, fp: FilePlan, options: ImportOptions) -> N
         root["ug_skipped_faces"] = fp.skipped_faces
     if fp.skipped_exec:
         root["bump_skipped_exec"] = fp.skipped_exec
+    fmap = options.frame_map()
+    first, last = fp.frame_range(options)
+    notes = approximations(fp.anim, fp.root, dict.fromkeys((fmap.time(first), fmap.time(last))))
+    if notes:
+        root[APPROXIMATIONS_PROP] = notes
 
 
 def set_channels(obj: bpy.types.Object, plan: ObjectPlan, t0: float) -> None:

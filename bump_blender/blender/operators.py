@@ -119,6 +119,7 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
         from ..core.errors import OptionError, UfoError
         from ..core.plan.framemap import intended_double
         from . import importer
+        from .objects import APPROXIMATIONS_PROP
 
         options = self.as_keywords(ignore=NOT_OPTIONS)  # the fields of ImportOptions
         for name in SINGLE_PRECISION_TIMES:  # FloatProperty is 32-bit (semantics §22)
@@ -140,6 +141,8 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
         if skipped:
             self.report({"WARNING"}, "mexecute not run (Allow mexecute is off): "
                         + ", ".join(skipped))
+        for note in (n for r in roots for n in r.get(APPROXIMATIONS_PROP, ())):
+            self.report({"WARNING"}, note)
         self.report({"INFO"}, f"Imported {', '.join(r.name for r in roots)}")
         return {"FINISHED"}
 

@@ -8,9 +8,11 @@ the scene's size with its colour's material, nothing the engine hides, the Suns 
 Three ways: **live** (after the import), **reopened** (saved and opened again, trusted, so a
 mexecute runs), **baked** (meval/mexecute baked over the frames).
 
-Expected differences, Blender's limits that the README's known limits list (and nothing else):
-a baked def and a camera motion are sampled on whole frames, so between frames they are not
-compared; an object whose motion is sampled per frame (a matrix motion) likewise.
+Expected differences, Blender's limits that the README's known limits list, and only where the
+import warned about them (``bump_approximations``: core/plan/approximations.py): a matrix
+motion, a camera motion and a jump at a repeated key time are exact on frames only, so between
+frames they are not compared; the lights a meval/mexecute def makes are not shown, so the Suns
+are not compared. A bake is sampled on whole frames: baked, only frames are compared.
 
 Examples per run: ``EXAMPLES`` (fixed seed); ``HYPOTHESIS_PROFILE=thorough``: ten times as many,
 fresh randomness.
@@ -32,7 +34,7 @@ import scenegen  # noqa: E402
 from hypothesis import HealthCheck, Phase, given, settings  # noqa: E402
 
 THOROUGH = os.environ.get("HYPOTHESIS_PROFILE") == "thorough"
-EXAMPLES = int(os.environ.get("BUMP_FIDELITY_EXAMPLES", "40")) * (10 if THOROUGH else 1)
+EXAMPLES = int(os.environ.get("BUMP_FIDELITY_EXAMPLES", "100")) * (10 if THOROUGH else 1)
 
 
 class _Engine:
@@ -55,34 +57,35 @@ class _Engine:
         return sorted(whole + [f + 0.5 for f in range(1, n)]) if subframes else whole
 
 
-def _sampled_per_frame(root) -> bool:
-    """Whether the import samples any motion once per frame (matrix motions: exact on frames)."""
-    return any(o.get("bump_motion") and _groups(o) for o in root.children_recursive)
+class Expected:
+    """The differences the import warned about (``bump_approximations`` on the root, from
+    core/plan/approximations.py): the only comparisons left out."""
+
+    def __init__(self, extension, root) -> None:
+        kinds = extension.module("core.plan.approximations")
+        notes = list(root.get("bump_approximations", ()))
+        self.notes = notes
+
+        def noted(what: str) -> bool:
+            return any(n.endswith(what) for n in notes)
+
+        # objects sampled per frame or a jump at a key: exact on frames only
+        self.subframes = not (noted(kinds.MATRIX) or noted(kinds.JUMP))
+        self.camera_between = not noted(kinds.CAMERA)
+        self.suns = not noted(kinds.LIGHTS)
 
 
-def _groups(obj) -> bool:
-    anim = obj.animation_data
-    if anim is None or anim.action is None:
-        return False
-    for layer in anim.action.layers:
-        for strip in layer.strips:
-            bag = strip.channelbag(anim.action_slot)
-            if bag is not None and any("sampled per frame" in g.name for g in bag.groups):
-                return True
-    return False
-
-
-def check(engine: _Engine, root, how: str, subframes: bool) -> list[str]:
+def check(engine: _Engine, root, how: str, expected: Expected, subframes: bool = True
+          ) -> list[str]:
     """Every difference between Blender and the engine at the samples, labelled."""
     scene = bpy.context.scene
     out = []
-    moving_camera = engine.scene.camera_moves
-    for f in engine.samples(subframes):
+    for f in engine.samples(subframes and expected.subframes):
         whole = f == int(f)
         scene.frame_set(int(f), subframe=f - int(f))
         diffs = fidelity.differences(bpy, root, engine.frames[f], engine.rgba, engine.size,
-                                     camera=whole or not moving_camera,
-                                     suns="light in meval" not in engine.scene.kinds)
+                                     camera=whole or expected.camera_between,
+                                     suns=expected.suns)
         out += [f"{how}, frame {f} (T = {engine.scene.time(f)}): {d}" for d in diffs]
     return out
 
@@ -106,14 +109,14 @@ def compare_scene(extension, scene: scenegen.GeneratedScene, tmp: Path,
                               time_increment=scene.time_increment,
                               frame_count=scene.frame_count, frame_start=1,
                               allow_exec=scene.allow_exec)
-    subframes = not _sampled_per_frame(root)
-    out = check(engine, root, "live", subframes) if "live" in ways else []
+    expected = Expected(extension, root)
+    out = check(engine, root, "live", expected) if "live" in ways else []
     if "reopened" in ways or "baked" in ways:
         root = _reopen(tmp, root.name)
     if "reopened" in ways:
-        out += check(engine, root, "reopened", subframes)
+        out += check(engine, root, "reopened", expected)
     if "baked" in ways and extension.module("blender.bake").bake(root, 1, scene.frame_count):
-        out += check(engine, root, "baked", False)  # a bake is sampled on whole frames
+        out += check(engine, root, "baked", expected, subframes=False)  # sampled on frames
     return out
 
 
@@ -194,6 +197,13 @@ end;
     # found by the generator: the Sun of a def stayed on while its instance was hidden
     "light of a hidden instance": _nine(TRI.replace("end;", "l d0l 0.5 1 0 1; end;")
                                         + "i o0 (d0);\n(mapply o0 (disappear 0.5 0.5))\n"),
+    # found by the generator: a meval def whose topology changes, baked as one mesh per
+    # frame, showed its frames' meshes while the object itself was hidden
+    "hidden meval baked as a sequence": _nine(TRI + """
+def d1; (meval a (d0) $T < 0.25 ? 1 : 2$ -tx 3;) end;
+i o1 (d1);
+(move o1 0.5 1 (disappear 0.5 0.5))
+"""),
 }
 
 
