@@ -234,3 +234,43 @@ def test_random_scenes_agree_live_reopened_and_baked(extension):
     _random_scenes_agree(extension)
     print(f"\n{STATS['scenes']} generated scenes agree live, reopened and baked in "
           f"{STATS['seconds']:.1f} s (bpy {bpy.app.version_string})")
+
+
+# --- the operator: the third scene imports; an internal error is not located at 1:1;
+# --- what Blender can only approximate is a warning naming file:line -----------------------
+def test_the_operator_imports_the_scene_that_failed_at_1_1(extension, tmp_path):
+    path = REGRESSIONS["first key rounded below"].write(tmp_path)
+    result = bpy.ops.import_scene.unigrafix(filepath=str(path), time_initial=0.0,
+                                            time_increment=0.5, frame_count=9)
+    assert result == {"FINISHED"}
+
+
+def test_an_internal_error_is_not_located_at_1_1(extension, tmp_path, monkeypatch):
+    path = tmp_path / "s.ufo"
+    path.write_text(TRI + "i o (d0);\n")
+
+    def broken(*_args, **_kw):  # a bug deep in the import: a ValueError no option caused
+        raise ValueError("segment_bezier_many: x0 is before the first key")
+
+    monkeypatch.setattr(extension.module("blender.importer"), "import_files", broken)
+    with pytest.raises(RuntimeError) as info:
+        bpy.ops.import_scene.unigrafix(filepath=str(path))
+    message = str(info.value)
+    assert f"{path}:1:1" not in message and "UNIGRAFIX import failed (ValueError" in message
+
+
+def test_what_blender_cannot_show_exactly_is_a_warning_naming_the_line(extension, tmp_path,
+                                                                         capfd):
+    path = tmp_path / "s.ufo"
+    path.write_text(TRI + "i o (d0);\ncam c -ep 0 0 9 -vc 0 0 0;\n"
+                    "(move -ep 0 1 (linear -tx (0 0) (1 2)))\n"
+                    "(move o 0 1 (linear -M3 (0 1 0 0 0 1 0 0 0 1) (1 2 0 0 0 1 0 0 0 1)))\n")
+    assert bpy.ops.import_scene.unigrafix(filepath=str(path), frame_count=5) == {"FINISHED"}
+    out = capfd.readouterr()
+    text = out.out + out.err
+    kinds = extension.module("core.plan.approximations")
+    for line, what in ((5, kinds.CAMERA), (6, kinds.MATRIX)):
+        assert f"{path}:{line}: {what}" in text, text
+    root = next(o for o in bpy.data.objects if o.get("bump_approximations"))
+    assert list(root["bump_approximations"]) == [f"{path}:6: {kinds.MATRIX}",
+                                                 f"{path}:5: {kinds.CAMERA}"]
