@@ -284,12 +284,21 @@ def _track(s: _Scene, start: float, dur: float) -> str:
     style = s.draw(st.sampled_from(STYLES))
     op = s.draw(st.sampled_from(CHANNELS))
     s.kinds.add(style)
-    keys = []
-    for t in _key_times(s, start, dur):
-        k = s.draw(st.integers(-8, 8))
-        v = 1 + k / 10 if op.startswith("-s") else (15 * k if op.startswith("-r") else k / 2)
-        keys.append(f"({_num(t)} {v:g})")
+    if s.sometimes(6):  # several numbers a key: a translation, or a matrix (sampled per frame)
+        op = s.draw(st.sampled_from(["-ta", "-M3"]))
+        s.kinds.add(f"{op} motion")
+    keys = [f"({_num(t)} {_key_value(s, op)})" for t in _key_times(s, start, dur)]
     return f"({style} {op} {' '.join(keys)})"
+
+
+def _key_value(s: _Scene, op: str) -> str:
+    k = s.draw(st.integers(-8, 8))
+    if op == "-ta":
+        return f"{k / 2:g} {s.draw(st.integers(-4, 4)) / 2:g} 0"
+    if op == "-M3":  # a shear growing with k
+        return f"1 {k / 8:g} 0 0 1 0 0 0 1"
+    v = 1 + k / 10 if op.startswith("-s") else (15 * k if op.startswith("-r") else k / 2)
+    return f"{v:g}"
 
 
 def _visibility(s: _Scene, start: float, dur: float) -> str:

@@ -4,8 +4,9 @@
 holds, however Blender holds it: every visible face as the depsgraph evaluates it, world space,
 instances included (``depsgraph.object_instances``: an object, a collection instance or a
 Geometry Nodes instance are all alike here), taken back through the root's inverse into UG
-coordinates, with the RGBA of the material its polygon shows; the Suns' directions, strengths and
-colours; and the camera's eye and line of sight. Nothing depends on object names or counts.
+coordinates, with the RGBA of the material its polygon shows; every wire segment as an edge
+(loose, or a face's edge it runs along); the Suns' directions, strengths and colours; and the
+camera's eye and line of sight. Nothing depends on object names or counts.
 
 :func:`differences` returns what disagrees at one time, as sentences (an empty list: Blender
 shows the engine's frame).
@@ -95,6 +96,62 @@ def blender_faces(bpy, root) -> list[Face]:
         if obj.type == "MESH":
             out.extend(_mesh_faces(obj, mtx))
     return out
+
+
+def _mesh_edges(obj, mtx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(every edge, the loose edges): (k, 2, 3) arrays of end points in UG coordinates."""
+    me = obj.data
+    co = np.empty(len(me.vertices) * 3)
+    me.vertices.foreach_get("co", co)
+    world = co.reshape(-1, 3) @ mtx[:3, :3].T + mtx[:3, 3]
+    ends = np.empty(len(me.edges) * 2, dtype=np.int64)
+    me.edges.foreach_get("vertices", ends)
+    in_faces = np.empty(len(me.loops), dtype=np.int64)
+    me.loops.foreach_get("edge_index", in_faces)
+    loose = np.ones(len(me.edges), dtype=bool)
+    loose[in_faces] = False
+    edges = world[ends.reshape(-1, 2)]
+    return edges, edges[loose]
+
+
+def blender_edges(bpy, root) -> tuple[np.ndarray, np.ndarray]:
+    """Every edge and every loose edge (a wire's) Blender shows below ``root`` now."""
+    every, loose = [np.zeros((0, 2, 3))], [np.zeros((0, 2, 3))]
+    for obj, mtx in _instances(bpy, root):
+        if obj.type == "MESH":
+            a, b = _mesh_edges(obj, mtx)
+            every.append(a)
+            loose.append(b)
+    return np.concatenate(every), np.concatenate(loose)
+
+
+def engine_wires(frame) -> np.ndarray:
+    """Every segment of every visible wire of a core frame, (k, 2, 3)."""
+    segs = [np.stack([c[:-1], c[1:]], axis=1) for _col, contours, _p in frame.faces(wires=True)
+            for c in contours if len(c) > 1]
+    return np.concatenate(segs) if segs else np.zeros((0, 2, 3))
+
+
+def _segment_distance(segs: np.ndarray, seg: np.ndarray) -> np.ndarray:
+    """The distance of each of ``segs`` to ``seg``, either way round."""
+    same = np.abs(segs - seg).max(axis=(1, 2))
+    back = np.abs(segs - seg[::-1]).max(axis=(1, 2))
+    return np.minimum(same, back)
+
+
+def match_wires(core: np.ndarray, every: np.ndarray, loose: np.ndarray,
+                tolerance: float) -> list[str]:
+    """Each engine wire segment is an edge Blender shows (loose, or a face's edge it runs
+    along), and each loose edge is an engine wire segment."""
+    problems = []
+    for seg in core:
+        if not len(every) or _segment_distance(every, seg).min() > tolerance:
+            problems.append(f"engine wire segment {np.round(seg, 4).tolist()} not shown")
+    for edge in loose:
+        if not len(core) or _segment_distance(core, edge).min() > tolerance:
+            problems.append(f"Blender shows a loose edge the engine does not: "
+                            f"{np.round(edge, 4).tolist()}")
+    return problems
 
 
 def blender_suns(bpy, root) -> list[Sun]:
@@ -225,6 +282,7 @@ def differences(bpy, root, frame, rgba, size: float, camera: bool = True,
     """Everything Blender shows now that the engine's ``frame`` does not, and back."""
     tol = 1e-5 * size
     out = match_faces(engine_faces(frame, rgba), blender_faces(bpy, root), tol)
+    out += match_wires(engine_wires(frame), *blender_edges(bpy, root), tol)
     if suns:
         out += match_suns(engine_suns(frame, rgba), blender_suns(bpy, root))
     if camera:

@@ -78,7 +78,8 @@ KINDS = {"-M4", "-M3", "-sx", "-mx", "array", "instance", "nested def", "instanc
          "meval", "meval topology", "mexecute echo", "mexecute filter", "include", "light",
          "light in def", "light in meval", "camera", "camera motion", "move", "mapply",
          "nested motion", "repetitions", "appear", "disappear", "linear", "step", "cspline",
-         "bspline", "window before", "window inside", "window after", "window across", "wire"}
+         "bspline", "window before", "window inside", "window after", "window across", "wire",
+         "-ta motion", "-M3 motion"}
 
 
 def test_the_generator_covers_every_kind_of_statement():
