@@ -14,8 +14,8 @@ import numpy as np
 
 from ..core.engine.compiled_scene import CompiledScene
 from ..core.errors import UfoError
-from ..core.plan.def_contents import contents_at
-from . import action_api, live, meshes
+from ..core.plan.def_contents import contents_at, lights_at
+from . import action_api, live, live_suns, meshes
 
 __all__ = ["bake"]
 
@@ -40,9 +40,10 @@ def bake(root: bpy.types.Object, frame_start: int, frame_end: int,
         inherited = obj.get(live.INHERIT_PROP, "")
         frames = list(range(frame_start, frame_end + 1))
         try:
-            samples = [contents_at(anim, d, fmap.time(f), flip, meshes.tessellate) for f in frames]
+            samples, lights = _sample(anim, d, [fmap.time(f) for f in frames], flip)
         except UfoError as e:
             raise live.explain(e) from None
+        live_suns.bake_suns(obj, frames, lights)
         first, first_slots = samples[0]
         constant = all(
             len(a.coords) == len(first.coords)
@@ -63,6 +64,15 @@ def bake(root: bpy.types.Object, frame_start: int, frame_end: int,
                 del obj[prop]
         obj["bump_baked"] = done[obj.name]
     return done
+
+
+def _sample(anim: CompiledScene, d, times: list[float], flip: bool) -> tuple[list, list]:
+    """The def's contents at each time, and the lights they make."""
+    samples, lights = [], []
+    for t in times:
+        samples.append(contents_at(anim, d, t, flip, meshes.tessellate))
+        lights.append(lights_at(anim, d, t))
+    return samples, lights
 
 
 def _bake_shape_keys(obj, frames, samples, inherited: str) -> None:
@@ -86,21 +96,11 @@ def _bake_shape_keys(obj, frames, samples, inherited: str) -> None:
                               group_name="baked meval/mexecute")
 
 
-def _hidden_at(obj):
-    """``hidden(frame)``: 1.0 where the object itself is hidden (its appear/disappear keys,
-    which its frames' meshes must follow: they are objects of their own), else 0.0."""
-    curve = next((fc for fc in action_api.fcurves_of(obj) if fc.data_path == "hide_render"),
-                 None)
-    if curve is None:
-        return lambda f: float(obj.hide_render)
-    return lambda f: float(curve.evaluate(f) >= 0.5)
-
-
 def _bake_sequence(obj, frames, samples, inherited: str) -> None:
     """One child mesh object per frame, each visible on its own frame only (and only where
     the object itself is visible)."""
     coll = obj.users_collection[0] if obj.users_collection else bpy.context.scene.collection
-    hidden = _hidden_at(obj)
+    hidden = live_suns.hidden_at(obj)
     for f, (arrays, slots) in zip(frames, samples, strict=True):
         me = meshes.new_mesh(f"{obj.data.name} {f}", arrays,
                              live.slot_materials(slots, inherited))
@@ -108,7 +108,7 @@ def _bake_sequence(obj, frames, samples, inherited: str) -> None:
         coll.objects.link(child)
         child.parent = obj
         action_api.ensure_action(child, f"{child.name} visibility")
-        co = [(f - 1, 1.0), (f, hidden(f)), (f + 1, 1.0)]  # on its frame, as the object is
+        co = [(f - 1, 1.0), (f, float(hidden(f))), (f + 1, 1.0)]  # on its frame, as the object
         keys = action_api.Keys(np.array(co, dtype=float), interpolation="CONSTANT")
         for path in ("hide_viewport", "hide_render"):
             action_api.new_fcurve(child, path, 0, keys, group_name="baked meval/mexecute")

@@ -36,12 +36,12 @@ from bpy.app.handlers import persistent
 from ..core.engine.compiled_scene import CompiledScene
 from ..core.engine.execute import ExecNotAllowed, ExecPolicy
 from ..core.errors import UfoError
-from ..core.plan.def_contents import contents_at
+from ..core.plan.def_contents import contents_at, lights_at
 from ..core.plan.options import ImportOptions, StoredImport
 from ..core.ufo import model as m
 from ..core.ufo.parser import parse_text
 from ..filters import inprocess  # noqa: F401 - mexecute runs the project's filters in process
-from . import meshes, trust
+from . import live_suns, meshes, trust
 from .materials import MaterialCache
 
 TEXT_PROP = "bump_scene_text"  # on the root: the name of the Text datablock
@@ -206,6 +206,7 @@ def update_root(root: bpy.types.Object, frame: float) -> int:
             arrays, slots = contents_at(anim, d, T, bool(obj.get(FLIP_PROP, False)),
                                         meshes.tessellate)
             meshes.write_mesh(obj.data, arrays, slot_materials(slots, obj.get(INHERIT_PROP, "")))
+            live_suns.update_suns(obj, lights_at(anim, d, T), live_suns.hidden_at(obj)(frame))
         except Exception as e:  # keep the previous mesh
             _failed(obj, e)
             continue

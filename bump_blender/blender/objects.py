@@ -73,9 +73,7 @@ def _tag_root(root: bpy.types.Object, fp: FilePlan, options: ImportOptions) -> N
         root["ug_skipped_faces"] = fp.skipped_faces
     if fp.skipped_exec:
         root["bump_skipped_exec"] = fp.skipped_exec
-    fmap = options.frame_map()
-    first, last = fp.frame_range(options)
-    notes = approximations(fp.anim, fp.root, dict.fromkeys((fmap.time(first), fmap.time(last))))
+    notes = approximations(fp.anim, fp.root)
     if notes:
         root[APPROXIMATIONS_PROP] = notes
 

@@ -72,7 +72,6 @@ class Expected:
         # objects sampled per frame or a jump at a key: exact on frames only
         self.subframes = not (noted(kinds.MATRIX) or noted(kinds.JUMP))
         self.camera_between = not noted(kinds.CAMERA)
-        self.suns = not noted(kinds.LIGHTS)
 
 
 def check(engine: _Engine, root, how: str, expected: Expected, subframes: bool = True
@@ -84,8 +83,7 @@ def check(engine: _Engine, root, how: str, expected: Expected, subframes: bool =
         whole = f == int(f)
         scene.frame_set(int(f), subframe=f - int(f))
         diffs = fidelity.differences(bpy, root, engine.frames[f], engine.rgba, engine.size,
-                                     camera=whole or expected.camera_between,
-                                     suns=expected.suns)
+                                     camera=whole or expected.camera_between)
         out += [f"{how}, frame {f} (T = {engine.scene.time(f)}): {d}" for d in diffs]
     return out
 
@@ -203,6 +201,14 @@ end;
 def d1; (meval a (d0) $T < 0.25 ? 1 : 2$ -tx 3;) end;
 i o1 (d1);
 (move o1 0.5 1 (disappear 0.5 0.5))
+"""),
+    # found by the generator: the lights a meval def makes (in its text, or in a def it
+    # instances) were not shown at all; now Suns below its object, per frame, live and baked
+    "lights a meval def makes": _nine(TRI.replace("end;", "l d0l 0.5 1 0 1 k0; end;") + """
+def d1; (meval v A 0 0 0; v B 1 0 $T$; v C 0 1 0; f (A B C);
+  l s1 0.75 $T$ 1 0; a (d0 -ry $30*T$) $T < 2 ? 1 : 2$ -tx 3;) end;
+i o1 (d1 -rz 90);
+(move o1 0 4 (disappear 3 0.5))
 """),
 }
 

@@ -115,32 +115,31 @@ NOTES = {
     ap.CAMERA: TRI + "i o (d0);\ncam c -ep 0 0 9 -vc 0 0 0;\n"
                      "(move -ep 0 1 (linear -tx (0 0) (1 2)))\n",
     ap.JUMP: TRI + "i o (d0);\n(move o 0 2 (linear -tx (0 0) (1 1) (1 3) (2 4)))\n",
-    ap.LIGHTS: "def d0; (meval v A 0 0 0; v B 1 0 $T$; v C 0 1 0; f (A B C);\n"
-               "  l sun 1 1 0 0;) end;\ni o (d0);\n",
 }
 
 
 def _notes(tmp_path: Path, text: str) -> list[str]:
     path = tmp_path / "s.ufo"
     path.write_text(text)
-    plans, opts = prepare_all([path], ImportOptions(frame_count=3), lambda c: [],
+    plans, _opts = prepare_all([path], ImportOptions(frame_count=3), lambda c: [],
                               (0, 1_000_000))
-    fmap = opts.frame_map()
-    return ap.approximations(plans[0].anim, plans[0].root, [fmap.time(1), fmap.time(3)])
+    return ap.approximations(plans[0].anim, plans[0].root)
 
 
 @pytest.mark.parametrize("what", list(NOTES))
 def test_each_approximation_is_named_with_its_line(what, tmp_path):
     text = NOTES[what]
     line = next(k for k, ln in enumerate(text.splitlines(), 1)
-                if ln.startswith(("(move", "def d0; (meval")))
+                if ln.startswith("(move"))
     assert _notes(tmp_path, text) == [f"{tmp_path / 's.ufo'}:{line}: {what}"]
 
 
 @given(st.sampled_from([TRI + "i o (d0 -M3 1 0.3 0 0 1 0 0 0 1);\n(move o 0 1 (linear -tx "
                         "(0 0) (1 2)) (step -ry (0 0) (1 90)))\n",
-                        TRI + "l s 1 1 0 0;\ni o (d0);\n(mapply o (disappear 0 1))\n"]))
-@settings(max_examples=2)
+                        TRI + "l s 1 1 0 0;\ni o (d0);\n(mapply o (disappear 0 1))\n",
+                        "def d0; (meval v A 0 0 0; v B 1 0 $T$; v C 0 1 0; f (A B C);\n"
+                        "  l sun 1 1 0 0;) end;\ni o (d0);\n"]))
+@settings(max_examples=3)
 def test_what_blender_shows_exactly_has_no_note(text):
     with tempfile.TemporaryDirectory() as tmp:
         assert _notes(Path(tmp), text) == []

@@ -14,17 +14,15 @@ import numpy as np
 
 from ..engine.compiled_scene import CompiledScene
 from ..engine.motion import Track, Use, Visibility
-from ..errors import UfoError
 from ..ufo import model as m
 from .object_plan import ObjectPlan
 
-__all__ = ["CAMERA", "JUMP", "LIGHTS", "MATRIX", "approximations"]
+__all__ = ["CAMERA", "JUMP", "MATRIX", "approximations"]
 
 MATRIX = "a matrix motion is sampled once per frame in Blender: exact on frames, not between"
 CAMERA = "a camera motion is sampled once per frame in Blender: exact on frames, not between"
 JUMP = ("a jump at a repeated key time cannot be drawn by one Blender key: Blender heads for "
         "the later value over the segment before")
-LIGHTS = "the lights a meval/mexecute def makes are not shown in Blender"
 
 
 def _where(node: m.Node | None) -> str | None:
@@ -64,30 +62,10 @@ def _motion_notes(anim: CompiledScene, root: ObjectPlan) -> Iterable[tuple[m.Nod
                 yield e.node, CAMERA
 
 
-def _light_notes(anim: CompiledScene, root: ObjectPlan, times: list[float]
-                 ) -> Iterable[tuple[m.Node | None, str]]:
-    seen: set[m.Definition] = set()
-    for obj in root.walk():
-        d = obj.definition
-        if obj.dynamic and d is not None and d not in seen:
-            seen.add(d)
-            if any(_lights_at(anim, d, t) for t in times):
-                yield d, LIGHTS
-
-
-def _lights_at(anim: CompiledScene, d: m.Definition, t: float) -> bool:
-    try:
-        return bool(anim.frame(t, definition=d).lights)
-    except UfoError:  # the import shows the def's error where it shows the def
-        return False
-
-
-def approximations(anim: CompiledScene, root: ObjectPlan, times: Iterable[float]
-                   ) -> list[str]:
+def approximations(anim: CompiledScene, root: ObjectPlan) -> list[str]:
     """``file:line: what`` for every statement Blender shows only approximately, each once, in
-    the order found; ``times``: when to look for the lights of meval/mexecute defs (the first
-    and last imported frames)."""
-    notes = [*_motion_notes(anim, root), *_light_notes(anim, root, list(times))]
+    the order found."""
+    notes = list(_motion_notes(anim, root))
     out: dict[str, None] = {}
     for node, what in notes:
         where = _where(node)

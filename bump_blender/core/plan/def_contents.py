@@ -20,7 +20,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..engine.compiled_scene import CompiledScene
-from ..engine.flatten import Piece
+from ..engine.flatten import Piece, PlacedLight
 from ..engine.scope import Geometry
 from ..engine.transforms import apply
 from ..ufo import model as m
@@ -79,6 +79,7 @@ def contents_at(anim: CompiledScene, definition: m.Definition | None, T: float, 
     """The def's contents at T as one mesh's arrays, in the def's own frame, and the colour of
     each material slot (None: the object's inherited colour)."""
     frame = anim.frame(T, definition=definition)
+    _LIGHTS[anim] = (definition, T, frame.lights)
     kept = _KEPT.setdefault(anim, {}) if USE_CACHE else None
     key = (definition, flip)
     if kept is not None and key in kept:
@@ -110,6 +111,27 @@ def contents_at(anim: CompiledScene, definition: m.Definition | None, T: float, 
         if not tessellated:
             kept[key] = _Kept(sources, arrays, list(table.colors))
     return arrays, table.colors
+
+
+# the lights of the last contents_at of each scene: (def, T, its frame's lights)
+_LIGHTS: weakref.WeakKeyDictionary[CompiledScene, tuple[m.Definition | None, float,
+                                                        list[PlacedLight]]] = (
+    weakref.WeakKeyDictionary())
+
+
+def lights_at(anim: CompiledScene, definition: m.Definition | None, T: float
+              ) -> list[PlacedLight]:
+    """The directed lights the def's contents make at T, in the def's own frame (its own
+    ``l`` statements, which the import shows as Suns of their own, left out); those of the last
+    :func:`contents_at` of the same def and T, not computed again."""
+    last = _LIGHTS.get(anim)
+    if last is not None and last[0] is definition and last[1] == T:
+        lights = last[2]
+    else:
+        lights = anim.frame(T, definition=definition).lights
+    scope = anim.root if definition is None else anim.def_scope(definition)
+    own = {id(light) for light in scope.lights}
+    return [pl for pl in lights if not pl.is_ambient and id(pl.light) not in own]
 
 
 def world_coords(matrix: np.ndarray, coords: np.ndarray) -> np.ndarray:
