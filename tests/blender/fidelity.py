@@ -199,32 +199,34 @@ def _same_rgba(a: tuple[float, ...], b: tuple[float, ...]) -> bool:
                                                                               strict=True))
 
 
+def _partner(face: Face, shown: list[Face], centroids: np.ndarray, tolerance: float
+             ) -> float:
+    """The distance from ``face`` to the nearest face of ``shown`` of the same colour."""
+    if not shown:
+        return np.inf
+    near = np.abs(centroids - face.centroid).max(axis=1)
+    best = np.inf
+    for j in np.flatnonzero(near <= tolerance).tolist():  # a centroid further: so is a vertex
+        if _same_rgba(shown[j].rgba, face.rgba):
+            best = min(best, _cyclic_distance(face.points, shown[j].points))
+    return best
+
+
+def _unmatched(faces: list[Face], others: list[Face], tolerance: float) -> list[Face]:
+    cents = np.array([f.centroid for f in others]) if others else np.zeros((0, 3))
+    return [f for f in faces if _partner(f, others, cents, tolerance) > tolerance]
+
+
 def match_faces(core: list[Face], shown: list[Face], tolerance: float) -> list[str]:
-    """Pair every engine face with a Blender face of the same colour within ``tolerance``;
-    what is left unpaired on either side is a difference."""
-    problems: list[str] = []
-    free = list(range(len(shown)))
-    centroids = np.array([f.centroid for f in shown]) if shown else np.zeros((0, 3))
-    for face in sorted(core, key=lambda f: tuple(f.centroid)):
-        pick, best = -1, np.inf
-        if free:
-            near = np.abs(centroids[free] - face.centroid).max(axis=1)
-            for j in np.argsort(near)[:8].tolist():
-                cand = shown[free[j]]
-                if not _same_rgba(cand.rgba, face.rgba):
-                    continue
-                d = _cyclic_distance(face.points, cand.points)
-                if d < best:
-                    pick, best = j, d
-        if pick < 0 or best > tolerance:
-            problems.append(f"engine face {np.round(face.points, 4).tolist()} rgba "
-                            f"{np.round(face.rgba, 3).tolist()} not shown (nearest {best:.3g})")
-            continue
-        free.pop(pick)
-    for j in free:
-        f = shown[j]
-        problems.append(f"Blender shows a face the engine does not: "
-                        f"{np.round(f.points, 4).tolist()} rgba {np.round(f.rgba, 3).tolist()}")
+    """Every engine face has a Blender face of the same colour within ``tolerance``, and every
+    Blender face an engine face: the same faces, however many polygons Blender holds for them
+    (a face and its reverse may be one two-sided polygon; copies at one place, one or many)."""
+    problems = [f"engine face {np.round(f.points, 4).tolist()} rgba "
+                f"{np.round(f.rgba, 3).tolist()} not shown" for f in
+                _unmatched(core, shown, tolerance)]
+    problems += [f"Blender shows a face the engine does not: {np.round(f.points, 4).tolist()} "
+                 f"rgba {np.round(f.rgba, 3).tolist()}" for f in
+                 _unmatched(shown, core, tolerance)]
     return problems
 
 
