@@ -219,25 +219,25 @@ def test_the_disagreements_found_stay_fixed(name, extension, tmp_path):
     assert not problems, "\n".join(problems[:12])
 
 
-STATS = {"scenes": 0, "seconds": 0.0}
+STATS: dict = {"scenes": 0, "seconds": 0.0, "extension": None}
 
 
 @settings(max_examples=EXAMPLES, deadline=None, derandomize=not THOROUGH,
           suppress_health_check=list(HealthCheck), database=None,
           phases=[Phase.explicit, Phase.generate, Phase.target, Phase.shrink])
 @given(scene=scenegen.scenes())
-def _random_scenes_agree(extension, scene):
+def _random_scenes_agree(scene):
     start = time.monotonic()
     with tempfile.TemporaryDirectory(prefix="bump_fidelity_") as tmp:
-        problems = compare_scene(extension, scene, Path(tmp))
+        problems = compare_scene(STATS["extension"], scene, Path(tmp))
     STATS["scenes"] += 1
     STATS["seconds"] += time.monotonic() - start
     assert not problems, f"{scene}\n" + "\n".join(problems[:12])
 
 
 def test_random_scenes_agree_live_reopened_and_baked(extension):
-    STATS.update(scenes=0, seconds=0.0)
-    _random_scenes_agree(extension)
+    STATS.update(scenes=0, seconds=0.0, extension=extension)  # not an argument: a failure
+    _random_scenes_agree()  # prints the scene, not the installed extension's file list
     print(f"\n{STATS['scenes']} generated scenes agree live, reopened and baked in "
           f"{STATS['seconds']:.1f} s (bpy {bpy.app.version_string})")
 
