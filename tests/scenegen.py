@@ -121,11 +121,11 @@ class _Scene:
         return self.draw(one())
 
     def items(self, least: int, most: int, make) -> list:
-        """``make(k)`` for k = 0, 1, …: at least ``least``, then while a "more?" says so, up
-        to ``most``; each item a span."""
+        """``make(k)`` for k = 0, 1, …: at least ``least``, then while a "more?" says so (3
+        times in 4, and no once shrunk), up to ``most``; each item a span."""
         out = []
         for k in range(most):
-            if k >= least and not self.draw(st.booleans()):
+            if k >= least and not self.draw(st.integers(0, 3)):  # more: 3 times in 4
                 break
             out.append(self.span(lambda k=k: make(k)))
         return out
@@ -395,7 +395,7 @@ def scenes(draw, exec_allowed: bool = True) -> GeneratedScene:
     """A random scene (see the module's docstring); ``exec_allowed=False``: no mexecute."""
     s = _Scene(draw)
     _colors(s)
-    makers = [_static_def, _static_def, _meval_def, _include_def]
+    makers = [_static_def, _static_def, _meval_def, _meval_def, _include_def]
     if exec_allowed:
         makers.append(_mexecute_def)
     _static_def(s)

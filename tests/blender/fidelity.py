@@ -22,7 +22,7 @@ RGBA_TOLERANCE = 1e-5
 DIRECTION_TOLERANCE = 1e-5
 
 
-@dataclass
+@dataclass(eq=False)
 class Face:
     points: np.ndarray  # (k, 3) UG coordinates
     rgba: tuple[float, ...]
@@ -32,7 +32,7 @@ class Face:
         return self.points.mean(axis=0)
 
 
-@dataclass
+@dataclass(eq=False)  # compared by identity (its direction is an array)
 class Sun:
     direction: np.ndarray  # unit vector toward the light, UG coordinates
     strength: float

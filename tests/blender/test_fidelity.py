@@ -204,6 +204,13 @@ i o1 (d1);
 """),
     # found by the generator: the lights a meval def makes (in its text, or in a def it
     # instances) were not shown at all; now Suns below its object, per frame, live and baked
+    # found by the generator, a bug of the comparison itself: two Suns at once (a def's own
+    # and one a meval def makes) made match_suns compare arrays with ==
+    "two Suns of two kinds": _nine(TRI.replace("end;", "l d0l 0.5 1 0 1; end;") + """
+def d1; (meval v A 0 0 0; v B 1 0 $T$; v C 0 1 0; f (A B C); l d1l 0.5 $T$ 1 0;) end;
+i o0 (d1);
+i o1 (d0);
+"""),
     "lights a meval def makes": _nine(TRI.replace("end;", "l d0l 0.5 1 0 1 k0; end;") + """
 def d1; (meval v A 0 0 0; v B 1 0 $T$; v C 0 1 0; f (A B C);
   l s1 0.75 $T$ 1 0; a (d0 -ry $30*T$) $T < 2 ? 1 : 2$ -tx 3;) end;
