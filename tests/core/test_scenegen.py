@@ -97,8 +97,8 @@ def test_the_generator_covers_every_kind_of_statement():
 
 @pytest.mark.slow
 def test_shrinking_reduces_a_scene_to_a_few_statements():
-    """Found among a few hundred scenes, a scene with a mapply and a disappear shrinks to its
-    def, its mdef, its instance and the mapply (14 lines where the smallest is 9)."""
+    """Found among a few hundred scenes, a scene with a mapply and a disappear shrinks to about
+    its def, its mdef, its instance and the mapply (the smallest such scene has 9 lines)."""
     small = find(scenegen.scenes(),
                  lambda s: {"mapply", "disappear"} <= s.kinds,
                  settings=settings(max_examples=500, database=None, derandomize=True,
