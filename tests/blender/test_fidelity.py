@@ -166,6 +166,12 @@ i o0 (d0 -ry 30);
 i o0 (d0 -ry 30);
 (mapply o0 (m0 2 2 3))
 """),
+    # the same, as the thorough run found it again with the fix undone, shrunk
+    "disappear in an mdef, shrunk": scenegen.GeneratedScene(TRI + """
+(mdef m0 0.5 2.5 (linear -tx (0.5 0)) (linear -tx (0.5 0)) (disappear 1 1.25))
+i o0 (d0);
+(mapply o0 (m0 0.5 1))
+""", time_initial=0.0, time_increment=0.5, frame_count=3),
     # a valid file failed with "segment_bezier_many: x0 is before the first key" at 1:1: the
     # time a component starts, mapped back to local time, rounded below its first key
     "first key rounded below": _nine(TRI + """c k1 1 60 1;
