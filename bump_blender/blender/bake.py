@@ -17,8 +17,8 @@ import numpy as np
 
 from ..core.engine.compiled_scene import CompiledScene
 from ..core.errors import UfoError
-from ..core.plan.def_contents import contents_at
-from . import action_api, live, meshes
+from ..core.plan.def_contents import contents_at, lights_at
+from . import action_api, live, live_suns, meshes
 
 __all__ = ["bake"]
 
@@ -49,17 +49,20 @@ def bake(root: bpy.types.Object, frame_start: int, frame_end: int,
         flip = bool(obj.get(live.FLIP_PROP, False))
         inherited = obj.get(live.INHERIT_PROP, "")
         try:
-            samples = [counter.step(contents_at(anim, d, fmap.time(f), flip, meshes.tessellate,
-                                                options.merge_two_sided)) for f in frames]
+            samples, lights = _sample(anim, d, [fmap.time(f) for f in frames], flip,
+                                      options.merge_two_sided, counter)
         except UfoError as e:
             raise live.explain(e) from None
-        first = samples[0][0]
+        live_suns.bake_suns(obj, frames, lights)
+        first, first_slots = samples[0]
         constant = all(
             len(a.coords) == len(first.coords)
             and np.array_equal(a.corner_verts, first.corner_verts)
             and np.array_equal(a.face_starts, first.face_starts)
             and np.array_equal(a.face_slots, first.face_slots)
-            for a, _ in samples)
+            and len(slots) == len(first_slots)  # the slots' colours too: shape keys hold one
+            and all(c is d for c, d in zip(slots, first_slots, strict=True))
+            for a, slots in samples)
         if constant:
             _bake_shape_keys(obj, frames, samples, inherited)
             done[obj.name] = f"{len(frames)} shape keys"
@@ -86,6 +89,18 @@ class _Counter:
         return sample
 
 
+def _sample(anim: CompiledScene, d, times: list[float], flip: bool, merge_two_sided: bool,
+            counter: _Counter) -> tuple[list, list]:
+    """The def's contents at each time (each counted for the progress), and the lights they
+    make."""
+    samples, lights = [], []
+    for t in times:
+        samples.append(counter.step(contents_at(anim, d, t, flip, meshes.tessellate,
+                                                merge_two_sided)))
+        lights.append(lights_at(anim, d, t))
+    return samples, lights
+
+
 def _bake_shape_keys(obj, frames, samples, inherited: str) -> None:
     arrays, slots = samples[0]
     meshes.write_mesh(obj.data, arrays, live.slot_materials(slots, inherited))
@@ -108,8 +123,10 @@ def _bake_shape_keys(obj, frames, samples, inherited: str) -> None:
 
 
 def _bake_sequence(obj, frames, samples, inherited: str) -> None:
-    """One child mesh object per frame, each visible on its own frame only."""
+    """One child mesh object per frame, each visible on its own frame only (and only where
+    the object itself is visible)."""
     coll = obj.users_collection[0] if obj.users_collection else bpy.context.scene.collection
+    hidden = live_suns.hidden_at(obj)
     for f, (arrays, slots) in zip(frames, samples, strict=True):
         me = meshes.new_mesh(f"{obj.data.name} {f}", arrays,
                              live.slot_materials(slots, inherited))
@@ -117,7 +134,7 @@ def _bake_sequence(obj, frames, samples, inherited: str) -> None:
         coll.objects.link(child)
         child.parent = obj
         action_api.ensure_action(child, f"{child.name} visibility")
-        co = [(f - 1, 1.0), (f, 0.0), (f + 1, 1.0)]
+        co = [(f - 1, 1.0), (f, float(hidden(f))), (f + 1, 1.0)]  # on its frame, as the object
         keys = action_api.Keys(np.array(co, dtype=float), interpolation="CONSTANT")
         for path in ("hide_viewport", "hide_render"):
             action_api.new_fcurve(child, path, 0, keys, group_name="baked meval/mexecute")

@@ -232,10 +232,10 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
         return [self.filepath]
 
     def execute(self, context):
-        from ..core.errors import UfoError
+        from ..core.errors import OptionError, UfoError
         from ..core.plan.framemap import intended_double
-        from ..core.plan.options import OptionError
         from . import importer
+        from .objects import APPROXIMATIONS_PROP
 
         options = self.as_keywords(ignore=NOT_OPTIONS)  # the fields of ImportOptions
         for value, (mode, _choice) in MODE_OF_VALUE.items():  # a value given selects its mode
@@ -248,15 +248,15 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
         warnings: list[str] = []
         summaries: list[tuple[bool, str]] = []
         try:
-            importer.import_files(context, paths, options, warnings.append,
-                                  on_summary=lambda *s: summaries.append(s))
+            roots = importer.import_files(context, paths, options, warnings.append,
+                                          on_summary=lambda *s: summaries.append(s))
         except OptionError as e:  # an option, not a place in the file
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
         except UfoError as e:
             self.report({"ERROR"}, str(e.located(paths[0], 1, 1)))
             return {"CANCELLED"}
-        except (ValueError, OSError) as e:
+        except OSError as e:
             self.report({"ERROR"}, f"{paths[0]}: {e}")
             return {"CANCELLED"}
         except Exception as e:  # a bug: nothing was imported; say so and keep the traceback
@@ -265,6 +265,8 @@ class IMPORT_SCENE_OT_unigrafix(bpy.types.Operator, ImportHelper):
             return {"CANCELLED"}
         level = "WARNING" if any(act for act, _text in summaries) else "INFO"
         self.report({level}, "Imported " + "; ".join(text for _act, text in summaries))
+        for note in (n for r in roots for n in r.get(APPROXIMATIONS_PROP, ())):
+            self.report({"WARNING"}, note)
         for message in warnings:  # last, so that the status bar shows a warning
             self.report({"WARNING"}, message)
         return {"FINISHED"}

@@ -46,3 +46,14 @@ class UfoError(Exception):
 
 class LimitError(UfoError):
     """A hostile size (array count, nesting depth, expansion product) passed a stated limit."""
+
+
+class OptionError(ValueError):
+    """An import option out of range (a ``ValueError``, as before), named as the user sees it
+    (``Start Frame (frame_start) …``, :func:`.plan.options.option_error`): the operator reports
+    it as an option, never as a place in the file; any other ``ValueError`` is a bug.
+    ``option``: the option's name, where one is known."""
+
+    def __init__(self, message: str, option: str | None = None) -> None:
+        super().__init__(message)
+        self.option = option

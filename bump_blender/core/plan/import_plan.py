@@ -37,7 +37,7 @@ from .def_contents import contents_at
 from .framemap import auto_increment, frame_count
 from .mesh_arrays import MeshArrays, Tessellate, mesh_arrays
 from .object_plan import ObjectPlan
-from .options import ImportOptions, OptionError
+from .options import ImportOptions, option_error
 from .slots import SlotColor, SlotTable, TwoSided
 from .two_sided import merge_two_sided
 
@@ -327,7 +327,7 @@ def _check_frames(opts: ImportOptions, plans: Sequence[FilePlan], last_frame: in
     for fp in plans:
         last = fp.frame_range(opts)[1]
         if last > last_frame:
-            raise OptionError("frame_start", f"{opts.frame_start}: {fp.path.name}'s "
+            raise option_error("frame_start", f"{opts.frame_start}: {fp.path.name}'s "
                               f"{fp.frame_count} frames would end at {last}, past Blender's "
                               f"last frame {last_frame} (lower Start Frame, or shorten the "
                               "Time Range, or raise Time Increment)")

@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from ..engine.execute import ExecPolicy
-from ..errors import UfoError
+from ..errors import OptionError, UfoError
 from .array_instances import DEFAULT_THRESHOLD
 from .framemap import FrameMap
 
@@ -62,12 +62,9 @@ MODE_OF_VALUE = {"time_increment": ("increment_mode", "FIXED"),
                   "frame_count": ("range_mode", "FRAMES")}
 
 
-class OptionError(ValueError):
-    """An option out of range, named as the user sees it: ``Start Frame (frame_start): …``."""
-
-    def __init__(self, name: str, message: str) -> None:
-        super().__init__(f"{LABELS.get(name, name)} ({name}) {message}")
-        self.option = name
+def option_error(name: str, message: str) -> OptionError:
+    """An option out of range, named as the user sees it: ``Start Frame (frame_start) …``."""
+    return OptionError(f"{LABELS.get(name, name)} ({name}) {message}", name)
 
 
 @dataclass(frozen=True)
@@ -111,23 +108,23 @@ class ImportOptions:
         return cls(**normalized(options))
 
     def check(self, frame_range: tuple[int, int]) -> None:
-        """:class:`OptionError` naming the first option out of range; ``frame_range``: the
+        """:class:`~..errors.OptionError` naming the first option out of range; ``frame_range``: the
         frames a Blender scene can start at."""
         _check_choices(self)
         _check_times(self)
         low, high = frame_range
         if not low <= self.frame_start <= high:
-            raise OptionError("frame_start", f"must lie in Blender's frame range ({low} to "
+            raise option_error("frame_start", f"must lie in Blender's frame range ({low} to "
                                              f"{high}), not {self.frame_start}")
         if self.frame_count < 1:
-            raise OptionError("frame_count", f"must be at least 1, not {self.frame_count}")
+            raise option_error("frame_count", f"must be at least 1, not {self.frame_count}")
         if not (self.fps > 0 and math.isfinite(self.fps)):
-            raise OptionError("fps", f"must be a positive number, not {self.fps:g}")
+            raise option_error("fps", f"must be a positive number, not {self.fps:g}")
         if not (1 / MAX_SCALE <= self.scale <= MAX_SCALE):
-            raise OptionError("scale", f"must lie in [{1 / MAX_SCALE:g}, {MAX_SCALE:g}], not "
+            raise option_error("scale", f"must lie in [{1 / MAX_SCALE:g}, {MAX_SCALE:g}], not "
                                        f"{self.scale:g} (a mirror is a Forward or Up axis)")
         if self.array_instances < 0:
-            raise OptionError("array_instances", "must be 0 (never) or a number of copies, "
+            raise option_error("array_instances", "must be 0 (never) or a number of copies, "
                                                  f"not {self.array_instances}")
 
     @property
@@ -202,10 +199,10 @@ def _check_choices(options: ImportOptions) -> None:
                           ("up_axis", AXES), ("forward_axis", AXES),
                           ("frame_rate", FRAME_RATES)):
         if getattr(options, name) not in choices:
-            raise OptionError(name, f"must be one of {', '.join(choices)}, not "
+            raise option_error(name, f"must be one of {', '.join(choices)}, not "
                                     f"{getattr(options, name)!r}")
     if options.up_axis[-1] == options.forward_axis[-1]:
-        raise OptionError("forward_axis", f"must be at right angles to the up axis "
+        raise option_error("forward_axis", f"must be at right angles to the up axis "
                                           f"({options.up_axis}), not {options.forward_axis}")
 
 
@@ -213,15 +210,15 @@ def _check_times(options: ImportOptions) -> None:
     for name in ("time_initial", "time_end"):
         value = getattr(options, name)
         if not (math.isfinite(value) and abs(value) <= MAX_TIME):
-            raise OptionError(name, f"must be a number between {-MAX_TIME:g} and "
+            raise option_error(name, f"must be a number between {-MAX_TIME:g} and "
                                     f"{MAX_TIME:g}, not {value:g}")
     step = options.time_increment
     if not (math.isfinite(step) and MIN_INCREMENT <= step <= MAX_TIME):
-        raise OptionError("time_increment", f"must be a number from {MIN_INCREMENT:g} to "
+        raise option_error("time_increment", f"must be a number from {MIN_INCREMENT:g} to "
                                             f"{MAX_TIME:g}, not {step:g} (Increment: Auto "
                                             "chooses one)")
     if options.range_mode == "TIME_END" and options.time_end < options.time_initial:
-        raise OptionError("time_end", f"({options.time_end:g}) must not be before the "
+        raise option_error("time_end", f"({options.time_end:g}) must not be before the "
                                       f"Initial Time ({options.time_initial:g})")
 
 
