@@ -128,7 +128,7 @@ def cycles(g: Graph) -> list[list[str]]:
 def stage_of(name: str) -> int | None:
     """The index in STAGES of a core module (None outside core; the ``core`` package's own
     ``__init__`` counts as base)."""
-    if name in ("core", "core.errors", "core.limits"):
+    if name in ("core", "core.errors", "core.limits", "core.reading"):
         return 0
     for k, stage in enumerate(STAGES):
         if name == stage or name.startswith(stage + "."):

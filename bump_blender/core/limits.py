@@ -26,6 +26,7 @@ class Limits:
     max_frames: int = 1_000_000  # frames of one import or one bump run
     max_samples: int = 1_000_000  # per-frame samples of camera and matrix motions, one import
     exec_timeout: float = 30.0  # seconds one mexecute command may run
+    read_timeout: float = 30.0  # seconds a FIFO or device being read may keep bump waiting
 
     def with_overrides(self, pairs: list[str]) -> Limits:
         """Parse ``name=value`` strings (the command line's --limit)."""
@@ -36,8 +37,25 @@ class Limits:
             name = name.strip().replace("-", "_")
             if name not in known or not value:
                 raise ValueError(f"unknown limit {pair!r}; known: {', '.join(known)}")
-            changes[name] = float(value) if name == "exec_timeout" else int(value)
+            changes[name] = limit_value(name, value)
         return replace(self, **changes)
 
 
+def limit_value(name: str, text: str) -> float | int:
+    """A limit's value from its text: seconds finite and from 0 to MAX_SECONDS (not 0), counts
+    whole and not negative; ValueError naming the limit otherwise."""
+    try:
+        value: float | int = float(text) if name in FLOAT_LIMITS else int(text)
+    except ValueError:
+        raise ValueError(f"limit {name} must be a number, not {text[:40]!r}") from None
+    if name in FLOAT_LIMITS and not 0 < value <= MAX_SECONDS:
+        raise ValueError(f"limit {name} must be seconds from 0 to {MAX_SECONDS:g} (not 0), "
+                         f"not {text[:40]}")
+    if value < 0:
+        raise ValueError(f"limit {name} must not be negative, not {text[:40]}")
+    return value
+
+
+FLOAT_LIMITS = ("exec_timeout", "read_timeout")  # in seconds; the others are counts
+MAX_SECONDS = 1e7  # the longest any wait may be (~4 months): a bigger one is a mistake
 DEFAULT_LIMITS = Limits()

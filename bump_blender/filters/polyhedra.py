@@ -35,6 +35,8 @@ import numpy as np
 from ..core.engine.frame_writer import color_stmt, exact
 from ..core.engine.scope import declare
 from ..core.errors import UfoError
+from ..core.limits import DEFAULT_LIMITS
+from ..core.reading import FileReadError, read_limited
 from ..core.ufo import model as m
 from ..core.ufo.parser import parse_text
 
@@ -454,10 +456,32 @@ def read_input(path: str | None) -> tuple[str, str, str | None]:
         data = sys.stdin.buffer.read() if io is None else io.stdin
         return data.decode("latin-1"), "<stdin>", None
     file = Path(path) if io is None else Path(io.cwd, path)
+    if io is not None and _is_special(file):
+        raise NotHere(path)  # /dev/stdin is the caller's stdin here, /dev/null in the shell
     try:
-        return file.read_bytes().decode("latin-1"), path, str(file.parent)
+        data = read_limited(file, DEFAULT_LIMITS.max_text_bytes, "max_text_bytes")
     except OSError as e:
         raise UsageError(f"cannot read {path}: {e.strerror}") from None
+    except FileReadError as e:
+        raise UsageError(f"cannot read {path}: {str(e).removeprefix(f'{file}: ')}") from None
+    return data.decode("latin-1"), path, str(file.parent)
+
+
+class NotHere(Exception):
+    """A file a filter run in process must leave to the shell (a /dev or /proc file)."""
+
+
+def _is_special(file: Path) -> bool:
+    """Whether ``file``, or any link on the way to it, is under /dev, /proc or /sys (whose
+    /dev/stdin, /proc/self/fd/0 mean the process reading them)."""
+    path = os.path.abspath(file)
+    for _ in range(40):  # the kernel's own bound on links followed
+        if path.startswith(("/dev/", "/proc/", "/sys/")):
+            return True
+        if not os.path.islink(path):
+            return os.path.realpath(path).startswith(("/dev/", "/proc/", "/sys/"))
+        path = os.path.join(os.path.dirname(path), os.readlink(path))
+    return True
 
 
 def run(prog: str, body: Callable[[], str]) -> int:

@@ -154,3 +154,62 @@ def test_hostile_input_ends_in_success_or_a_located_error(results, kind):
 
 def test_hostile_input_leaves_no_process_behind(results):
     assert leftovers(MARK) == 0
+
+
+# --- the in-process filters keep the shell's limits (issue 24, finding 1) ------------------------
+# The same mexecute command run both ways, each in a child with a deadline (before the fix the
+# in-process run of a FIFO nobody writes never returned, and /dev/zero grew past 2.6 GB).
+BOTH_WAYS = r"""
+import json, sys
+from bump_blender.core.engine import execute
+from bump_blender.core.errors import UfoError
+from bump_blender.core.ufo import model as m
+from bump_blender.filters import inprocess
+node = m.Node(m.Source("(mexecute ...)", "cmd.ufo"), 0)
+command, cwd, timeout, cap = sys.argv[1], sys.argv[2], float(sys.argv[3]), int(sys.argv[4])
+out = {}
+for way in (True, False):
+    execute.IN_PROCESS_ON = way
+    try:
+        got = execute.run_command(node, command, T=0.0, cwd=cwd, timeout=timeout,
+                                  max_output=cap)
+        out[way] = ["ok", got[0]]
+    except UfoError as e:
+        out[way] = ["error", str(e)]
+print(json.dumps([out[True], out[False]]))
+"""
+EXAMPLES = Path(__file__).resolve().parent.parent.parent / "examples"
+
+
+def both_ways(command: str, cwd: Path, timeout: float = 5.0, cap: int = 1 << 20,
+              stdin=None) -> tuple[list, list]:
+    out = subprocess.run([sys.executable, "-c", BOTH_WAYS, command, str(cwd), str(timeout),
+                          str(cap)], capture_output=True, text=True, timeout=TIME_LIMIT,
+                         preexec_fn=_cap, stdin=stdin, check=True)
+    here, shell = __import__("json").loads(out.stdout)
+    return here, shell
+
+
+@pytest.mark.parametrize("argument", ["fifo", "/dev/zero", "/dev/stdin", "folder", "link"])
+def test_a_filters_file_argument_is_refused_the_same_way_here_and_in_the_shell(tmp_path,
+                                                                                argument):
+    os.mkfifo(tmp_path / "fifo")
+    (tmp_path / "folder").mkdir()
+    (tmp_path / "link").symlink_to("/dev/zero")
+    with open(EXAMPLES / "cube", "rb") as stdin:  # /dev/stdin here would be this file
+        here, shell = both_ways(f"ugtrunc -t 0 {argument}", tmp_path, stdin=stdin)
+    assert here == shell
+    assert here[0] == "error" and "ugtrunc: cannot read" in here[1], here
+
+
+def test_a_filter_run_here_keeps_the_output_cap_and_its_message(tmp_path):
+    here, shell = both_ways("cat cube | ugtrunc -t 0.5", EXAMPLES, cap=200)
+    assert here == shell
+    assert here[0] == "error" and "printed more than 200 bytes" in here[1]
+
+
+def test_a_filter_run_here_keeps_the_deadline_and_its_message(tmp_path):
+    here, shell = both_ways("cat cube | ugtrunc -t 0.5 | ugstar -h 1", EXAMPLES,
+                            timeout=1e-6)
+    assert here == shell
+    assert here[0] == "error" and "timed out after 1e-06 s" in here[1]

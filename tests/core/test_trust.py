@@ -33,7 +33,9 @@ kinds = {
     "w": (lambda k: f"w (p{k} p{k + 1} p{k + 2});\n", 20_000),
     "c": (lambda k: f"c col{k} 0.5 {k % 360} 0.8;\n", 3_000),
     "l": (lambda k: f"l l{k} 0.5 1 {k % 7} 1;\n", 3_000),
-    "cam": (lambda k: f"cam c{k} -ep 1 2 {k % 100} -vc 0 0 0 -va 30;\n", 2_000),
+    # (8,000: at 2,000 (90 kB) a resize of the interpreter's table of interned names, which
+    # the parse's names may happen to trigger, alone is 12x the text)
+    "cam": (lambda k: f"cam c{k} -ep 1 2 {k % 100} -vc 0 0 0 -va 30;\n", 8_000),
     "a": (lambda k: f"a (cube -tx 1) 3 -tx {k % 100};\n", 2_000),
     "def": (lambda k: f"def d{k}; end;\n", 3_000),
     "mdef": (lambda k: f"(mdef m{k} 0 1 (linear -tx (0 0) (1 {k % 10})));\n", 1_000),

@@ -20,6 +20,7 @@ from collections.abc import Callable
 from typing import IO, cast
 
 from ..errors import UfoError
+from ..reading import FileReadError, read_capped
 from ..ufo.model import Template
 from .launchers import command_env
 from .launchers import folder as launcher_folder
@@ -77,8 +78,7 @@ def _pipeline(command: str) -> list[list[str]] | None:
     return stages
 
 
-def _run_in_process(command: str, cwd: str | None, max_output: int, path: str
-                    ) -> str | None:
+def _run_in_process(command: str, cwd: str | None, path: str) -> str | None:
     """The output of a pipeline of the project's filters run here, or None to use the shell
     (not such a pipeline, or a run that did not end cleanly: the shell says what happened).
     Each name must be what the shell would run: on the command's ``path``, the project's
@@ -101,14 +101,13 @@ def _run_in_process(command: str, cwd: str | None, max_output: int, path: str
     if stages[0][0] == "cat":
         parts = []
         for name in stages.pop(0)[1:]:
-            path = os.path.join(folder, name)
             try:
-                if not os.path.isfile(path) or os.path.getsize(path) > _CAT_MAX_BYTES:
-                    return None
-                with open(path, "rb") as f:
-                    parts.append(f.read(_CAT_MAX_BYTES + 1))
-            except OSError:
+                part = read_capped(os.path.join(folder, name), _CAT_MAX_BYTES, regular=True)
+            except (OSError, FileReadError):
                 return None
+            if part is None:
+                return None
+            parts.append(part)
         data = b"".join(parts)
         if len(data) > _CAT_MAX_BYTES:
             return None
@@ -118,8 +117,6 @@ def _run_in_process(command: str, cwd: str | None, max_output: int, path: str
         if out is None or not out.isascii():  # (a filter prints UTF-8; run_command reads bytes)
             return None
         data = out.encode("latin-1")
-    if out is None or len(data) > max_output:
-        return None
     return out
 
 
@@ -137,13 +134,18 @@ def run_command(
     # The project's own UG filters (ugtrunc, ugstar, mkrobot) are found first, with this
     # interpreter and this copy of the package, inside Blender too (launchers.py).
     env = command_env()
-    in_process = _run_in_process(command, cwd, max_output, env.get("PATH", ""))
-    if in_process is not None:
-        return in_process, ""
     when = f"T={T:g}" if frame is None else f"frame {frame}, T={T:g}"
     shown = " ".join(command.split())
     if len(shown) > 200:
         shown = shown[:197] + "..."
+    started = time.monotonic()
+    in_process = _run_in_process(command, cwd, env.get("PATH", ""))
+    if in_process is not None:  # the shell's limits, and its messages
+        if time.monotonic() - started > timeout:
+            raise node.error(_timed_out(when, timeout, shown, "")) from None
+        if len(in_process) > max_output:
+            raise node.error(_printed_too_much(when, max_output, shown))
+        return in_process, ""
     try:
         proc = subprocess.Popen(
             ["/bin/sh", "-c", command], cwd=cwd or None, stdin=subprocess.DEVNULL,
@@ -159,19 +161,26 @@ def run_command(
     timed_out = _communicate(proc, out_buf, err_buf, max_output + 1, timeout)
     if timed_out:
         err = err_buf.decode("latin-1", "replace").strip()
-        detail = f"; stderr: {err[-2000:]}" if err else ""
-        raise node.error(f"mexecute ({when}) timed out after {timeout:g} s: {shown}"
-                         f"{detail}") from None
+        raise node.error(_timed_out(when, timeout, shown, err)) from None
     out = bytes(out_buf)
     stderr = err_buf.decode("latin-1", "replace").strip()
     if len(out) > max_output:
-        raise node.error(f"mexecute ({when}) printed more than {max_output} bytes, the limit "
-                         f"(max_text_bytes): {shown}")
+        raise node.error(_printed_too_much(when, max_output, shown))
     if proc.returncode != 0:
         detail = f"; stderr: {stderr[-2000:]}" if stderr else ""
         raise node.error(f"mexecute ({when}) failed with exit status {proc.returncode}: "
                          f"{shown}{detail}")
     return out.decode("latin-1"), stderr
+
+
+def _timed_out(when: str, timeout: float, shown: str, stderr: str) -> str:
+    detail = f"; stderr: {stderr[-2000:]}" if stderr else ""
+    return f"mexecute ({when}) timed out after {timeout:g} s: {shown}{detail}"
+
+
+def _printed_too_much(when: str, max_output: int, shown: str) -> str:
+    return (f"mexecute ({when}) printed more than {max_output} bytes, the limit "
+            f"(max_text_bytes): {shown}")
 
 
 def _communicate(proc: subprocess.Popen[bytes], out_buf: bytearray, err_buf: bytearray,

@@ -1,20 +1,23 @@
-"""Where UFO text comes from: files read in chunks up to a cap (a size on disk is never
-trusted), and the file an ``include`` names (its folder, ``$BUMP_PATH``, the shape library)."""
+"""Where UFO text comes from: files read by the package's one reader (core/reading.py: up to a
+cap, a size on disk never trusted, a FIFO waited for no longer than ``read_timeout``), and the
+file an ``include`` names (its folder, ``$BUMP_PATH``, the shape library)."""
 
 from __future__ import annotations
 
 import os
-import stat
 from collections.abc import Sequence
 from pathlib import Path
 
 from ..errors import LimitError, UfoError
 from ..limits import Limits
+from ..reading import READ_CHUNK, FileReadError, read_capped
 from . import model as m
+
+__all__ = ["INCLUDE_SUFFIXES", "READ_CHUNK", "SHAPES_DIR", "find_include", "read_capped",
+           "read_text"]
 
 SHAPES_DIR = Path(__file__).with_name("shapes")
 INCLUDE_SUFFIXES = ("", ".ug", ".ufo")
-READ_CHUNK = 1 << 20  # bytes a read asks for when no size is known
 
 
 def find_include(
@@ -36,14 +39,16 @@ def find_include(
 
 
 def read_text(path: Path, limits: Limits, where: m.Node | None, cap: int | None = None,
-          limit_name: str = "max_text_bytes") -> str:
-    """The file's text, read in chunks up to ``cap`` bytes (default ``max_text_bytes``): its
-    size on disk is never trusted, so /dev/zero, a FIFO or a /proc file stops at the cap."""
+              limit_name: str = "max_text_bytes") -> str:
+    """The file's text, read by the one reader (core/reading.py) up to ``cap`` bytes (default
+    ``max_text_bytes``): its size on disk is never trusted, so /dev/zero, a FIFO or a /proc
+    file stops at the cap, and a FIFO or device silent for ``read_timeout`` seconds stops."""
     cap = limits.max_text_bytes if cap is None else cap
     try:
-        data = read_capped(path, cap)
-    except OSError as e:
-        err = UfoError(f"cannot read {path}: {e.strerror}")
+        data = read_capped(path, cap, deadline=limits.read_timeout)
+    except (OSError, FileReadError) as e:
+        why = e.strerror if isinstance(e, OSError) else str(e).removeprefix(f"{path}: ")
+        err = UfoError(f"cannot read {path}: {why}")
         if where is not None:
             err.located(*where.source.where(where.offset))
         raise err from None
@@ -52,30 +57,3 @@ def read_text(path: Path, limits: Limits, where: m.Node | None, cap: int | None 
         place = where.source.where(where.offset) if where is not None else (str(path), None, None)
         raise err.located(*place)
     return data.decode("latin-1")  # 1980s files: bytes are characters
-
-
-def read_capped(path: str | os.PathLike[str], cap: int) -> bytes | None:
-    """The bytes of a file, or None if it holds more than ``cap`` (reading at most cap + 1).
-    A regular file's size only sizes the first read (one read and one copy for the whole file);
-    the reading goes on to the end or past the cap all the same, so a file that grows, a FIFO or
-    a /proc file that says 0 is read as it is."""
-    chunks: list[bytes] = []
-    total = 0
-    with open(path, "rb", buffering=0) as f:
-        want = min(_size_hint(f.fileno()), cap) + 1
-        while total <= cap:
-            chunk = f.read(min(want, cap + 1 - total))
-            if not chunk:
-                break
-            chunks.append(chunk)
-            total += len(chunk)
-            want = READ_CHUNK
-    if total > cap:
-        return None
-    return chunks[0] if len(chunks) == 1 else b"".join(chunks)
-
-
-def _size_hint(fd: int) -> int:
-    """A regular file's size on disk (only a hint), else a chunk's size."""
-    st = os.fstat(fd)
-    return st.st_size if stat.S_ISREG(st.st_mode) else READ_CHUNK
