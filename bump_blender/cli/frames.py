@@ -26,6 +26,7 @@ import json
 import math
 import os
 import struct
+import sys
 import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import Future, ThreadPoolExecutor, wait
@@ -33,10 +34,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, BinaryIO, NamedTuple, NoReturn
 
+from .run_manifest import MANIFEST_NAME, DamagedManifest, read_manifest
+
 __all__ = ["MANIFEST_NAME", "FrameBatch", "FrameWriteError", "Manifest", "commit", "discard",
            "is_whole", "scene_digest", "unwritable", "why"]
 
-MANIFEST_NAME = "bump-render.json"
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 PNG_IEND = b"\x00\x00\x00\x00IEND\xaeB`\x82"  # length 0, type, CRC
 EXR_MAGIC = b"\x76\x2f\x31\x01"
@@ -48,7 +50,6 @@ SYNC_THREADS = 4  # FrameBatch: frames fsync'd at once
 # frames of the size of the last (the manifest must still fit when the disk fills)
 BATCH_MIN_FREE = 64 << 20
 BATCH_FREE_FRAMES = 16
-MANIFEST_MAX_BYTES = 64 << 20  # a bigger manifest is damaged: its frames are rendered again
 # scanlines per chunk for each OpenEXR compression (NONE RLE ZIPS ZIP PIZ PXR24 B44 B44A DWAA
 # DWAB)
 EXR_LINES = (1, 1, 1, 16, 32, 16, 32, 32, 32, 256)
@@ -218,13 +219,12 @@ class Manifest:
         """The manifest for a run with ``settings``: the folder's frames listed when its
         manifest has the same settings, none otherwise."""
         try:
-            with open(folder / MANIFEST_NAME, "rb") as f:
-                old = json.loads(f.read(MANIFEST_MAX_BYTES + 1)[:MANIFEST_MAX_BYTES])
-            same = isinstance(old, dict) and old.get("settings") == settings
-            frames = {int(f) for f in old.get("frames", ())} if same else set()
-        except (OSError, ValueError, TypeError):
-            frames = set()
-        return cls(folder, settings, frames)
+            old = read_manifest(folder)
+        except DamagedManifest as e:  # never a dead folder: its frames are rendered again
+            print(f"bump-render: warning: {e}: its frames are rendered again", file=sys.stderr)
+            old = None
+        same = old is not None and old.get("settings") == settings
+        return cls(folder, settings, set(old["frames"]) if old is not None and same else set())
 
     def keeps(self, frame: int, path: Path, fmt: str) -> bool:
         """Whether a frame already written under these settings can stay."""

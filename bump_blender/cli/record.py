@@ -17,7 +17,6 @@ Exit status: 0 every frame recorded, 1 the recorder failed or a frame did not co
 from __future__ import annotations
 
 import argparse
-import json
 import re
 import sys
 import time
@@ -131,20 +130,40 @@ def build_parser(record_defaults: dict | None = None) -> argparse.ArgumentParser
 
 
 def _manifest(folder: Path) -> dict | None:
-    from .frames import MANIFEST_NAME
+    """The folder's run manifest, checked (run_manifest.py); None if there is none, or (while
+    following) if it is damaged now."""
+    from .run_manifest import DamagedManifest, read_manifest
 
     try:
-        data = json.loads((folder / MANIFEST_NAME).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        return read_manifest(folder)
+    except DamagedManifest:
         return None
-    return data if isinstance(data, dict) else None
 
 
 def _frames(text: str) -> list[int] | None:
-    m = re.fullmatch(r"\s*(-?\d+)\s*-\s*(-?\d+)\s*", text)
-    if not m or int(m.group(2)) < int(m.group(1)):
+    """The frames of ``FIRST-LAST``: Blender frame numbers, at most max_frames of them."""
+    from ..core.limits import DEFAULT_LIMITS
+    from .run_manifest import MAX_FRAME
+
+    m = re.fullmatch(r"\s*(-?\d{1,8})\s*-\s*(-?\d{1,8})\s*", text)
+    if not m:
         return None
-    return list(range(int(m.group(1)), int(m.group(2)) + 1))
+    first, last = int(m.group(1)), int(m.group(2))
+    if not -MAX_FRAME <= first <= last <= MAX_FRAME \
+            or last - first >= DEFAULT_LIMITS.max_frames:
+        return None
+    return list(range(first, last + 1))
+
+
+def _bad_numbers(args: argparse.Namespace) -> str | None:
+    """The first bad number of the options, as one line naming it (None: all good)."""
+    from ..record.values import bad_record_options, bad_seconds
+
+    for name, value in (("--poll", args.poll), ("--give-up", args.give_up)):
+        problem = None if value is None else bad_seconds(value, zero=False)
+        if problem:
+            return f"{name} {problem}"
+    return bad_record_options(args)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -159,12 +178,19 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     args = build_parser(config.get("record")).parse_args(argv)
     folder, pattern = split_output(args.output)
-    manifest = _manifest(folder)
+    from .run_manifest import DamagedManifest, read_manifest
+
+    try:
+        manifest = read_manifest(folder)
+    except DamagedManifest as e:
+        print(f"bump-record: {e}: re-render it (bump-render --overwrite)", file=sys.stderr)
+        return 2
     settings = (manifest or {}).get("settings") or {}
     if args.frames is not None:
         frames = _frames(args.frames)
         if frames is None:
-            print(f"bump-record: --frames must be FIRST-LAST, not {args.frames!r}",
+            print(f"bump-record: --frames must be FIRST-LAST, Blender frames within ±1048574, "
+                  f"at most 1000000 of them (max_frames), not {args.frames[:40]!r}",
                   file=sys.stderr)
             return 2
     elif isinstance(settings.get("frame_start"), int) and isinstance(settings.get("number"), int):
@@ -180,8 +206,9 @@ def main(argv: list[str] | None = None) -> int:
         print("bump-record: no recorder: give --record URL (or url in bumprc.toml's [record])",
               file=sys.stderr)
         return 2
-    if args.poll <= 0 or (args.give_up is not None and args.give_up <= 0):
-        print("bump-record: --poll and --give-up must be positive", file=sys.stderr)
+    problem = _bad_numbers(args)
+    if problem:
+        print(f"bump-record: {problem}", file=sys.stderr)
         return 2
     listed: dict[str, set[int] | None] = {"frames": None}
 

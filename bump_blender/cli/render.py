@@ -187,6 +187,11 @@ def _bad_arguments(args: argparse.Namespace) -> str | None:
                 f"{args.initial!r} and {args.increment!r}")
     if args.number < 0:
         return f"number must be 0 or more, not {args.number}"
+    from ..record.values import bad_record_options
+
+    problem = bad_record_options(args)
+    if problem:
+        return problem
     if args.video and args.number < 1:
         return "--video needs at least one frame"
     if args.video and Path(args.video).is_dir():
@@ -231,9 +236,9 @@ def _run(bpy, args: argparse.Namespace) -> int:
         return save_farm_blend(bpy, root, args, output, pattern)
     try:
         recorder = recorder_for_render(args, output / JOURNAL_NAME)
-    except (RecordError, ValueError) as e:
+    except (RecordError, ValueError) as e:  # the port (1); a value, a damaged journal (2)
         print(f"bump-render: {e}", file=sys.stderr)
-        return 1
+        return 1 if isinstance(e, RecordError) else 2
     frames = [args.frame_start + k for k in range(args.number)]
     paths = {f: frame_path(output, f, args.format, pattern) for f in frames}
     try:

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 from ..core.engine.execute import register_in_process
 from . import mkrobot, ugstar, ugtrunc
-from .polyhedra import IN_PROCESS
+from .command import IN_PROCESS
 
 MAINS = {"ugtrunc": ugtrunc.main, "ugstar": ugstar.main, "mkrobot": mkrobot.main}
 

@@ -48,14 +48,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.engine.frame_writer import exact
-from .polyhedra import (
-    ArgumentParser,
-    Polyhedron,
-    UsageError,
-    finite_float,
-    join_number_values,
-    run,
-)
+from .command import ArgumentParser, UsageError, finite_float, join_number_values, run
+from .polyhedra import Polyhedron
 
 PROG = "mkrobot"
 

@@ -25,16 +25,8 @@ import argparse
 import sys
 
 from ..core.engine.frame_writer import exact
-from .polyhedra import (
-    ArgumentParser,
-    finite_float,
-    join_number_values,
-    read_input,
-    read_ufo,
-    run,
-    stellate,
-    write_ufo,
-)
+from .command import ArgumentParser, finite_float, join_number_values, read_input, run
+from .polyhedra import read_ufo, stellate, write_ufo
 
 PROG = "ugstar"
 

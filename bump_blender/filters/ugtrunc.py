@@ -29,16 +29,8 @@ from __future__ import annotations
 import sys
 
 from ..core.engine.frame_writer import exact
-from .polyhedra import (
-    ArgumentParser,
-    finite_float,
-    join_number_values,
-    read_input,
-    read_ufo,
-    run,
-    truncate,
-    write_ufo,
-)
+from .command import ArgumentParser, finite_float, join_number_values, read_input, run
+from .polyhedra import read_ufo, truncate, write_ufo
 
 PROG = "ugtrunc"
 

@@ -66,6 +66,7 @@ from .errors import ConfigError, RecordError
 from .journal import (
     JOURNAL_NAME,
     Journal,
+    JournalDamaged,
     confirmed_frames,
     first_unconfirmed,
     frames_in_doubt,
@@ -87,6 +88,7 @@ __all__ = [
     "RESUME_CHOICES",
     "ConfigError",
     "Journal",
+    "JournalDamaged",
     "RecordError",
     "Recorder",
     "add_record_arguments",

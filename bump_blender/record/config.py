@@ -10,13 +10,16 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from ..core.reading import FileReadError, read_utf8
 from .codec import parse_bytes
 from .device import RESUME_CHOICES
 from .errors import ConfigError
+from .values import MAX_BAUD, MAX_RETRIES, bad_count, bad_seconds
 
 __all__ = ["CONFIG_ENV", "RECORD_KEYS", "RENDER_KEYS", "config_path", "load_config"]
 
 CONFIG_ENV = "BUMP_CONFIG"
+CONFIG_MAX_BYTES = 1 << 20  # a bigger bumprc is not one
 
 # The keys bumprc.toml may hold, with their TOML types.  Every key is optional; the command
 # line overrides them.  [render] is read by the renderer (cli/render.py), [record] here.
@@ -78,13 +81,16 @@ def load_config(path: str | os.PathLike[str] | None = None) -> dict[str, dict[st
     where = Path(path).expanduser() if path is not None else config_path()
     result: dict[str, dict[str, Any]] = {"render": {}, "record": {}}
     try:
-        with open(where, "rb") as f:
-            data = tomllib.load(f)
+        data = tomllib.loads(read_utf8(where, CONFIG_MAX_BYTES, "a bumprc's size"))
     except FileNotFoundError:
         if path is not None or os.environ.get(CONFIG_ENV):
             # a file the user named explicitly should exist
             raise ConfigError(f"{where}: no such config file") from None
         return result
+    except FileReadError as exc:  # a folder, a FIFO, a device, not UTF-8, over the cap
+        raise ConfigError(str(exc)) from None
+    except RecursionError:
+        raise ConfigError(f"{where}: nested too deep") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{where}: {exc}") from exc
     schemas = {"render": RENDER_KEYS, "record": RECORD_KEYS}
@@ -129,8 +135,17 @@ def _config_value(where: Path, section: str, key: str, value: Any,
                 value = None
             if key == "send" and not value:
                 raise ConfigError(f"{where}: [record] send must not be empty")
-        elif key in ("baud", "timeout") and value <= 0:
-            raise ConfigError(f"{where}: [record] {key} must be positive, not {value!r}")
-        elif key in ("wait", "retries") and value < 0:
-            raise ConfigError(f"{where}: [record] {key} must not be negative, not {value!r}")
+        problem = _bad_record_number(key, value)
+        if problem:
+            raise ConfigError(f"{where}: [record] {key} {problem}")
     return value
+
+
+def _bad_record_number(key: str, value: Any) -> str | None:
+    if key in ("wait", "timeout"):
+        return bad_seconds(value, zero=key == "wait")
+    if key == "baud":
+        return bad_count(value, 1, MAX_BAUD)
+    if key == "retries":
+        return bad_count(value, 0, MAX_RETRIES)
+    return None

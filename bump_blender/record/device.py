@@ -13,6 +13,7 @@ from typing import Any
 
 from .errors import RecordError
 from .journal import Journal, journal_for
+from .values import MAX_BAUD, MAX_RETRIES, bad_count, bad_seconds
 
 __all__ = ["DEFAULT_BAUD", "DEFAULT_RESUME", "DEFAULT_RETRIES", "DEFAULT_SEND", "DEFAULT_TIMEOUT",
            "DEFAULT_WAIT", "FRAME_PLACEHOLDER", "RESUME_CHOICES", "Recorder"]
@@ -86,12 +87,12 @@ class Recorder:
             raise ValueError("send must be at least one byte")
         if ack is not None and not ack:
             ack = None  # an empty acknowledgement means "do not wait for one"
-        if wait < 0:
-            raise ValueError(f"wait must be >= 0, not {wait}")
-        if timeout <= 0:
-            raise ValueError(f"timeout must be > 0, not {timeout}")
-        if retries < 0:
-            raise ValueError(f"retries must be >= 0, not {retries}")
+        problems = [f"{name} {problem}" for name, problem in (
+            ("wait", bad_seconds(wait, zero=True)), ("timeout", bad_seconds(timeout, zero=False)),
+            ("retries", bad_count(retries, 0, MAX_RETRIES)), ("baud", bad_count(baud, 1, MAX_BAUD)),
+        ) if problem]
+        if problems:  # before the port is opened and anything is sent or journalled
+            raise ValueError("; ".join(problems))
         if resume not in RESUME_CHOICES:
             raise ValueError(f"resume must be one of {', '.join(RESUME_CHOICES)}, not {resume!r}")
         self.resume = resume
@@ -107,6 +108,8 @@ class Recorder:
         self.error: RecordError | None = None  # the failure that stopped recording, if any
         self._port: Any = None
         self._journals: dict[Path, Journal] = {}
+        if self.journal is not None:
+            self.journal_of(self.journal)  # JournalDamaged before the port is opened
         if not do_not_open:
             self.open()
 

@@ -29,10 +29,14 @@ from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
 
-__all__ = ["JOURNAL_NAME", "Journal", "confirmed_frames", "first_unconfirmed", "frames_in_doubt",
-           "journal_for"]
+from ..core.reading import FileReadError, read_limited
+
+__all__ = ["JOURNAL_MAX_BYTES", "JOURNAL_NAME", "Journal", "JournalDamaged", "confirmed_frames",
+           "first_unconfirmed", "frames_in_doubt", "journal_for"]
 
 JOURNAL_NAME = "bump-record.journal"
+JOURNAL_MAX_BYTES = 256 << 20  # three lines of ~80 bytes for each of max_frames frames
+MAX_FRAME = 1_048_574  # Blender's own bound on a frame number (MAXFRAME)
 
 _TIME = r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d(?:\.\d{1,6})?(?:Z|[+-]\d\d:\d\d)"
 _CONFIRMED_LINE = re.compile(rf"(-?\d+)\t([^\t\n]*)\t({_TIME})\n")
@@ -72,27 +76,37 @@ class Journal:
         """Read the journal at ``path``; a missing file is an empty journal."""
         journal = cls(Path(path))
         try:
-            text = journal.path.read_text(encoding="utf-8", errors="replace")
+            data = read_limited(journal.path, JOURNAL_MAX_BYTES, "a journal's cap")
         except FileNotFoundError:
             return journal
+        except FileReadError as e:
+            raise JournalDamaged(_damaged(journal.path, e)) from None
         # splitlines(keepends) so that an unterminated (torn) last line fails the patterns,
         # which all require the newline.
-        for line in text.splitlines(keepends=True):
-            match = _CONFIRMED_LINE.fullmatch(line)
-            if match:
-                frame = int(match.group(1))
-                journal.confirmed.add(frame)
-                journal.in_doubt.discard(frame)
-                continue
-            match = _SENT_LINE.fullmatch(line)
-            if match and int(match.group(1)) not in journal.confirmed:
-                journal.in_doubt.add(int(match.group(1)))
-                continue
-            match = _SKIPPED_LINE.fullmatch(line)
-            if match:
-                journal.skipped.add(int(match.group(1)))
-                journal.in_doubt.discard(int(match.group(1)))
+        for number, line in enumerate(data.decode("utf-8", "replace").splitlines(True), 1):
+            try:
+                journal._add(line)
+            except ValueError:
+                raise JournalDamaged(_damaged(journal.path, f"line {number}: a frame number "
+                                              f"past ±{MAX_FRAME}")) from None
         return journal
+
+    def _add(self, line: str) -> None:
+        """Count one line of the journal (ValueError: a frame number out of range)."""
+        for pattern, kind in ((_CONFIRMED_LINE, "confirmed"), (_SENT_LINE, "sent"),
+                              (_SKIPPED_LINE, "skipped")):
+            match = pattern.fullmatch(line)
+            if match:
+                frame = _frame_number(match.group(1))
+                if kind == "confirmed":
+                    self.confirmed.add(frame)
+                    self.in_doubt.discard(frame)
+                elif kind == "sent" and frame not in self.confirmed:
+                    self.in_doubt.add(frame)
+                elif kind == "skipped":
+                    self.skipped.add(frame)
+                    self.in_doubt.discard(frame)
+                return
 
     def done(self, frame: int) -> bool:
         """Whether ``frame`` needs no record command: confirmed, or skipped on a resume."""
@@ -160,6 +174,23 @@ def first_unconfirmed(frames: Iterable[int], confirmed: Collection[int]) -> int 
         if frame not in confirmed:
             return frame
     return None
+
+
+class JournalDamaged(ValueError):
+    """The journal exists but cannot be read as one; ``str()`` is one line naming it and
+    saying what to do (start over)."""
+
+
+def _damaged(path: Path, why: object) -> str:
+    reason = str(why).removeprefix(f"{path}: ")
+    return (f"{path} is damaged ({reason}): start over by moving it away (every frame is then "
+            "recorded again)")
+
+
+def _frame_number(digits: str) -> int:
+    if len(digits.lstrip("-")) > 8 or abs(int(digits)) > MAX_FRAME:
+        raise ValueError(digits[:20])
+    return int(digits)
 
 
 def _clean(name: str) -> str:

@@ -213,3 +213,147 @@ def test_a_filter_run_here_keeps_the_deadline_and_its_message(tmp_path):
                             timeout=1e-6)
     assert here == shell
     assert here[0] == "error" and "timed out after 1e-06 s" in here[1]
+
+
+# --- every file a command reads, every number it takes (issue 24, findings 2 to 5) --------------
+PNG = b"\x89PNG\r\n\x1a\n" + b"\x00" * 64 + b"\x00\x00\x00\x00IEND\xaeB`\x82"  # a whole frame
+JOURNAL = "bump-record.journal"
+
+
+def command(tmp: Path, module: str, *args: str, config: str | Path | None = None,
+            timeout: float = TIME_LIMIT) -> tuple[int, str]:
+    """(exit status, stderr) of ``python -m bump_blender.cli.<module> args`` in ``tmp``, with
+    ``config`` as its bumprc (none by default), under the memory cap and a deadline."""
+    env = dict(os.environ, XDG_CONFIG_HOME=str(tmp / "no-config"))
+    env.pop("BUMP_CONFIG", None)
+    if config is not None:
+        env["BUMP_CONFIG"] = str(config)
+    out = subprocess.run([sys.executable, "-m", f"bump_blender.cli.{module}", *args], cwd=tmp,
+                         env=env, capture_output=True, text=True, timeout=timeout,
+                         preexec_fn=_cap, stdin=subprocess.DEVNULL, check=False)
+    return out.returncode, out.stderr
+
+
+def one_line(status: int, err: str, *words: str) -> None:
+    assert "Traceback" not in err, err[-3000:]
+    assert status == 2, (status, err[-3000:])
+    assert len(err.strip().splitlines()) == 1, err[-3000:]
+    for word in words:
+        assert word in err, err
+
+
+ARGS = {"record": ("out", "--frames", "1-1"), "render": ("s.ug", "0", "1", "1", "-o", "out")}
+
+
+@pytest.fixture
+def frames_folder(tmp_path) -> Path:
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "frame_0001.png").write_bytes(PNG)
+    return tmp_path
+
+
+@pytest.mark.parametrize("option", ["--record-wait", "--record-timeout"])
+@pytest.mark.parametrize("value", ["nan", "inf", "1e300", "-1"])
+def test_a_bad_record_wait_or_timeout_sends_and_journals_nothing(frames_folder, option, value):
+    status, err = command(frames_folder, "record", "out", "--frames", "1-1", "--record",
+                          "loop://", option, value, "--give-up", "5")
+    one_line(status, err, option)
+    assert not (frames_folder / "out" / JOURNAL).exists()  # the frame is not in doubt
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-inf", "1e300"])
+@pytest.mark.parametrize("key", ["wait", "timeout"])
+@pytest.mark.parametrize("module", ["record", "render"])
+def test_a_bad_wait_or_timeout_in_the_bumprc_is_refused(frames_folder, value, key, module):
+    rc = frames_folder / "bumprc.toml"
+    rc.write_text(f"[record]\nurl = 'loop://'\n{key} = {value}\n")
+    args = ARGS[module]
+    status, err = command(frames_folder, module, *args, config=rc)
+    one_line(status, err, f"[record] {key} must be")
+    assert not (frames_folder / "out" / JOURNAL).exists()
+
+
+def _bumprc(tmp: Path, kind: str) -> Path:
+    path = tmp / "bumprc.toml"
+    if kind == "latin-1":
+        path.write_bytes(b"[record]\nsend = '\xff'\n")
+    elif kind == "folder":
+        path.mkdir()
+    elif kind == "fifo":
+        os.mkfifo(path)
+    elif kind == "deep":
+        path.write_text("a = " + "[" * 100_000)
+    elif kind == "huge":
+        path.write_text("# " + "x" * (2 << 20) + "\n")
+    else:
+        path.symlink_to(kind)
+    return path
+
+
+@pytest.mark.parametrize("kind", ["latin-1", "folder", "/dev/zero", "fifo", "deep", "huge"])
+@pytest.mark.parametrize("module", ["record", "render"])
+def test_a_bumprc_that_is_not_one_is_a_one_line_message(tmp_path, kind, module):
+    rc = _bumprc(tmp_path, kind)
+    args = ARGS[module]
+    status, err = command(tmp_path, module, *args, config=rc, timeout=20)
+    one_line(status, err, str(rc))
+
+
+def _damage(folder: Path, kind: str, what: str) -> None:
+    """Write a damaged manifest or journal of ``kind`` into ``folder``."""
+    path = folder / (JOURNAL if what == "journal" else "bump-render.json")
+    import json as j
+    good = {"settings": {"frame_start": 1, "number": 1, "format": "png"}, "frames": [1]}
+    texts = {
+        "deep": "[" * 100_000,
+        "number": j.dumps({**good, "settings": {"frame_start": 1, "number": 10 ** 12}}),
+        "settings-list": j.dumps({**good, "settings": [1]}),
+        "frames-number": j.dumps({**good, "frames": 5}),
+        "frame-digits": "# bump record journal\n" + "9" * 5000 + "\tf.png\t"
+                        "2025-01-31T10:00:06.004+01:00\n",
+        "not-utf8": "\udcff",
+    }
+    if kind == "folder":
+        path.mkdir()
+    elif kind == "/dev/zero":
+        path.symlink_to("/dev/zero")
+    elif kind == "not-utf8":
+        path.write_bytes(b"\xff\xfe{")
+    else:
+        path.write_text(texts[kind])
+
+
+@pytest.mark.parametrize("kind", ["deep", "number", "settings-list", "frames-number", "folder",
+                                  "/dev/zero", "not-utf8"])
+def test_a_damaged_manifest_asks_bump_record_for_a_re_render(frames_folder, kind):
+    _damage(frames_folder / "out", kind, "manifest")
+    status, err = command(frames_folder, "record", "out", "--record", "loop://", timeout=20)
+    one_line(status, err, "bump-render.json is damaged", "re-render")
+
+
+@pytest.mark.parametrize("kind", ["deep", "number", "settings-list", "frames-number", "folder",
+                                  "/dev/zero", "not-utf8"])
+def test_a_damaged_manifest_is_rendered_again_not_a_dead_folder(tmp_path, kind, capsys):
+    from bump_blender.cli.frames import Manifest
+
+    _damage(tmp_path, kind, "manifest")
+    manifest = Manifest.resume(tmp_path, {"frame_start": 1, "number": 1, "format": "png"})
+    assert manifest.frames == set()
+    err = capsys.readouterr().err
+    assert "is damaged" in err and "rendered again" in err and len(err.splitlines()) == 1
+
+
+@pytest.mark.parametrize("kind", ["frame-digits", "folder", "/dev/zero"])
+def test_a_damaged_journal_says_start_over_and_sends_nothing(frames_folder, kind):
+    _damage(frames_folder / "out", kind, "journal")
+    status, err = command(frames_folder, "record", "out", "--frames", "1-1", "--record",
+                          "loop://", timeout=20)
+    one_line(status, err, "is damaged", "start over")
+
+
+@pytest.mark.parametrize("frames", ["0-999999999999", "1-" + "9" * 5000, "5-1", "-2000000-1"])
+def test_a_frame_range_out_of_bounds_is_refused_before_anything(frames_folder, frames):
+    status, err = command(frames_folder, "record", "out", f"--frames={frames}", "--record",
+                          "loop://", timeout=20)
+    one_line(status, err, "--frames")

@@ -446,7 +446,7 @@ def test_config_default_location(tmp_path, monkeypatch):
     ("[record]\nwiat = 6\n", "unknown key 'wiat' in [record]"),
     ("[record]\nretries = true\n", "retries must be an integer, not True"),
     ('[record]\nbaud = "fast"\n', "baud must be an integer, not 'fast'"),
-    ("[record]\ntimeout = 0\n", "timeout must be positive"),
+    ("[record]\ntimeout = 0\n", "timeout must be more than 0 and at most 1e.07 seconds, not 0"),
     ('[record]\nsend = "\\\\q"\n', "unknown escape"),
     ('[render]\nengine = "povray"\n', "engine must be one of eevee, cycles, workbench"),
     ('[render]\nresolution = "big"\n', "resolution must look like 1920x1080"),

@@ -108,7 +108,7 @@ def test_a_manifest_gives_the_frames_and_gates_them(tmp_path, sim):
     (("out", "--frames", "1-3"), "no recorder"),
     (("out", "--frames", "3-1", "--record", "loop://"), "FIRST-LAST"),
     (("out", "--record", "loop://"), "no run manifest"),
-    (("out", "--frames", "1-2", "--record", "loop://", "--poll", "0"), "positive"),
+    (("out", "--frames", "1-2", "--record", "loop://", "--poll", "0"), "--poll must be"),
 ])
 def test_bad_input_is_one_line_and_status_2(tmp_path, args, message):
     (tmp_path / "out").mkdir()
