@@ -85,6 +85,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"bump: {args.number} frames were asked for, over the limit of "
               f"{limits.max_frames} frames (max_frames)", file=sys.stderr)
         return EXIT_INPUT
+    last_time = args.initial + max(args.number - 1, 0) * args.increment
+    if not math.isfinite(last_time):  # before any frame is written: nothing half-done
+        print(f"bump: the last frame's time, {args.initial!r} + {args.number - 1} x "
+              f"{args.increment!r}, is not a finite number", file=sys.stderr)
+        return EXIT_INPUT
     if not args.prefix and not args.renderfile:
         return render_with_blender(args)
     say = _Talker(args.debug)

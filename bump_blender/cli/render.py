@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import math
 import os
 import signal
 import sys
@@ -175,21 +174,9 @@ def main(argv: list[str] | None = None) -> int:
 
 def _bad_arguments(args: argparse.Namespace) -> str | None:
     """What is wrong with the arguments, before anything is read or made (None: nothing)."""
-    try:
-        width, height = (int(x) for x in str(args.resolution).lower().split("x"))
-    except ValueError:
-        return f"--resolution must be WxH, not {args.resolution!r}"
-    if width < 1 or height < 1:
-        return f"--resolution must be at least 1x1, not {args.resolution!r}"
-    if not (math.isfinite(args.initial) and math.isfinite(args.increment)
-            and args.increment > 0):
-        return ("initial must be a number and increment a positive number, not "
-                f"{args.initial!r} and {args.increment!r}")
-    if args.number < 0:
-        return f"number must be 0 or more, not {args.number}"
-    from ..record.values import bad_record_options
+    from .numbers import bad_render_numbers
 
-    problem = bad_record_options(args)
+    problem = bad_render_numbers(args)
     if problem:
         return problem
     if args.video and args.number < 1:

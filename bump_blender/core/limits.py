@@ -25,6 +25,7 @@ class Limits:
     max_keys: int = 1_000_000  # (time value) keys of all the motions of one parse
     max_frames: int = 1_000_000  # frames of one import or one bump run
     max_samples: int = 1_000_000  # per-frame samples of camera and matrix motions, one import
+    max_pixels: int = 8192 * 8192  # pixels of one rendered frame (bump-render --resolution)
     exec_timeout: float = 30.0  # seconds one mexecute command may run
     read_timeout: float = 30.0  # seconds a FIFO or device being read may keep bump waiting
 

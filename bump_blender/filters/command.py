@@ -15,6 +15,8 @@ from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import NoReturn, Protocol
 
+import numpy as np
+
 from ..core.errors import UfoError
 from ..core.limits import DEFAULT_LIMITS
 from ..core.reading import FileReadError, read_limited
@@ -124,10 +126,10 @@ def run(prog: str, body: Callable[[], str]) -> int:
     Run in process, the text is handed over and any error goes to the caller."""
     io = IN_PROCESS.get()
     if io is not None:
-        io.out = body()
+        io.out = _finite_body(body)
         return 0
     try:
-        text = body()
+        text = _finite_body(body)
     except SystemExit as e:  # --help
         return e.code if isinstance(e.code, int) else 0
     except (UsageError, UfoError, PolyhedronError, ValueError) as e:
@@ -146,3 +148,14 @@ def run(prog: str, body: Callable[[], str]) -> int:
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
     return 0
+
+
+def _finite_body(body: Callable[[], str]) -> str:
+    """``body()`` with numpy's overflows and invalid values raised at once, as one ValueError
+    (not a page of RuntimeWarnings and then an internal error)."""
+    try:
+        with np.errstate(over="raise", invalid="raise", divide="raise"):
+            return body()
+    except (FloatingPointError, OverflowError) as e:
+        raise ValueError("the numbers overflow (coordinates or option values too large for "
+                         f"double precision: {e})") from None

@@ -10,6 +10,7 @@ module runs in well under a minute.
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import resource
@@ -357,3 +358,70 @@ def test_a_frame_range_out_of_bounds_is_refused_before_anything(frames_folder, f
     status, err = command(frames_folder, "record", "out", f"--frames={frames}", "--record",
                           "loop://", timeout=20)
     one_line(status, err, "--frames")
+
+
+# --- numbers out of range, before anything is made (issue 24, finding 7) -------------------------
+@pytest.mark.parametrize("option", [
+    ("--resolution", "99999999999999999999x1"), ("--resolution", "100000x100000"),
+    ("--resolution", "20000x20000"), ("--samples", "-5"), ("--samples", "0"),
+    ("--fps", "nan"), ("--fps", "1e39"), ("--frame-start", "99999999"),
+    ("--workers", "100000"), ("--task-retries", "99999999"),
+])
+def test_a_bump_render_number_out_of_range_makes_nothing(tmp_path, option):
+    (tmp_path / "s.ug").write_text(TRI + "i (tri);\n")
+    status, err = command(tmp_path, "render", "s.ug", "0", "1", "2", "-o", "out", *option)
+    one_line(status, err, option[0])
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("times", [("1e308", "1e308", "3"), ("0", "1e308", "3")])
+def test_a_bump_run_whose_last_time_overflows_writes_no_frame(tmp_path, times):
+    (tmp_path / "s.ug").write_text(TRI + "i o (tri);\n(move o 0 1 (linear -tx (0 0) (1 1)));\n")
+    status, err = command(tmp_path, "bump", "s.ug", *times, "-p", "out")
+    one_line(status, err, "not a finite number")
+    assert not list(tmp_path.glob("out*"))
+
+
+@pytest.mark.parametrize("argv", [
+    ["ugstar", "-h", "1e308", "octa"], ["ugtrunc", "-t", "0.5", "big"],
+    ["ugstar", "-h", "1", "big"],
+])
+def test_a_filter_on_huge_numbers_says_so_in_one_line(tmp_path, argv):
+    (tmp_path / "octa").write_bytes((EXAMPLES / "octa").read_bytes())
+    cube = (EXAMPLES / "cube").read_text()
+    (tmp_path / "big").write_text(re.sub(r"(?<![\w.])1(?![\w.])", "1e308", cube))
+    out = subprocess.run([sys.executable, "-m", f"bump_blender.filters.{argv[0]}", *argv[1:]],
+                         cwd=tmp_path, capture_output=True, text=True, timeout=TIME_LIMIT,
+                         check=False)
+    assert out.returncode == 2 and "Warning" not in out.stderr, out.stderr[-3000:]
+    assert out.stderr.strip().count("\n") == 0 and "overflow" in out.stderr
+
+
+FLT_MAX = 3.4028234663852886e38
+
+
+@pytest.mark.parametrize("name", ["time_initial", "time_increment", "fps", "scale"])
+@pytest.mark.parametrize("value", [math.inf, FLT_MAX, 1e39, math.nan])
+def test_import_options_refuse_times_past_flt_max_by_name(name, value):
+    from bump_blender.core.plan.framemap import intended_double
+    from bump_blender.core.plan.options import ImportOptions
+
+    given = intended_double(value)  # what the operator does first (it raised OverflowError)
+    with pytest.raises(ValueError, match=f"^{name} must be"):
+        ImportOptions(**{name: given}).check((-1_048_574, 1_048_574))
+
+
+@pytest.mark.parametrize("raw", [
+    "[" * 200_000 + "]" * 200_000, '{"frame_start": ' + "9" * 4000 + "}",
+    '{"frame_start": ' + "9" * 5000 + "}", '{"fps": 1e300}', '{"time_initial": 1e39}',
+    '{"frame_count": -1}', '{"a": ' * 100 + "1" + "}" * 100, "x" * (2 << 20), '"text"',
+])
+def test_damaged_stored_options_say_re_import_in_one_short_line(raw):
+    from bump_blender.core.errors import UfoError
+    from bump_blender.core.plan.options import StoredImport
+
+    with pytest.raises(UfoError) as caught:
+        StoredImport.from_json(raw, "scene")
+    message = str(caught.value)
+    assert message.endswith("re-import the file") and "\n" not in message
+    assert len(message) < 300

@@ -17,6 +17,7 @@ if TYPE_CHECKING:
     from ..engine.compiled_scene import CompiledScene
     from ..engine.motion import Visibility
 
+FLT_MAX = 3.4028234663852886e38  # the largest float32: Blender's times, fps and scales
 MAX_DENOMINATOR = 1000  # simple fractions recovered from single precision: 1/3, 2/7, 1/24 …
 
 
@@ -63,8 +64,9 @@ def intended_double(value: float) -> float:
     that rounds to the same single (0.05, 0.04, 29.97) when it has at most 6 significant
     digits, else the simplest fraction p/q (q ≤ MAX_DENOMINATOR) that does (``1/3`` typed as an
     expression), else that shortest decimal. Exact doubles from scripts and the command line
-    never pass through here."""
-    if not math.isfinite(value):
+    never pass through here. A value not below FLT_MAX in size (or not finite) is returned as
+    it is, for ImportOptions.check to refuse by name."""
+    if not math.isfinite(value) or abs(value) >= FLT_MAX:
         return value
     decimal = _shortest_single_decimal(value)
     if len(decimal.lstrip("-0.").replace(".", "").split("e")[0]) <= 6:

@@ -15,9 +15,14 @@ from typing import Any
 
 from ..engine.execute import ExecPolicy
 from ..errors import UfoError
-from .framemap import FrameMap
+from ..reading import parse_json
+from .framemap import FLT_MAX, FrameMap
 
 UP_AXES = ("Y", "Z")
+BLENDER_FRAMES = (-1_048_574, 1_048_574)  # the frames a Blender scene can start at (MAXFRAME)
+MAX_FRAME_COUNT = 2 * 1_048_574  # frames from Blender's first to its last
+STORED_MAX_CHARS = 1 << 20  # the stored options of one import (a few hundred characters)
+STORED_MAX_DEPTH = 4  # they are one flat table
 
 
 @dataclass(frozen=True)
@@ -56,20 +61,24 @@ class ImportOptions:
         Blender scene can start at."""
         if self.up_axis not in UP_AXES:
             raise ValueError(f"up_axis must be one of {UP_AXES}, not {self.up_axis!r}")
-        if not (self.time_increment >= 0 and math.isfinite(self.time_increment)):
-            raise ValueError("time_increment must be 0 (automatic) or a positive number")
-        if not math.isfinite(self.time_initial):
-            raise ValueError("time_initial must be a finite number")
-        if not (self.fps > 0 and math.isfinite(self.fps)):
-            raise ValueError("fps must be positive")
+        if not (self.time_increment >= 0 and _single(self.time_increment)):
+            raise ValueError("time_increment must be 0 (automatic) or a positive number below "
+                             f"FLT_MAX, not {_shown(self.time_increment)}")
+        if not _single(self.time_initial):
+            raise ValueError("time_initial must be a finite number below FLT_MAX in size, not "
+                             f"{_shown(self.time_initial)}")
+        if not (self.fps > 0 and _single(self.fps)):
+            raise ValueError(f"fps must be positive and below FLT_MAX, not {_shown(self.fps)}")
         low, high = frame_range
         if not low <= self.frame_start <= high:
-            raise ValueError(f"frame_start {self.frame_start} is outside Blender's frame range "
-                             f"({low} to {high})")
-        if self.frame_count < 0:
-            raise ValueError("frame_count must be 0 (from the motions) or positive")
-        if not self.scale or not math.isfinite(self.scale):
-            raise ValueError("scale must be a non-zero number")
+            raise ValueError(f"frame_start {_shown(self.frame_start)} is outside Blender's frame "
+                             f"range ({low} to {high})")
+        if not 0 <= self.frame_count <= MAX_FRAME_COUNT:
+            raise ValueError(f"frame_count must be 0 (from the motions) or positive, at most "
+                             f"{MAX_FRAME_COUNT}, not {_shown(self.frame_count)}")
+        if not self.scale or not _single(self.scale):
+            raise ValueError(f"scale must be a non-zero number below FLT_MAX in size, not "
+                             f"{_shown(self.scale)}")
 
     @property
     def exec_policy(self) -> ExecPolicy:
@@ -107,15 +116,19 @@ class StoredImport:
         """Read what :meth:`ImportOptions.stored` wrote (a file saved before some option
         existed gets its default); a damaged entry is a UfoError naming ``owner``."""
         try:
-            data = json.loads(raw)
+            if not isinstance(raw, str) or len(raw) > STORED_MAX_CHARS:
+                raise ValueError(f"not a text of at most {STORED_MAX_CHARS} characters")
+            data = parse_json(raw, "the stored options", STORED_MAX_DEPTH)
             if not isinstance(data, dict):
                 raise ValueError("not a table")
             known = {k: v for k, v in data.items() if k in _FIELD_NAMES}
             options = ImportOptions(**known)
-            options.frame_map()  # the numbers the handler needs are numbers
             _check_types(options)
+            options.check(BLENDER_FRAMES)  # the numbers the handler needs are in range
         except (TypeError, ValueError) as e:
-            raise UfoError(f"the import options kept on {owner!r} are damaged ({e})") from None
+            why = str(e).removeprefix("the stored options: ")
+            raise UfoError(f"the import options kept on {owner!r} are damaged ({why}): "
+                           "re-import the file") from None
         return cls(options, _text_or_none(data.get("filename")), _text_or_none(data.get("folder")))
 
 
@@ -124,7 +137,18 @@ def _check_types(options: ImportOptions) -> None:
         value = getattr(options, f.name)
         want = {"float": (int, float), "int": (int,), "bool": (bool,), "str": (str,)}[str(f.type)]
         if not isinstance(value, want) or (f.type != "bool" and isinstance(value, bool)):
-            raise ValueError(f"{f.name} is {value!r}")
+            raise ValueError(f"{f.name} is {_shown(value)}")
+
+
+def _single(x: float) -> bool:
+    """Whether ``x`` is finite and below FLT_MAX in size (Blender keeps times in floats)."""
+    return math.isfinite(x) and abs(x) < FLT_MAX
+
+
+def _shown(value: object) -> str:
+    """``value`` for a message, cut short (a stored 4,000-digit number is not quoted whole)."""
+    text = repr(value) if not isinstance(value, int) or abs(value) < 10 ** 30 else "a huge number"
+    return text if len(text) <= 40 else text[:37] + "..."
 
 
 def _text_or_none(value: Any) -> str | None:
