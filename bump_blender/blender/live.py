@@ -25,6 +25,7 @@ The bake (:mod:`.bake`) turns the same contents into keyed shape keys or meshes.
 
 from __future__ import annotations
 
+import os
 import sys
 import traceback
 from collections.abc import Iterator
@@ -53,8 +54,10 @@ FLIP_PROP = "bump_flip"  # whether its faces must be reversed (UG mirror parity 
 ERROR_PROP = "bump_error"  # on a dynamic object: why its last update failed
 FILE_DEF = "*"  # bump_def of a root whose file itself is meval/mexecute (free-standing)
 
-_cache: dict[tuple[str, str, str], CompiledScene] = {}
-_last: dict[str, tuple[tuple[str, str, str], CompiledScene]] = {}  # by Text name: its last scene
+# (text, stored options, exec policy, include folder) -> its compiled scene
+SceneKey = tuple[str, str, str, str | None]
+_cache: dict[SceneKey, CompiledScene] = {}
+_last: dict[str, tuple[SceneKey, CompiledScene]] = {}  # by Text name: its last scene
 _stored: dict[tuple[str, str], StoredImport] = {}  # by (options JSON, root name)
 _errors: dict[str, str] = {}
 
@@ -110,19 +113,21 @@ def animation_for(root: bpy.types.Object) -> tuple[CompiledScene, ImportOptions]
     raw = str(root.get(OPTIONS_PROP, "{}"))
     stored = stored_import(root, raw)
     policy = exec_policy(root, stored.options)
+    within = include_folder(root)
     text = txt.as_string()
-    key = (text, raw, policy.value)
+    key = (text, raw, policy.value, within)
     anim = _scene_for(txt.name, key)
     if anim is None:
-        scene = parse_text(text, stored.filename or txt.name, base_dir=stored.folder)
+        base = stored.folder if within is None else within
+        scene = parse_text(text, stored.filename or txt.name, base_dir=base, within=within)
         # REFUSE: a mexecute reached raises ExecNotAllowed, so its def keeps its mesh
-        anim = CompiledScene(scene, exec_policy=policy, cwd=stored.folder)
+        anim = CompiledScene(scene, exec_policy=policy, cwd=stored.folder, within=within)
         _cache[key] = anim
     _last[txt.name] = (key, anim)
     return anim, stored.options
 
 
-def _scene_for(text_name: str, key: tuple[str, str, str]) -> CompiledScene | None:
+def _scene_for(text_name: str, key: SceneKey) -> CompiledScene | None:
     """The scene compiled for ``key``: the text's last one when the key is the same (compared,
     not hashed: hashing a 1 MB text each frame cost ~1 ms), else any cached."""
     last = _last.get(text_name)
@@ -148,6 +153,15 @@ def exec_policy(root: bpy.types.Object, options: ImportOptions) -> ExecPolicy:
     if not options.allow_exec:
         return ExecPolicy.SKIP
     return ExecPolicy.RUN if trust.exec_allowed(root) else ExecPolicy.REFUSE
+
+
+def include_folder(root: bpy.types.Object) -> str | None:
+    """None (includes as imported) when the file is trusted or ``root`` was imported in this
+    session; else the one folder its stored text may include from: the .blend's ("" when it
+    was never saved: only the shape library)."""
+    if trust.exec_allowed(root):
+        return None
+    return os.path.dirname(bpy.data.filepath) if bpy.data.filepath else ""
 
 
 def explain(e: UfoError) -> UfoError:

@@ -172,3 +172,34 @@ def test_a_trusted_load_made_while_the_extension_was_off_vouches_for_nothing(ble
     change_frames()
     assert ran(blend.parent) == []
     assert "does not trust" in live("shape")["bump_error"]
+
+
+def test_an_untrusted_blend_cannot_include_a_file_outside_its_folder(extension, tmp_path, capfd):
+    """issue 24, finding 8: a stored scene text edited to ``(meval include /etc/passwd;)`` put
+    the file's first line into ``bump_error``, saved with the .blend. Untrusted, its includes
+    come only from the .blend's folder and the shape library; the message quotes the name."""
+    secret = tmp_path.parent / f"{tmp_path.name}-secret.txt"
+    secret.write_text("SECRET-LINE:x:0:0:root\n")
+    path = tmp_path / "s.ufo"
+    path.write_text("def shape;\n (meval v A $T$ 0 0; v B 1 0 0; v C 0 1 0; f (A B C);)\n"
+                    "end;\ni (shape);\n")
+    (tmp_path / "inside.ug").write_text(TRI)
+    extension.module("blender.importer").import_ug(path, time_initial=0.0, time_increment=1.0,
+                                                   frame_count=5)
+    root = next(o for o in bpy.data.objects if o.get("bump_scene_text"))
+    for target, works in ((secret, False), ("inside.ug", True), ("cube", True),
+                          (f"../{secret.name}", False)):
+        text = bpy.data.texts[root["bump_scene_text"]]
+        text.from_string(f"def shape;\n (meval include {target};)\nend;\ni (shape);\n")
+        out = tmp_path / "tampered.blend"
+        bpy.ops.wm.save_as_mainfile(filepath=str(out))
+        bpy.ops.wm.open_mainfile(filepath=str(out), use_scripts=False)
+        change_frames()
+        error = live("shape").get("bump_error", "")
+        assert "SECRET" not in error and "SECRET" not in capfd.readouterr().err
+        if works:
+            assert error == "" and len(live("shape").data.vertices) >= 3, (target, error)
+        else:
+            assert "refused: the file is not trusted" in error, (target, error)
+            assert f"include '{target}'" in error
+        root = next(o for o in bpy.data.objects if o.get("bump_scene_text"))

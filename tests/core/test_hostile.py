@@ -425,3 +425,32 @@ def test_damaged_stored_options_say_re_import_in_one_short_line(raw):
     message = str(caught.value)
     assert message.endswith("re-import the file") and "\n" not in message
     assert len(message) < 300
+
+
+# --- an untrusted .blend's stored text stays inside its folder (issue 24, finding 8) -------------
+@pytest.mark.parametrize("target", ["/etc/passwd", "../secret", "~/secret", "link",
+                                    "inside/../../secret"])
+def test_includes_confined_to_a_folder_refuse_everything_outside(tmp_path, target):
+    from bump_blender.core.engine.compiled_scene import CompiledScene
+    from bump_blender.core.errors import UfoError
+    from bump_blender.core.ufo.parser import parse_text
+
+    home = tmp_path / "home"
+    home.mkdir()
+    (tmp_path / "secret").write_text("SECRET-LINE:x:0:0\n")
+    (home / "link").symlink_to(tmp_path / "secret")
+    for text in (f"include {target};\n", f"def d;\n(meval include {target};)\nend;\ni (d);\n"):
+        with pytest.raises(UfoError) as caught:
+            scene = parse_text(text, str(home / "s.ug"), base_dir=home, within=str(home))
+            CompiledScene(scene, within=str(home)).frame(0.0)
+        assert "refused: the file is not trusted" in str(caught.value)
+        assert "SECRET" not in str(caught.value)
+
+
+def test_includes_confined_to_a_folder_still_find_it_and_the_shape_library(tmp_path):
+    from bump_blender.core.ufo.parser import parse_text
+
+    (tmp_path / "tri.ug").write_text("v a 0 0 0; v b 1 0 0; v c 0 1 0; f (a b c);\n")
+    scene = parse_text("include tri.ug;\ninclude cube;\n", str(tmp_path / "s.ug"),
+                       base_dir=tmp_path, within=str(tmp_path))
+    assert len(scene.sources) == 3

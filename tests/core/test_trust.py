@@ -247,7 +247,7 @@ def test_a_move_in_generated_text_is_run_and_checked():
         (["nan", "1", "2"], "argument initial: must be a finite number, not 'nan'"),
         (["0", "inf", "2"], "argument increment: must be a finite number, not 'inf'"),
         (["0", "1", "2000000"], "bump: 2000000 frames were asked for, over the limit of 1000000"),
-        (["1e308", "1e308", "3"], "time T=inf is not a finite number"),
+        (["1e308", "1e308", "3"], "time, 1e+308 + 2 x 1e+308, is not a finite number"),
     ],
 )
 def test_bump_times_are_checked(tmp_path, args, expected):

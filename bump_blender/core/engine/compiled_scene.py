@@ -51,11 +51,14 @@ class CompiledScene:
         exec_policy: ExecPolicy = ExecPolicy.REFUSE,
         cwd: str | None = None,
         search_path: Sequence[str | os.PathLike[str]] | None = None,
+        within: str | None = None,
     ) -> None:
         """``exec_policy``: what a mexecute reached does (:class:`.execute.ExecPolicy`): run,
         contribute nothing and be listed in :attr:`skipped_exec`, or raise
-        :class:`ExecNotAllowed`."""
+        :class:`ExecNotAllowed`. ``within``: the one folder the includes of meval and
+        mexecute text may come from (an untrusted .blend's; see files.locate_include)."""
         self.scene = scene
+        self.within = within
         self.limits = limits
         self.exec_policy = exec_policy
         self.search_path = search_path
@@ -195,11 +198,12 @@ class CompiledScene:
                     assert back is not None  # a meval's text has its offset map
                     sub = parse_text(text, filename, base_dir=self.cwd,
                                      search_path=self.search_path, limits=self.limits,
-                                     line=line, column=column, origin=(tpl.text, back))
+                                     line=line, column=column, origin=(tpl.text, back),
+                                     within=self.within)
                 else:
                     sub = parse_text(text, f"{filename}:{line} (mexecute output)",
                                      base_dir=self.cwd, search_path=self.search_path,
-                                     limits=self.limits)
+                                     limits=self.limits, within=self.within)
             except UfoError as e:
                 if tpl.kind == "meval" and e.message.startswith(_FIELD_OUTSIDE):
                     e.message = _LITERAL_DOLLAR

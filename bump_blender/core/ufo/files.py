@@ -13,8 +13,8 @@ from ..limits import Limits
 from ..reading import READ_CHUNK, FileReadError, read_capped
 from . import model as m
 
-__all__ = ["INCLUDE_SUFFIXES", "READ_CHUNK", "SHAPES_DIR", "find_include", "read_capped",
-           "read_text"]
+__all__ = ["INCLUDE_SUFFIXES", "READ_CHUNK", "SHAPES_DIR", "find_include", "locate_include",
+           "read_capped", "read_text"]
 
 SHAPES_DIR = Path(__file__).with_name("shapes")
 INCLUDE_SUFFIXES = ("", ".ug", ".ufo")
@@ -36,6 +36,29 @@ def find_include(
             if candidate.is_file():
                 return candidate
     return None
+
+
+def locate_include(name: str, base_dir: Path, search_path: Sequence[str | os.PathLike[str]] | None,
+                   within: str | None) -> tuple[Path | None, str]:
+    """(the file ``include name;`` means, "") or (None, why not). ``within`` (an untrusted
+    .blend's folder, "" for none) confines includes to that folder and the shape library: not
+    ``$BUMP_PATH``, not an absolute path or a link elsewhere (a stored scene text once read
+    /etc/passwd into the .blend's error messages)."""
+    if within is None:
+        path = find_include(name, base_dir, search_path)
+        return path, "" if path else (f"include '{name}' not found (searched {base_dir}, "
+                                      "BUMP_PATH and the shape library)")
+    path = find_include(name, Path(within) if within else SHAPES_DIR, [])
+    if path is not None and _inside(path, within):
+        return path, ""
+    return None, (f"include '{name}' refused: the file is not trusted, so its includes come "
+                  "only from its own folder and the shape library")
+
+
+def _inside(path: Path, folder: str) -> bool:
+    real = path.resolve()
+    homes = [SHAPES_DIR.resolve(), *([Path(folder).resolve()] if folder else [])]
+    return any(real.is_relative_to(home) for home in homes)
 
 
 def read_text(path: Path, limits: Limits, where: m.Node | None, cap: int | None = None,

@@ -28,7 +28,7 @@ from lark.tree import Meta
 from ..errors import LimitError, UfoError
 from ..limits import DEFAULT_LIMITS, Limits
 from . import model as m
-from .files import find_include, read_text
+from .files import locate_include, read_text
 from .lexer import LexInput, UfoLexer
 from .template import compile_template
 from .transform_flags import ARITY, problem
@@ -145,13 +145,15 @@ def parse_text(
     line: int = 1,
     column: int = 1,
     origin: m.Origin | None = None,
+    within: str | None = None,
     _stack: tuple[Path, ...] = (),
 ) -> m.Scene:
-    """Parse UFO text. ``line``/``column`` say where the text starts in ``filename``, and
-    ``origin`` how its offsets go back to a meval template (see :class:`.model.Source`)."""
+    """Parse UFO text. ``line``/``column`` say where the text starts in ``filename``, ``origin``
+    how its offsets go back to a meval template (see :class:`.model.Source`), ``within`` the
+    one folder includes may come from (an untrusted .blend's: :func:`.files.locate_include`)."""
     source = m.Source(text, filename, line=line, column=column, origin=origin)
     builder = _Builder(source, Path(base_dir) if base_dir else Path.cwd(), search_path, limits,
-                       _stack, _Budget())
+                       _stack, _Budget(within=within))
     # A big file allocates hundreds of thousands of tuples and strings that all stay alive;
     # the cyclic collector would walk them again and again for nothing, so it waits.
     was_enabled = gc.isenabled()
@@ -171,6 +173,7 @@ class _Budget:
     includes: int = 0
     include_bytes: int = 0
     keys: int = 0
+    within: str | None = None  # includes only inside this folder or the shape library (files.py)
 
 
 def _as_name(t: Token | None) -> str | None:
@@ -447,11 +450,9 @@ class _Builder:
         raise AssertionError("unreachable")  # pragma: no cover
 
     def include(self, tok: Token, off: int) -> list[m.Statement]:
-        name = str(tok)
-        path = find_include(name, self.base_dir, self.search_path)
+        path, why = locate_include(str(tok), self.base_dir, self.search_path, self.budget.within)
         if path is None:
-            raise self.error(f"include '{name}' not found (searched {self.base_dir}, BUMP_PATH "
-                             "and the shape library)", cast(int, tok.start_pos))
+            raise self.error(why, cast(int, tok.start_pos))
         real = path.resolve()
         if real in self.stack:
             chain = " -> ".join(p.name for p in (*self.stack, real))
@@ -466,11 +467,9 @@ class _Builder:
                              "(max_includes)", *self.source.where(off))
         node = m.Node(self.source, off)
         left = limits.max_include_bytes - budget.include_bytes
-        if left < limits.max_text_bytes:
-            text = read_text(path, limits, node, max(left, 0),
-                             "max_include_bytes: the text of all the files one parse includes")
-        else:
-            text = read_text(path, limits, node)
+        text = read_text(path, limits, node, max(left, 0), "max_include_bytes: the text of all "
+                         "the files one parse includes") if left < limits.max_text_bytes \
+            else read_text(path, limits, node)
         budget.include_bytes += len(text)
         sub = _Builder(m.Source(text, str(path)), path.parent, self.search_path, limits,
                        (*self.stack, real), budget)
