@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Parse memory benchmark: peak memory of ``parse_file`` ÷ file size, per statement kind.
 
-For each statement kind (v, f, w, c, c_rgb, l, i, a, cam, def, mdef, move keys, mapply) it
+For each statement kind (v, f, w, c, c_rgb, l, i, a, cam, def, mdef, move keys, mapply, faces
+with holes, free-standing meval) it
 generates a file of about 20 MB of that statement alone, plus one file of 1,000,000 motion
 keys, and parses each in a fresh subprocess. Ours is the child's peak RSS
 (``resource.getrusage(RUSAGE_SELF).ru_maxrss``) minus the baseline, the peak of a child that only
@@ -51,6 +52,9 @@ STATEMENTS: dict[str, Callable[[int], str]] = {
     "def": lambda k: f"def d{k}; end;\n",
     "mdef": lambda k: f"(mdef m{k} 0 1 (linear -tx (0 0) (1 {k % 10})));\n",
     "mapply": lambda k: f"(mapply obj{k} (spin 0 1));\n",
+    # faces with holes (the ordinary path, not the bulk one) and free-standing meval
+    "holes": lambda k: f"f (a{k} b{k} c{k}) (a{k} b{k} c{k});\n",
+    "meval": lambda k: f"(meval v A{k} $T$ 0 0;)\n",
 }
 
 

@@ -40,6 +40,10 @@ kinds = {
     "def": (lambda k: f"def d{k}; end;\n", 3_000),
     "mdef": (lambda k: f"(mdef m{k} 0 1 (linear -tx (0 0) (1 {k % 10})));\n", 1_000),
     "keys": (lambda k: f" ({k} {k % 97})" if k else "(move obj 0 1 (linear -tx", 5_000),
+    # faces with holes (the ordinary path: 66x once) and free-standing meval (50x once)
+    "holes": (lambda k: f"f (a{k} b{k} c{k}) (a{k} b{k} c{k});\n", 8_000),
+    "holes-same": (lambda k: "f (a b c) (a b c);\n", 15_000),
+    "meval": (lambda k: f"(meval v A{k} $T$ 0 0;)\n", 10_000),
 }
 parse_text("c a 1; (move o 0 1 (linear -tx (0 0)));", "warm.ufo")
 out = {}
@@ -66,7 +70,8 @@ def peak_ratios() -> dict[str, float]:
 
 
 # --- memory: no parse tree of the whole file (it was 90× to 200× the file's size) ----------------
-@pytest.mark.parametrize("kind", ["w", "c", "l", "cam", "a", "def", "mdef", "keys"])
+@pytest.mark.parametrize("kind", ["w", "c", "l", "cam", "a", "def", "mdef", "keys", "holes",
+                                  "holes-same", "meval"])
 def test_parse_memory_stays_within_30_times_the_file(peak_ratios, kind):
     assert peak_ratios[kind] < 30
 

@@ -247,7 +247,7 @@ class _Parser:
         name = tok.value
         if name == "T":
             self.uses_time = True
-            return Node(lambda T: T, DOUBLE, True, ("T", DOUBLE))
+            return _TIME  # (one for all: nodes that use T are never changed, see folded)
         if name == "pi":
             return Node(const_fn(math.pi), DOUBLE, False, ("c", DOUBLE, math.pi))
         if name in FUNCTIONS:
@@ -394,7 +394,7 @@ class _Parser:
 class Expr:
     """A compiled ``$…$`` expression: call it with the global time to get its value."""
 
-    __slots__ = ("_fn", "_where", "column", "filename", "line", "text", "tree", "uses_time")
+    __slots__ = ("_fn", "column", "filename", "line", "text", "tree", "uses_time")
 
     def __init__(self, text: str, fn: Fn, uses_time: bool, where: Where,
                  tree: Tree = ("?", "double")) -> None:
@@ -402,24 +402,30 @@ class Expr:
         self.tree = tree  # what it computes (expr_nodes.Node)
         self.uses_time = uses_time
         self.filename, self.line, self.column = where
-        self._fn: Callable[[float], float | int] = fn
-        self._where = where
+        self._fn: Callable[[float], float | int] = fn  # (where is not kept: 64 bytes a field)
 
     def __call__(self, T: float) -> float | int:
         t = float(T)
         if not -INF < t < INF:
-            filename, line, column = self._where
+            filename, line, column = self.filename, self.line, self.column
             raise UfoError(f"the time T={t!r} is not finite", filename, line, column)
         try:
             return self._fn(t)
         except RecursionError:
-            filename, line, column = self._where
+            filename, line, column = self.filename, self.line, self.column
             raise LimitError(
                 "expression nested too deeply to evaluate", filename, line, column
             ) from None
 
     def __repr__(self) -> str:
         return f"Expr({self.text!r})"
+
+
+def _time(T: float) -> float:
+    return T
+
+
+_TIME = Node(_time, DOUBLE, True, ("T", DOUBLE))  # the name T: every $T$ of a file shares it
 
 
 def compile_expr(

@@ -306,9 +306,9 @@ class Template(Node):
 
     kind: str  # "meval" or "mexecute"
     text: str
-    parts: list[str | Expr]
+    parts: Sequence[str | Expr]
     text_offset: int = 0  # offset of ``text`` in the source
-    spans: list[int] = field(default_factory=list)  # characters of ``text`` each part stands for
+    spans: Sequence[int] = ()  # characters of ``text`` each part stands for
 
 
 Statement = (

@@ -18,7 +18,7 @@ from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
-from typing import Any, Protocol, TypeAlias, cast
+from typing import Any, Protocol, cast
 
 import numpy as np
 from lark import Lark, Token, Transformer, Tree
@@ -30,6 +30,7 @@ from ..limits import DEFAULT_LIMITS, Limits
 from . import model as m
 from .files import locate_include, read_text
 from .lexer import LexInput, UfoLexer
+from .statements import Statements
 from .template import compile_template
 from .transform_flags import ARITY, problem
 
@@ -84,32 +85,20 @@ class _Stream(Transformer[Token, Any]):
     def builder(self) -> _Builder:
         return cast(_Builder, self.local.stack[-1])
 
-    def stmts(self, children: list[Any]) -> _Statements:
+    def stmts(self, children: list[Any]) -> Statements:
         return self.builder().add_statement(children)
 
     def keys(self, children: list[Any]) -> _Keys:
         return self.builder().add_key(children)
 
-    def names(self, children: list[Any]) -> list[str]:
+    def names(self, children: list[Any]) -> list[str]:  # (interned: a name recurs in faces)
         if len(children) == 1:
-            return [str(children[0])]
-        children[0].append(str(children[1]))
+            return [sys.intern(str(children[0]))]
+        children[0].append(sys.intern(str(children[1])))
         return cast(list[str], children[0])
 
 
 _STREAM = _Stream()
-
-
-_VertexRow: TypeAlias = tuple[str, float, float, float, int]  # name, x, y, z, offset
-
-
-@dataclass
-class _Statements:
-    """The statements of a block so far; consecutive ordinary ``v`` statements wait in
-    ``vertices`` to become one chunk."""
-
-    out: list[m.Statement] = field(default_factory=list)
-    vertices: list[_VertexRow] = field(default_factory=list)
 
 
 @dataclass
@@ -212,7 +201,7 @@ class _Builder:
             raise self.error(str(e), getattr(e, "pos_in_stream", 0) or 0) from None
         finally:
             stack.pop()
-        return self.block(cast(_Statements, tree.children[0]) if tree.children else None)
+        return self.block(cast(Statements, tree.children[0]) if tree.children else None)
 
     def _expected(self, names: Collection[str]) -> str:
         words = sorted({_FRIENDLY.get(n, "a statement") for n in names})
@@ -233,33 +222,22 @@ class _Builder:
         return self.error(msg, tok.start_pos)
 
     # --- statements -------------------------------------------------------------------------
-    def add_statement(self, children: list[Any]) -> _Statements:
+    def add_statement(self, children: list[Any]) -> Statements:
         """One more statement of a block (the ``stmts`` rule's reduction)."""
-        acc, item = (_Statements(), children[0]) if len(children) == 1 else children
+        acc, item = (Statements(self.source), children[0]) if len(children) == 1 else children
         if isinstance(item, Tree) and item.data == "vertex":
             name, x, y, z = item.children
             acc.vertices.append((str(name), self.num(x), self.num(y), self.num(z),
                                  item.meta.start_pos))
             return acc
-        if acc.vertices:
-            acc.out.append(self._vertex_chunk(acc.vertices))
-            acc.vertices = []
-        acc.out.extend(self.statement(item))
+        acc.add(self.statement(item))
         return acc
 
-    def block(self, acc: _Statements | None) -> m.Block:
+    def block(self, acc: Statements | None) -> m.Block:
         if acc is None:
             return m.Block([])
-        if acc.vertices:
-            acc.out.append(self._vertex_chunk(acc.vertices))
-            acc.vertices = []
+        acc.flush()
         return m.Block(acc.out)
-
-    def _vertex_chunk(self, rows: list[_VertexRow]) -> m.VertexChunk:
-        names = [r[0] for r in rows]
-        coords = np.array([r[1:4] for r in rows], dtype=float).reshape(-1, 3)
-        offsets = [r[4] for r in rows]
-        return m.VertexChunk(self.source, offsets[0], names, coords, offsets)
 
     def statement(self, t: _Node) -> list[m.Statement]:
         kind = t.data
@@ -306,10 +284,10 @@ class _Builder:
         if kind == "escape":
             return [m.Escape(src, off, str(c[0]))]
         if kind in ("meval", "mexecute"):
-            tok = c[0]
+            tok, text = c[0], str(c[0])  # (one copy of the text, not two)
             start = self.inp.text_starts[tok.start_pos]
-            parts, spans = compile_template(kind, str(tok), src, start)
-            return [m.Template(src, off, kind, str(tok), parts, start, spans)]
+            parts, spans = compile_template(kind, text, src, start)
+            return [m.Template(src, off, kind, text, parts, start, spans)]
         if kind == "mdef":
             name, start, duration, *comps = c
             s, d = self.num(start), self.window_duration(duration)

@@ -21,7 +21,7 @@ Rendered: TypeAlias = str | Callable[[float], float | int]
 
 def compile_template(
     kind: str, text: str, source: Source, text_offset: int
-) -> tuple[list[Part], list[int]]:
+) -> tuple[tuple[Part, ...], tuple[int, ...]]:
     """Split ``text`` (which starts at ``text_offset`` in ``source``) at its ``$`` signs.
 
     Read left to right (semantics §19): ``$$`` outside a field is one literal ``$``; any other
@@ -54,7 +54,7 @@ def compile_template(
             parts.append(_field(text, i, j, source, text_offset))
             spans.append(j + 1 - i)
         pos = j + 1
-    return parts, spans
+    return tuple(parts), tuple(spans)  # (a tuple holds what a grown list holds, in less)
 
 
 def _field(text: str, i: int, j: int, source: Source, text_offset: int) -> Expr:
@@ -66,14 +66,14 @@ def _field(text: str, i: int, j: int, source: Source, text_offset: int) -> Expr:
     return compile_expr(body, filename=filename, line=line, column=column)
 
 
-def render(parts: list[Part], T: float) -> str:
+def render(parts: Sequence[Part], T: float) -> str:
     """The text of a template at global time ``T``."""
     if len(parts) == 1 and isinstance(parts[0], str):
         return parts[0]
     return "".join(p if isinstance(p, str) else format_number(p(T)) for p in parts)
 
 
-def render_mapped(parts: Sequence[Rendered], spans: list[int], T: float
+def render_mapped(parts: Sequence[Rendered], spans: Sequence[int], T: float
                   ) -> tuple[str, Callable[[int], int]]:
     """The text at T and a function taking an offset in it back to one in the template (an
     offset inside a field's value goes to the field's ``$``)."""
