@@ -93,6 +93,8 @@ def load_config(path: str | os.PathLike[str] | None = None) -> dict[str, dict[st
         raise ConfigError(f"{where}: nested too deep") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{where}: {exc}") from exc
+    except ValueError as exc:  # tomllib's own int() of a 5,000-digit number, say
+        raise ConfigError(f"{where}: {str(exc)[:120]}") from None
     schemas = {"render": RENDER_KEYS, "record": RECORD_KEYS}
     for section, table in data.items():
         if section not in schemas:
