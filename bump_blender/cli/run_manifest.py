@@ -27,7 +27,7 @@ def read_manifest(folder: Path) -> dict[str, Any] | None:
     path = folder / MANIFEST_NAME
     try:
         data = load_json(path, MANIFEST_MAX_BYTES, "the run manifest's cap", MANIFEST_MAX_DEPTH)
-    except FileNotFoundError:
+    except (FileNotFoundError, NotADirectoryError):  # no manifest (or no folder) there
         return None
     except (OSError, FileReadError) as e:
         raise DamagedManifest(_damaged(path, str(e).removeprefix(f"{path}: "))) from None

@@ -7,9 +7,9 @@ without blocking, so a FIFO nobody writes cannot hang the open, and it waits for
 device's bytes only until ``deadline`` seconds have passed. Where a regular file is expected
 (``regular=True``: everything but a scene) a FIFO, a device or a socket is refused, and so is a
 symlink to one. Every failure but a missing file is a :class:`FileReadError` whose message is
-one line naming the file (``FileNotFoundError`` passes through: a missing bumprc or journal is
-not damage). :func:`read_utf8` decodes, :func:`load_json` checks a JSON file's nesting depth
-as well; the callers check types and ranges.
+one line naming the file (``FileNotFoundError`` and ``NotADirectoryError`` pass through: a
+missing bumprc or journal is not damage). :func:`read_utf8` decodes, :func:`load_json` checks
+a JSON file's nesting depth as well; the callers check types and ranges.
 
 Standard library only (the recorder, which imports nothing else of ``core``, reads through it).
 """
@@ -43,7 +43,7 @@ def read_capped(path: str | os.PathLike[str], cap: int, *, regular: bool = False
     name = os.fspath(path)
     try:
         fd = os.open(name, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
-    except FileNotFoundError:
+    except (FileNotFoundError, NotADirectoryError):
         raise
     except OSError as e:
         raise FileReadError(f"{name}: {_why(e)}") from None

@@ -82,7 +82,7 @@ def load_config(path: str | os.PathLike[str] | None = None) -> dict[str, dict[st
     result: dict[str, dict[str, Any]] = {"render": {}, "record": {}}
     try:
         data = tomllib.loads(read_utf8(where, CONFIG_MAX_BYTES, "a bumprc's size"))
-    except FileNotFoundError:
+    except (FileNotFoundError, NotADirectoryError):
         if path is not None or os.environ.get(CONFIG_ENV):
             # a file the user named explicitly should exist
             raise ConfigError(f"{where}: no such config file") from None

@@ -77,7 +77,7 @@ class Journal:
         journal = cls(Path(path))
         try:
             data = read_limited(journal.path, JOURNAL_MAX_BYTES, "a journal's cap")
-        except FileNotFoundError:
+        except (FileNotFoundError, NotADirectoryError):
             return journal
         except FileReadError as e:
             raise JournalDamaged(_damaged(journal.path, e)) from None

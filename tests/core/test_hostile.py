@@ -454,3 +454,16 @@ def test_includes_confined_to_a_folder_still_find_it_and_the_shape_library(tmp_p
     scene = parse_text("include tri.ug;\ninclude cube;\n", str(tmp_path / "s.ug"),
                        base_dir=tmp_path, within=str(tmp_path))
     assert len(scene.sources) == 3
+
+
+@pytest.mark.parametrize("module", ["record", "render"])
+def test_a_bumprc_under_a_file_is_no_such_file_not_a_traceback(tmp_path, module):
+    (tmp_path / "afile").write_text("")
+    status, err = command(tmp_path, module, *ARGS[module], config=tmp_path / "afile" / "x.toml")
+    one_line(status, err, "no such config file")
+
+
+def test_an_output_that_is_a_file_has_no_manifest_rather_than_a_damaged_one(tmp_path):
+    (tmp_path / "out").write_text("")
+    status, err = command(tmp_path, "record", "out", "--record", "loop://", timeout=20)
+    one_line(status, err, "no run manifest")
