@@ -4,10 +4,13 @@ decides that, and runs everything else, and any run that does not end cleanly he
 ``/bin/sh`` as before). Starting a Python with numpy for each call cost ~0.3 s, which dominated
 scenes that call a filter every frame (the report's octastar: 252 calls).
 
-A filter run here reads its standard input from the bytes it is given and its file arguments
-relative to the command's folder, and hands its text back; a run that would print anything on
-standard error, warn, or fail is reported as not done (None), so that the shell runs the
-command and its real messages and exit status are what the user sees.
+A filter run here reads its standard input from the bytes it is given (empty, as /dev/null is
+in the shell) and its file arguments relative to the command's folder, through the package's
+one reader (regular files only, capped); a /dev or /proc file is left to the shell. It hands its
+text back; a run that would print anything on standard error, warn, or fail is reported as not
+done (None), so that the shell runs the command and its real messages and exit status are what
+the user sees. The caller (execute.run_command) holds a run here to the shell's deadline and
+output cap, with the shell's messages.
 """
 
 from __future__ import annotations
