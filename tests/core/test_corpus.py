@@ -201,7 +201,8 @@ def test_csb5_resolves_and_flattens(csb5):
 def test_csb5_bulk_and_ordinary_paths_agree(csb5, monkeypatch):
     slow = slow_parse(monkeypatch, parse_file, CSB5)
     assert all(not bulk for _, bulk in chunk_kinds(slow))  # the switch did switch it off
-    assert len(chunk_kinds(slow)) > 2  # one face chunk per face on the ordinary path
+    # the ordinary path joins consecutive faces into one chunk as well (issue 24: memory)
+    assert chunk_kinds(slow) == [("VertexChunk", False), ("FaceChunk", False)]
     assert dump(slow.block, positions=True) == dump(csb5.block, positions=True)
 
 
