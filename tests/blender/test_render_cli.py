@@ -99,3 +99,22 @@ def test_skipped_mexecute_is_warned(bump_render, tmp_path):
                        *TINY)
     assert "warning:" in proc.stderr and "mexecute not run (no --allow-exec)" in proc.stderr
     assert "slow_square.ufo:" in proc.stderr
+
+
+@pytest.mark.parametrize("damage", ["[" * 100_000, '{"settings": [1]}', '{"frames": 5}'])
+@pytest.mark.parametrize("overwrite", [False, True])
+def test_a_damaged_manifest_is_rendered_again_not_a_dead_folder(bump_render, tmp_path, damage,
+                                                               overwrite):
+    """issue 24, finding 4: 100,000 '[' in bump-render.json was a RecursionError traceback,
+    even with --overwrite, for good."""
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "bump-render.json").write_text(damage)
+    proc = bump_render(tmp_path, SQUARE, 0, 1, 2, "-o", out, "--engine", "workbench", *TINY,
+                       *(["--overwrite"] if overwrite else []))
+    assert "Traceback" not in proc.stderr
+    assert "is damaged" in proc.stderr and "its frames are rendered again" in proc.stderr
+    assert sorted(p.name for p in out.glob("frame_*.png")) == ["frame_0001.png",
+                                                               "frame_0002.png"]
+    again = bump_render(tmp_path, SQUARE, 0, 1, 2, "-o", out, "--engine", "workbench", *TINY)
+    assert "is damaged" not in again.stderr  # the manifest was written anew
