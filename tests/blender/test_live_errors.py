@@ -95,3 +95,19 @@ def test_operator_errors_carry_file_line_col(extension, tmp_path, case):
         _import_op(path, **({"scale": 0.0} if case == "option" else {}))
     message = str(info.value).strip().removeprefix("Error: ")
     assert LOCATED.match(message) and message.startswith(str(path)), message
+
+
+@pytest.mark.parametrize("damage", [
+    "[" * 200_000 + "]" * 200_000, '{"frame_start": ' + "7" * 4000 + "}",
+    json.dumps({"time_increment": 0.1, "fps": 1e300}),
+])
+def test_hostile_stored_options_say_re_import_not_internal_error(extension, tmp_path, capfd,
+                                                                 damage):
+    """issue 24, finding 7: JSON nested 200,000 deep or a 4,000-digit frame_start was shown as
+    "internal error, please report it" with a traceback."""
+    _path, root, obj = _live_quad(extension, tmp_path)
+    root["bump_options"] = damage
+    err = _scrub(capfd)
+    assert "Traceback" not in err and "internal error" not in err, err[-2000:]
+    assert obj["bump_error"].endswith("re-import the file"), obj["bump_error"]
+    assert len(obj["bump_error"]) < 300
