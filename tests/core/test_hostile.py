@@ -467,3 +467,17 @@ def test_an_output_that_is_a_file_has_no_manifest_rather_than_a_damaged_one(tmp_
     (tmp_path / "out").write_text("")
     status, err = command(tmp_path, "record", "out", "--record", "loop://", timeout=20)
     one_line(status, err, "no run manifest")
+
+
+@pytest.mark.parametrize("where", ["scene", "include"])
+def test_a_fifo_nobody_writes_stops_at_read_timeout(tmp_path, where):
+    os.mkfifo(tmp_path / "pipe.ug")
+    scene = "pipe.ug" if where == "scene" else "s.ug"
+    (tmp_path / "s.ug").write_text("include pipe.ug;\n")
+    t0 = time.perf_counter()
+    status, err = command(tmp_path, "bump", scene, "0", "1", "1", "-p", "out", "--limit",
+                          "read_timeout=1", timeout=20)
+    # (an include takes regular files only: a FIFO is never opened)
+    one_line(status, err, "pipe.ug", "no bytes came within the deadline" if where == "scene"
+             else "not found")
+    assert time.perf_counter() - t0 < 15
