@@ -25,7 +25,9 @@ class Limits:
     max_keys: int = 1_000_000  # (time value) keys of all the motions of one parse
     max_frames: int = 1_000_000  # frames of one import or one bump run
     max_samples: int = 1_000_000  # per-frame samples of camera and matrix motions, one import
+    max_pixels: int = 8192 * 8192  # pixels of one rendered frame (bump-render --resolution)
     exec_timeout: float = 30.0  # seconds one mexecute command may run
+    read_timeout: float = 30.0  # seconds a FIFO or device being read may keep bump waiting
 
     def with_overrides(self, pairs: list[str]) -> Limits:
         """Parse ``name=value`` strings (the command line's --limit)."""
@@ -36,18 +38,27 @@ class Limits:
             name = name.strip().replace("-", "_")
             if name not in known or not value:
                 raise ValueError(f"unknown limit {pair!r}; known: {', '.join(known)}")
-            changes[name] = _limit_value(name, value.strip())
+            changes[name] = limit_value(name, value.strip())
         return replace(self, **changes)
 
 
-def _limit_value(name: str, value: str) -> int | float:
-    """The value of ``--limit name=value``: seconds for exec_timeout, else a whole number;
-    ValueError naming the limit."""
+def limit_value(name: str, text: str) -> float | int:
+    """A limit's value from its text (``--limit name=value``): seconds finite and from 0 to
+    MAX_SECONDS (not 0), counts whole and not negative; ValueError naming the limit otherwise."""
     try:
-        return float(value) if name == "exec_timeout" else int(value)
+        value: float | int = float(text) if name in FLOAT_LIMITS else int(text)
     except ValueError:
-        kind = "a number of seconds" if name == "exec_timeout" else "a whole number"
-        raise ValueError(f"--limit {name}: the value must be {kind}, not {value!r}") from None
+        kind = "a number of seconds" if name in FLOAT_LIMITS else "a whole number"
+        raise ValueError(f"--limit {name}: the value must be {kind}, not {text[:40]!r}"
+                         ) from None
+    if name in FLOAT_LIMITS and not 0 < value <= MAX_SECONDS:
+        raise ValueError(f"--limit {name}: the value must be seconds from 0 to "
+                         f"{MAX_SECONDS:g} (not 0), not {text[:40]}")
+    if value < 0:
+        raise ValueError(f"--limit {name}: the value must not be negative, not {text[:40]}")
+    return value
 
 
+FLOAT_LIMITS = ("exec_timeout", "read_timeout")  # in seconds; the others are counts
+MAX_SECONDS = 1e7  # the longest any wait may be (~4 months): a bigger one is a mistake
 DEFAULT_LIMITS = Limits()

@@ -33,11 +33,17 @@ kinds = {
     "w": (lambda k: f"w (p{k} p{k + 1} p{k + 2});\n", 20_000),
     "c": (lambda k: f"c col{k} 0.5 {k % 360} 0.8;\n", 3_000),
     "l": (lambda k: f"l l{k} 0.5 1 {k % 7} 1;\n", 3_000),
-    "cam": (lambda k: f"cam c{k} -ep 1 2 {k % 100} -vc 0 0 0 -va 30;\n", 2_000),
+    # (8,000: at 2,000 (90 kB) a resize of the interpreter's table of interned names, which
+    # the parse's names may happen to trigger, alone is 12x the text)
+    "cam": (lambda k: f"cam c{k} -ep 1 2 {k % 100} -vc 0 0 0 -va 30;\n", 8_000),
     "a": (lambda k: f"a (cube -tx 1) 3 -tx {k % 100};\n", 2_000),
     "def": (lambda k: f"def d{k}; end;\n", 3_000),
     "mdef": (lambda k: f"(mdef m{k} 0 1 (linear -tx (0 0) (1 {k % 10})));\n", 1_000),
     "keys": (lambda k: f" ({k} {k % 97})" if k else "(move obj 0 1 (linear -tx", 5_000),
+    # faces with holes (the ordinary path: 66x once) and free-standing meval (50x once)
+    "holes": (lambda k: f"f (a{k} b{k} c{k}) (a{k} b{k} c{k});\n", 8_000),
+    "holes-same": (lambda k: "f (a b c) (a b c);\n", 15_000),
+    "meval": (lambda k: f"(meval v A{k} $T$ 0 0;)\n", 10_000),
 }
 parse_text("c a 1; (move o 0 1 (linear -tx (0 0)));", "warm.ufo")
 out = {}
@@ -64,7 +70,8 @@ def peak_ratios() -> dict[str, float]:
 
 
 # --- memory: no parse tree of the whole file (it was 90× to 200× the file's size) ----------------
-@pytest.mark.parametrize("kind", ["w", "c", "l", "cam", "a", "def", "mdef", "keys"])
+@pytest.mark.parametrize("kind", ["w", "c", "l", "cam", "a", "def", "mdef", "keys", "holes",
+                                  "holes-same", "meval"])
 def test_parse_memory_stays_within_30_times_the_file(peak_ratios, kind):
     assert peak_ratios[kind] < 30
 
@@ -245,7 +252,7 @@ def test_a_move_in_generated_text_is_run_and_checked():
         (["nan", "1", "2"], "argument initial: must be a finite number, not 'nan'"),
         (["0", "inf", "2"], "argument increment: must be a finite number, not 'inf'"),
         (["0", "1", "2000000"], "bump: 2000000 frames were asked for, over the limit of 1000000"),
-        (["1e308", "1e308", "3"], "time T=inf is not a finite number"),
+        (["1e308", "1e308", "3"], "time, 1e+308 + 2 x 1e+308, is not a finite number"),
     ],
 )
 def test_bump_times_are_checked(tmp_path, args, expected):

@@ -24,8 +24,9 @@ from typing import Any
 
 from ..engine.execute import ExecPolicy
 from ..errors import OptionError, UfoError
+from ..reading import parse_json
 from .array_instances import DEFAULT_THRESHOLD
-from .framemap import FrameMap
+from .framemap import FLT_MAX, FrameMap
 
 AXES = ("X", "Y", "Z", "-X", "-Y", "-Z")  # as Blender's own importers (bpy_extras.io_utils)
 UP_AXES = AXES
@@ -34,6 +35,10 @@ RANGE_MODES = ("MOTIONS", "TIME_END", "FRAMES")
 MAX_TIME = 1e9  # |T| of an initial time or a time end (a FloatProperty holds up to ~3.4e38)
 MIN_INCREMENT = 1e-6  # the smallest time increment (the frames are bounded by max_frames too)
 MAX_SCALE = 1e6  # the root's scale lies in [1/MAX_SCALE, MAX_SCALE]
+BLENDER_FRAMES = (-1_048_574, 1_048_574)  # the frames a Blender scene can start at (MAXFRAME)
+MAX_FRAME_COUNT = 2 * 1_048_574  # frames from Blender's first to its last
+STORED_MAX_CHARS = 1 << 20  # the stored options of one import (a few hundred characters)
+STORED_MAX_DEPTH = 4  # they are one flat table
 # the Frame Rate choices (semantics §24): the scene's own, Blender's presets (fps, fps_base),
 # or fps as given
 SCENE_RATE, CUSTOM_RATE = "SCENE", "CUSTOM"
@@ -108,24 +113,27 @@ class ImportOptions:
         return cls(**normalized(options))
 
     def check(self, frame_range: tuple[int, int]) -> None:
-        """:class:`~..errors.OptionError` naming the first option out of range; ``frame_range``: the
-        frames a Blender scene can start at."""
+        """:class:`~..errors.OptionError` naming the first option out of range;
+        ``frame_range``: the frames a Blender scene can start at."""
         _check_choices(self)
         _check_times(self)
         low, high = frame_range
         if not low <= self.frame_start <= high:
             raise option_error("frame_start", f"must lie in Blender's frame range ({low} to "
-                                             f"{high}), not {self.frame_start}")
-        if self.frame_count < 1:
-            raise option_error("frame_count", f"must be at least 1, not {self.frame_count}")
-        if not (self.fps > 0 and math.isfinite(self.fps)):
-            raise option_error("fps", f"must be a positive number, not {self.fps:g}")
+                                             f"{high}), not {_shown(self.frame_start)}")
+        if not 1 <= self.frame_count <= MAX_FRAME_COUNT:
+            raise option_error("frame_count", f"must be from 1 to {MAX_FRAME_COUNT}, not "
+                                              f"{_shown(self.frame_count)}")
+        if not (self.fps > 0 and _single(self.fps)):
+            raise option_error("fps", f"must be a positive number below FLT_MAX, not "
+                                      f"{_shown(self.fps)}")
         if not (1 / MAX_SCALE <= self.scale <= MAX_SCALE):
             raise option_error("scale", f"must lie in [{1 / MAX_SCALE:g}, {MAX_SCALE:g}], not "
-                                       f"{self.scale:g} (a mirror is a Forward or Up axis)")
+                                       f"{_shown(self.scale)} (a mirror is a Forward or Up "
+                                       "axis)")
         if self.array_instances < 0:
             raise option_error("array_instances", "must be 0 (never) or a number of copies, "
-                                                 f"not {self.array_instances}")
+                                                 f"not {_shown(self.array_instances)}")
 
     @property
     def auto_increment(self) -> bool:
@@ -209,14 +217,14 @@ def _check_choices(options: ImportOptions) -> None:
 def _check_times(options: ImportOptions) -> None:
     for name in ("time_initial", "time_end"):
         value = getattr(options, name)
-        if not (math.isfinite(value) and abs(value) <= MAX_TIME):
+        if not _within(value, MAX_TIME):
             raise option_error(name, f"must be a number between {-MAX_TIME:g} and "
-                                    f"{MAX_TIME:g}, not {value:g}")
+                                    f"{MAX_TIME:g}, not {_shown(value)}")
     step = options.time_increment
-    if not (math.isfinite(step) and MIN_INCREMENT <= step <= MAX_TIME):
+    if not (_within(step, MAX_TIME) and step >= MIN_INCREMENT):
         raise option_error("time_increment", f"must be a number from {MIN_INCREMENT:g} to "
-                                            f"{MAX_TIME:g}, not {step:g} (Increment: Auto "
-                                            "chooses one)")
+                                            f"{MAX_TIME:g}, not {_shown(step)} (Increment: "
+                                            "Auto chooses one)")
     if options.range_mode == "TIME_END" and options.time_end < options.time_initial:
         raise option_error("time_end", f"({options.time_end:g}) must not be before the "
                                       f"Initial Time ({options.time_initial:g})")
@@ -237,16 +245,19 @@ class StoredImport:
         existed gets its default, one saved by the previous version keeps its meaning:
         :func:`normalized`); a damaged entry is a UfoError naming ``owner``."""
         try:
-            data = json.loads(raw)
+            if not isinstance(raw, str) or len(raw) > STORED_MAX_CHARS:
+                raise ValueError(f"not a text of at most {STORED_MAX_CHARS} characters")
+            data = parse_json(raw, "the stored options", STORED_MAX_DEPTH)
             if not isinstance(data, dict):
                 raise ValueError("not a table")
             known = {k: v for k, v in data.items() if k in _FIELD_NAMES}
             options = ImportOptions(**normalized(known))
-            options.frame_map()  # the numbers the handler needs are numbers
             _check_types(options)
-            _check_choices(options)
+            options.check(BLENDER_FRAMES)  # the numbers the handler needs are in range
         except (TypeError, ValueError) as e:
-            raise UfoError(f"the import options kept on {owner!r} are damaged ({e})") from None
+            why = str(e).removeprefix("the stored options: ")
+            raise UfoError(f"the import options kept on {owner!r} are damaged ({why}): "
+                           "re-import the file") from None
         return cls(options, _text_or_none(data.get("filename")), _text_or_none(data.get("folder")))
 
 
@@ -255,7 +266,27 @@ def _check_types(options: ImportOptions) -> None:
         value = getattr(options, f.name)
         want = {"float": (int, float), "int": (int,), "bool": (bool,), "str": (str,)}[str(f.type)]
         if not isinstance(value, want) or (f.type != "bool" and isinstance(value, bool)):
-            raise ValueError(f"{f.name} is {value!r}")
+            raise ValueError(f"{f.name} is {_shown(value)}")
+
+
+def _single(x: float) -> bool:
+    """Whether ``x`` is finite and below FLT_MAX in size (Blender keeps times in floats)."""
+    return _within(x, FLT_MAX)
+
+
+def _within(x: float, bound: float) -> bool:
+    """Whether ``x`` is finite and at most ``bound`` in size (an int too big for a float is
+    not: math.isfinite would raise OverflowError)."""
+    try:
+        return math.isfinite(x) and abs(x) <= bound
+    except OverflowError:
+        return False
+
+
+def _shown(value: object) -> str:
+    """``value`` for a message, cut short (a stored 4,000-digit number is not quoted whole)."""
+    text = repr(value) if not isinstance(value, int) or abs(value) < 10 ** 30 else "a huge number"
+    return text if len(text) <= 40 else text[:37] + "..."
 
 
 def _text_or_none(value: Any) -> str | None:
