@@ -21,6 +21,7 @@ import numpy as np
 from ..core.plan import object_plan as rig
 from ..core.plan.fcurve_batch import INTERPOLATIONS, FileKeys, file_keys
 from ..core.plan.fcurves import FrameMap, handle_types
+from ..core.plan.visibility_times import visibility_times
 from ..core.ufo import model as m
 from . import action_api
 
@@ -156,7 +157,7 @@ class _Visible:
 def _visibility_points(anim, visible: _Visible, plan_obj: rig.ObjectPlan, fmap: FrameMap
                        ) -> np.ndarray | None:
     """(frame, hidden) where an object's visibility changes (None: visible throughout)."""
-    times = rig.visibility_times(anim, plan_obj.path)
+    times = visibility_times(anim, plan_obj.path)
     if not times:
         return None
 

@@ -40,6 +40,7 @@ from .object_plan import ObjectPlan
 from .options import ImportOptions, option_error
 from .slots import SlotColor, SlotTable, TwoSided
 from .two_sided import merge_two_sided
+from .visibility_times import visibility_chain
 
 __all__ = ["FilePlan", "MeshPlan", "ObjectInfo", "prepare", "prepare_all", "time_summary"]
 
@@ -191,7 +192,7 @@ def _object_info(fp: FilePlan, plan: ObjectPlan, t0: float,
     parent = fp.objects[plan.parent].world if plan.parent is not None else np.eye(4)
     world = parent @ plan.local_matrix(t0)
     info = ObjectInfo(world)
-    info.visible = all(state_of(inst).visible for inst in object_plan.visibility_chain(plan))
+    info.visible = all(state_of(inst).visible for inst in visibility_chain(plan))
     if plan.has_geometry:
         parity = mirror_parity(state_of, plan.path, plan.copies)
         shown = world if plan.instances is None else world @ plan.instances[0]  # its 1st copy
