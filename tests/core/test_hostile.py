@@ -407,7 +407,7 @@ def test_import_options_refuse_times_past_flt_max_by_name(name, value):
     from bump_blender.core.plan.options import ImportOptions
 
     given = intended_double(value)  # what the operator does first (it raised OverflowError)
-    with pytest.raises(ValueError, match=f"^{name} must be"):
+    with pytest.raises(ValueError, match=rf"\({name}\) must (be|lie)"):
         ImportOptions(**{name: given}).check((-1_048_574, 1_048_574))
 
 

@@ -117,7 +117,7 @@ def test_the_automatic_increment_and_the_frame_range(tmp_path):
     ({"time_end": -1.0}, r"Time End \(time_end\) \(-1\) must not be before"),
     ({"fps": 0.0}, r"FPS \(fps\) must be a positive number"),
     ({"frame_start": -1}, r"Start Frame \(frame_start\) must lie in Blender's frame range"),
-    ({"frame_count": -2}, r"Frames \(frame_count\) must be at least 1"),
+    ({"frame_count": -2}, r"Frames \(frame_count\) must be from 1 to"),
     ({"scale": 0.0}, r"Scale \(scale\) must lie in"),
     ({"scale": -1.0}, r"Scale \(scale\) must lie in .* \(a mirror is a Forward or Up axis\)"),
 ])

@@ -271,7 +271,7 @@ def _check_types(options: ImportOptions) -> None:
 
 def _single(x: float) -> bool:
     """Whether ``x`` is finite and below FLT_MAX in size (Blender keeps times in floats)."""
-    return _within(x, FLT_MAX)
+    return _within(x, math.nextafter(FLT_MAX, 0.0))
 
 
 def _within(x: float, bound: float) -> bool:
