@@ -89,6 +89,7 @@ class CompiledScene:
     def _compile_motions(self, sc: Scope) -> None:
         for mdef in sc.motions.values():  # compile unused ones too, so their errors show
             self._motions.motion(mdef, sc)
+        named = _instances_by_name(sc) if sc.moves else {}
         for st in sc.moves:
             if isinstance(st, m.Move):
                 entries: list[Use | Visibility] = [self._motions.move(st, sc)]
@@ -100,7 +101,7 @@ class CompiledScene:
                                    f"({', '.join(CAMERA_TARGETS)})")
                 self.camera_uses.setdefault(st.target, []).extend(entries)
                 continue
-            targets = [i for i in sc.instances if i.name == st.target]
+            targets = named.get(st.target)
             if not targets:
                 where = f"def '{sc.name}'" if sc.name else "the file"
                 raise st.error(f"no instance or array named '{st.target}' in {where}")
@@ -405,3 +406,13 @@ def _at_frame(e: UfoError, T: float, frame_index: int | None) -> UfoError:
 
 
 __all__ = ["CameraState", "CompiledScene", "ExecNotAllowed", "InstanceState", "LimitError", "State"]
+
+
+def _instances_by_name(sc: Scope) -> dict[str, list[m.Instance]]:
+    """A scope's named instances and arrays by name, in file order (what a move or a mapply
+    targets), so that n motions find their targets in O(n), not O(n²)."""
+    named: dict[str, list[m.Instance]] = {}
+    for inst in sc.instances:
+        if inst.name is not None:
+            named.setdefault(inst.name, []).append(inst)
+    return named
