@@ -34,8 +34,8 @@ INSTANCE_SEED = CUBE + (
 
 
 def instance_outcome(text: str, fast: bool):
-    saved = lexer._INSTANCE_FAST_PATH
-    lexer._INSTANCE_FAST_PATH = fast
+    saved = lexer._STATEMENT_FAST_PATH
+    lexer._STATEMENT_FAST_PATH = fast
     try:
         with deadline(TIMEOUT_S):
             scene = parse_text(text, "fuzz.ufo", search_path=[], limits=SMALL)
@@ -44,13 +44,13 @@ def instance_outcome(text: str, fast: bool):
     except UfoError as e:
         return "error", str(e)
     finally:
-        lexer._INSTANCE_FAST_PATH = saved
+        lexer._STATEMENT_FAST_PATH = saved
 
 
 def test_seed_parses_and_takes_the_fast_path(monkeypatch):
     calls = []
-    real = lexer._Scanner.instances
-    monkeypatch.setattr(lexer._Scanner, "instances",
+    real = lexer._Scanner.statements
+    monkeypatch.setattr(lexer._Scanner, "statements",
                         lambda self, pos: calls.append(pos) or real(self, pos))
     fast = instance_outcome(INSTANCE_SEED, fast=True)
     assert fast[0] == "ok"

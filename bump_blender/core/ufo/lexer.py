@@ -11,17 +11,16 @@ And for speed: the bulk of a big file is plain ``v`` and ``f`` statements. A run
 found (:mod:`.bulk_runs`; a long one in pieces) and read with a few whole-run numpy passes
 (:mod:`.bulk`), and handed to the parser as one BULK token, so a 10 MB mesh costs no parse-tree
 node (and no Python loop) per token.
-Plain instance statements (``i (cube -tx 3);``) are read the same way, one regex match each,
-and handed over as finished Instances in a BULK token.
+Runs of other plain statements (colours, lights, cameras, instances, arrays, defs, motions) are
+read one regex match each (:mod:`.fast_statements`) and handed over as finished statements in a
+BULK token.
 """
 
 from __future__ import annotations
 
-import math
 import re
 from collections.abc import Generator, Iterator, Sequence
 from dataclasses import dataclass, field
-from sys import intern
 from typing import cast
 
 from lark import Token
@@ -29,10 +28,11 @@ from lark.common import LexerConf
 from lark.lexer import Lexer
 
 from ..errors import LimitError, UfoError
+from ..limits import DEFAULT_LIMITS, Limits
 from .bulk_runs import RunFinder
-from .model import FaceChunk, Instance, Source, Transform, VertexChunk
+from .fast_statements import KeyBudget, StatementReader
+from .model import FaceChunk, Source, Statement, VertexChunk
 from .patterns import NAME, NUMBER
-from .transform_flags import ARITY, problem
 
 _NUMBER_RE = re.compile(NUMBER + r"\Z")
 _TOKEN_RE = re.compile(
@@ -58,19 +58,17 @@ _BULK_MIN_STATEMENTS = 16  # below this the ordinary path is as fast and simpler
 _BULK_TOKENIZER = True  # numpy's reading of a run (bulk.py); False: the regexes' (tests compare)
 
 
-# --- the instance fast path ---------------------------------------------------------------------
-# A plain instance statement, i [name] (def [colour] {flag number*}), is read by one regex and
-# handed over (a run of them as one BULK token) as a finished Instance: lark's tree builder costs
-# far more per statement. Every word must end where the ordinary lexer ends it (_WORD_END, which
-# is stricter); a statement the pattern refuses, or whose flags or numbers the builder would
-# reject, is left to the ordinary path, which reports it.
-_WORD_END = r"(?![A-Za-z0-9_:#.+\-])"
-_INSTANCE_FAST_PATH = True  # (the tests compare the two paths)
-_INSTANCE_RE = re.compile(
-    rf"\s*+(i)(?:\s++({NAME}){_WORD_END})?\s*+\(\s*+({NAME}){_WORD_END}"
-    rf"(?:\s++({NAME}){_WORD_END})?"
-    rf"((?:\s++-[A-Za-z][A-Za-z0-9]*+{_WORD_END}(?:\s++{NUMBER}{_WORD_END})*+)*+)\s*+\)\s*+;"
-)
+# --- the statement fast path (fast_statements.py) -------------------------------------------------
+# A run of plain statements (colours, lights, cameras, instances, arrays, defs, motions) is read
+# one regex match per statement and handed over as finished statements in one BULK token: lark's
+# parser and tree builder cost far more per statement. What it refuses, the ordinary path reads.
+_STATEMENT_FAST_PATH = True  # (the tests compare the two paths)
+_FAST_STARTS = frozenset("clia(de")
+
+
+@dataclass
+class _NoKeysYet:
+    keys: int = 0
 
 
 @dataclass
@@ -79,7 +77,9 @@ class LexInput:
 
     source: Source
     max_nesting: int = 64  # defs in defs (Limits.max_nesting): counted here, as they open
-    bulk: dict[int, Sequence[VertexChunk | FaceChunk | Instance]] = field(default_factory=dict)
+    limits: Limits = DEFAULT_LIMITS  # (what the statement fast path must not go past)
+    budget: KeyBudget = field(default_factory=_NoKeysYet)  # the parse's motion keys so far
+    bulk: dict[int, Sequence[VertexChunk | FaceChunk | Statement]] = field(default_factory=dict)
     text_starts: dict[int, int] = field(default_factory=dict)  # meval/mexecute: '(' -> text
 
 
@@ -107,9 +107,10 @@ class _Scanner:
         self.text = inp.source.text
         self.literal = literal
         self.no_bulk_before = 0
-        self.no_instances_before = 0
+        self.no_fast_before = 0
         self.open_defs = 0  # defs opened and not yet ended
         self.runs = RunFinder(self.text)
+        self.reader = StatementReader(inp.source, inp.limits, inp.budget)
 
     def error(self, message: str, offset: int) -> UfoError:
         return self.src.error(message, offset)
@@ -165,8 +166,8 @@ class _Scanner:
                         yield _token("BULK", "", pos)
                         pos = end
                         continue
-                if ch == "i" and _INSTANCE_FAST_PATH and pos >= self.no_instances_before:
-                    end = self.instances(pos)
+                if ch in _FAST_STARTS and _STATEMENT_FAST_PATH and pos >= self.no_fast_before:
+                    end = self.statements(pos)
                     if end:
                         yield _token("BULK", "", pos)
                         pos = end
@@ -309,48 +310,15 @@ class _Scanner:
         self.inp.bulk[pos] = chunks
         return end
 
-    def instances(self, pos: int) -> int:
-        """Read a run of plain instance statements at ``pos``; return its end, or 0."""
-        text, src, out = self.text, self.src, []
-        end = pos
-        match = _INSTANCE_RE.match
-        while m := match(text, end):
-            tforms = _transforms(m.group(5))
-            if tforms is None:
-                break
-            color = m.group(4)
-            out.append(Instance(src, m.start(1), m.group(2), intern(m.group(3)),
-                                color and intern(color), tforms))
-            end = m.end()
+    def statements(self, pos: int) -> int:
+        """Read a run of plain statements at ``pos`` (:mod:`.fast_statements`); return its
+        end, or 0."""
+        end, out = self.reader.read(pos, self.open_defs)
         if not out:
-            self.no_instances_before = pos + 1
+            self.no_fast_before = end + 1
             return 0
         self.inp.bulk[pos] = out
         return end
-
-
-def _transforms(text: str) -> list[Transform] | None:
-    """The transformations of a plain instance, or None if the builder would refuse one."""
-    out: list[Transform] = []
-    op: str | None = None
-    args: list[float] = []
-    for w in text.split():
-        if w[0] == "-" and w[1].isalpha():  # a flag ('-' and a digit or '.' is a number)
-            if op is not None:
-                if len(args) not in ARITY.get(op, ()) or problem(op, args):
-                    return None
-                out.append(Transform(op, tuple(args)))
-            op, args = intern(w), []
-        else:
-            value = float(w)
-            if not math.isfinite(value):
-                return None
-            args.append(value)
-    if op is not None:
-        if len(args) not in ARITY.get(op, ()) or problem(op, args):
-            return None
-        out.append(Transform(op, tuple(args)))
-    return out
 
 
 def _blank_comments(text: str) -> str:

@@ -190,7 +190,7 @@ class _Builder:
         self.limits = limits
         self.stack = stack
         self.sources = [source]
-        self.inp = LexInput(source, limits.max_nesting)
+        self.inp = LexInput(source, limits.max_nesting, limits, budget)
 
     def error(self, message: str, offset: int) -> UfoError:
         return self.source.error(message, offset)
@@ -264,7 +264,7 @@ class _Builder:
         c = t.children
         off = _offset(t)
         if kind == "bulk":
-            return list(self.inp.bulk[c[0].start_pos])
+            return list(self.inp.bulk.pop(c[0].start_pos))
         if kind in ("face", "wire"):
             name, *contours, color = c
             return [m.FaceChunk(src, off, kind[0], [_as_name(name)],
