@@ -254,3 +254,70 @@ def test_scale_and_move_without_the_matrix_product(coords, scale, move):
         fast, reference = frame_writer._world_of_used(piece, used), piece.world_coords()
     assert not (piece.matrix[:3, :3] - np.diag(np.diag(piece.matrix[:3, :3]))).any()
     assert np.array_equal(fast, reference, equal_nan=True)
+
+
+# --- many copies of one def written as one stack (engine/piece_stacks.py) ----------------------
+@st.composite
+def copies_scenes(draw) -> str:
+    """A small def (faces or wires, some coloured, holes now and then) placed many times in a
+    row by instances and arrays with mirrors, turns, scales, colours and perspective."""
+    n = draw(st.integers(3, 6))
+    word = draw(st.sampled_from("fw"))
+    verts = "".join(f"v p{k} {k % 3} {k // 3 * 0.5} {-k * 0.25};\n" for k in range(n))
+    shapes = []
+    for _ in range(draw(st.integers(1, 4))):
+        ids = draw(st.lists(st.integers(0, n - 1), min_size=1, max_size=4))
+        hole = draw(st.sampled_from(["", " (p0)", " (p1 p2)"]))
+        color = draw(st.sampled_from(["", " red", " blue"]))
+        shapes.append(f"{word} ({' '.join(f'p{k}' for k in ids)}){hole}{color};\n")
+    tform = st.sampled_from(["", "-tx 1.5", "-ry 30", "-mx", "-sa 2", "-my -tz 3",
+                             "-M4 1 0 0 0 0 1 0 0 0 0 1 0 0 0.5 0 1", "-ra 1 2 3"])
+    colour = st.sampled_from(["", " red", " blue"])
+    placed = []
+    for _ in range(draw(st.integers(1, 6))):
+        if draw(st.booleans()):
+            placed += [f"i (d{draw(colour)} {draw(tform)});\n"] * draw(st.integers(1, 5))
+        else:
+            placed.append(f"a (d{draw(colour)} {draw(tform)}) {draw(st.integers(0, 9))} "
+                          f"{draw(tform)};\n")
+    return ("c red 1;\nc_rgb blue 0 0 1;\n" + f"def d;\n{verts}{''.join(shapes)}end;\n"
+            + "".join(placed))
+
+
+@FAST
+@given(text=copies_scenes())
+def test_stacks_of_copies_write_what_the_piece_writer_writes(text):
+    from bump_blender.core.engine import frame_writer
+
+    try:
+        frame = CompiledScene(parse_text(text, "stack.ufo", search_path=[])).frame(0.0)
+    except UfoError:  # (a contour naming one vertex twice, a perspective w of 0 …)
+        return
+    stacked = frame_writer.write_frame(frame)
+    pieces = frame_writer.piece_stacks
+    saved = pieces.STACK_ROWS
+    pieces.STACK_ROWS = 0  # every piece on its own (by the vectorised piece writer)
+    try:
+        one_by_one = frame_writer.write_frame(frame)
+    finally:
+        pieces.STACK_ROWS = saved
+    frame_writer._FAST_WRITER = False  # the statement-at-a-time reference
+    try:
+        reference = frame_writer.write_frame(frame)
+    finally:
+        frame_writer._FAST_WRITER = True
+    assert stacked == one_by_one == reference
+
+
+def test_a_row_of_copies_is_written_as_stacks(monkeypatch):
+    from bump_blender.core.engine import frame_writer
+
+    sizes = []
+    real = frame_writer.piece_stacks.stack_text
+    monkeypatch.setattr(frame_writer.piece_stacks, "stack_text",
+                        lambda pieces, *a: sizes.append(len(pieces)) or real(pieces, *a))
+    text = (CUBE + "c_rgb blue 0 0 1;\na (cube -ry 30) 50 -tx 2 -mz;\n"
+            + "i (cube blue -sa 2);\n" * 9)
+    texts = frame_texts(text, (0.0,))
+    assert texts[0] == texts[1]
+    assert sizes == [59]

@@ -3,13 +3,13 @@ a frame kept unflattened (``bump -d``)."""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import cast
 
 import numpy as np
 
 from ..ufo import model as m
-from . import geometry_text
+from . import geometry_text, piece_stacks
 from .flatten import Frame, Piece
 from .scope import Geometry, Scope
 from .states import CameraState, TimedScene
@@ -141,22 +141,40 @@ def write_frame(frame: Frame, header: str | None = None) -> str:
     if frame.camera is not None:
         out.append(_camera(frame.camera.name, camera_options(frame.camera), num) + "\n")
     serial = 0
-    for piece in frame.pieces:
-        world: np.ndarray | None = None
-        for geo, word in ((piece.scope.faces, "f"), (piece.scope.wires, "w")):
-            if geo is None or geo.face_count == 0:
-                continue
-            seen = np.zeros(len(piece.scope.coords), dtype=bool)
-            seen[geo.loops] = True
-            used = np.flatnonzero(seen)  # (np.unique, without its sort)
-            text = (_geometry_text(piece, geo, word, serial, used, seen)
-                    if _FAST_WRITER else None)
-            if text is None:  # (or something the vectorised writer does not do)
-                world = piece.world_coords() if world is None else world
-                text = _geometry_text_slowly(piece, geo, word, world, serial, used)
-            out.append(text)
-            serial += len(used)
+    pieces = frame.pieces
+    for start, stop in piece_stacks.stacks(pieces) if _FAST_WRITER else _one_by_one(pieces):
+        got = (piece_stacks.stack_text(pieces[start:stop], serial, _world_of_used, _face_tails,
+                                       num) if stop - start > 1 else None)
+        if got is not None:  # many copies of one def at once
+            out.append(got[0])
+            serial += got[1]
+            continue
+        for piece in pieces[start:stop]:
+            serial = _piece_text(piece, serial, out)
     return "".join(out)
+
+
+def _one_by_one(pieces: Sequence[Piece]) -> Iterator[tuple[int, int]]:
+    return ((k, k + 1) for k in range(len(pieces)))
+
+
+def _piece_text(piece: Piece, serial: int, out: list[str]) -> int:
+    """Append one piece's faces and wires with the vertices they use; return the next name."""
+    world: np.ndarray | None = None
+    for geo, word in ((piece.scope.faces, "f"), (piece.scope.wires, "w")):
+        if geo is None or geo.face_count == 0:
+            continue
+        seen = np.zeros(len(piece.scope.coords), dtype=bool)
+        seen[geo.loops] = True
+        used = np.flatnonzero(seen)  # (np.unique, without its sort)
+        text = (_geometry_text(piece, geo, word, serial, used, seen)
+                if _FAST_WRITER else None)
+        if text is None:  # (or something the vectorised writer does not do)
+            world = piece.world_coords() if world is None else world
+            text = _geometry_text_slowly(piece, geo, word, world, serial, used)
+        out.append(text)
+        serial += len(used)
+    return serial
 
 
 _FAST_WRITER = True  # (the tests compare the two)

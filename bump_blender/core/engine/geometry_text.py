@@ -56,25 +56,27 @@ class Names:
 
 def vertex_lines(xyz: np.ndarray, names: Names, num: Callable[[float], str]) -> bytes:
     """``v V<name> x y z;`` for each row of ``xyz`` (finite), the numbers as ``num``."""
-    head0 = _V_HEAD | (names.first << _U(24)) | (names.rest << _U(32))
-    head1 = names.rest >> _U(32)
-    out = []
-    for start in range(0, len(xyz), BLOCK):
-        rows = slice(start, start + BLOCK)
-        block = xyz[rows]
-        n = len(block)
-        chars = np.empty((n, _V_WORDS), dtype=_U)
-        keep = np.empty((n, _V_WORDS), dtype=_U)
-        chars[:, 0] = head0[rows]
-        chars[:, 1] = head1[rows]
-        keep[:, :2] = np.take(_V_NAME_MASKS, names.count[rows], axis=0)
-        number_chars, number_keep = number_fields(block, num)
-        chars[:, 2:-1] = number_chars.reshape(n, -1)
-        keep[:, 2:-1] = number_keep.reshape(n, -1)
-        chars[:, -1] = _V_TAIL
-        keep[:, -1] = _V_TAIL_MASK
-        out.append(compact(chars, keep))
-    return b"".join(out)
+    return b"".join(compact(*vertex_rows(xyz, names, num, slice(start, start + BLOCK)))
+                    for start in range(0, len(xyz), BLOCK))
+
+
+def vertex_rows(xyz: np.ndarray, names: Names, num: Callable[[float], str],
+                rows: slice = slice(None)) -> tuple[np.ndarray, np.ndarray]:
+    """The rows of words and masks of :func:`vertex_lines` for ``xyz[rows]``."""
+    head0 = _V_HEAD | (names.first[rows] << _U(24)) | (names.rest[rows] << _U(32))
+    block = xyz[rows]
+    n = len(block)
+    chars = np.empty((n, _V_WORDS), dtype=_U)
+    keep = np.empty((n, _V_WORDS), dtype=_U)
+    chars[:, 0] = head0
+    chars[:, 1] = names.rest[rows] >> _U(32)
+    keep[:, :2] = np.take(_V_NAME_MASKS, names.count[rows], axis=0)
+    number_chars, number_keep = number_fields(block, num)
+    chars[:, 2:-1] = number_chars.reshape(n, -1)
+    keep[:, 2:-1] = number_keep.reshape(n, -1)
+    chars[:, -1] = _V_TAIL
+    keep[:, -1] = _V_TAIL_MASK
+    return chars, keep
 
 
 def _tail_table(tails: Sequence[bytes]) -> tuple[np.ndarray, np.ndarray]:
@@ -92,28 +94,46 @@ def face_lines(word_char: str, contour_start: np.ndarray, face_start: np.ndarray
     ``face_start``) of the names of the vertices ``corners[k]`` at its corners k, then its tail
     (``tails[tail_of_face[f]]``, e.g. ``b" red;\\n"``). Every face has a contour and every
     contour a corner."""
-    cs, fs = contour_start, face_start
-    layout = np.full(len(corners), _INSIDE * 9, dtype=np.int64)
-    layout[cs[:-1]] = _CONTOUR_START * 9
-    layout[cs[fs[:-1]]] = _FACE_START * 9
-    separator = np.full(len(corners), _U(ord(" ") << 40))
-    separator[cs[1:] - 1] = _U(ord(")") << 40)
-    tail_chars, tail_masks = _tail_table(tails)
-    tail_of = np.full(len(corners), len(tails), dtype=np.int64)
-    tail_of[cs[fs[1:]] - 1] = tail_of_face
-    head = _U(ord(word_char) | ord(" ") << 8 | ord("(") << 16 | ord("V") << 24)
-    name0 = head | (names.first << _U(32)) | ((names.rest & _LOW3) << _U(40))
-    name1 = names.rest >> _U(24)
-    out = []
-    for start in range(0, len(corners), BLOCK):
-        rows = slice(start, start + BLOCK)
+    rows = _FaceRows(word_char, contour_start, face_start, names, tails, tail_of_face)
+    return b"".join(compact(*rows.block(corners, slice(start, start + BLOCK)))
+                    for start in range(0, len(corners), BLOCK))
+
+
+def face_rows(word_char: str, contour_start: np.ndarray, face_start: np.ndarray,
+              corners: np.ndarray, names: Names, tails: Sequence[bytes],
+              tail_of_face: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The rows of words and masks of :func:`face_lines`, all at once."""
+    rows = _FaceRows(word_char, contour_start, face_start, names, tails, tail_of_face)
+    return rows.block(corners, slice(None))
+
+
+class _FaceRows:
+    """What every block of corner rows of :func:`face_lines` shares."""
+
+    def __init__(self, word_char: str, cs: np.ndarray, fs: np.ndarray, names: Names,
+                 tails: Sequence[bytes], tail_of_face: np.ndarray) -> None:
+        n = int(cs[-1])
+        self.layout = np.full(n, _INSIDE * 9, dtype=np.int64)
+        self.layout[cs[:-1]] = _CONTOUR_START * 9
+        self.layout[cs[fs[:-1]]] = _FACE_START * 9
+        self.separator = np.full(n, _U(ord(" ") << 40))
+        self.separator[cs[1:] - 1] = _U(ord(")") << 40)
+        self.tail_chars, self.tail_masks = _tail_table(tails)
+        self.tail_of = np.full(n, len(tails), dtype=np.int64)
+        self.tail_of[cs[fs[1:]] - 1] = tail_of_face
+        head = _U(ord(word_char) | ord(" ") << 8 | ord("(") << 16 | ord("V") << 24)
+        self.name0 = head | (names.first << _U(32)) | ((names.rest & _LOW3) << _U(40))
+        self.name1 = names.rest >> _U(24)
+        self.count = names.count
+
+    def block(self, corners: np.ndarray, rows: slice) -> tuple[np.ndarray, np.ndarray]:
         block = corners[rows]
-        chars = np.empty((len(block), 2 + tail_chars.shape[1]), dtype=_U)
+        chars = np.empty((len(block), 2 + self.tail_chars.shape[1]), dtype=_U)
         keep = np.empty_like(chars)
-        chars[:, 0] = np.take(name0, block)
-        chars[:, 1] = np.take(name1, block) | separator[rows]
-        keep[:, :2] = np.take(_CORNER_MASKS, layout[rows] + np.take(names.count, block), axis=0)
-        chars[:, 2:] = np.take(tail_chars, tail_of[rows], axis=0)
-        keep[:, 2:] = np.take(tail_masks, tail_of[rows], axis=0)
-        out.append(compact(chars, keep))
-    return b"".join(out)
+        chars[:, 0] = np.take(self.name0, block)
+        chars[:, 1] = np.take(self.name1, block) | self.separator[rows]
+        keep[:, :2] = np.take(_CORNER_MASKS, self.layout[rows] + np.take(self.count, block),
+                              axis=0)
+        chars[:, 2:] = np.take(self.tail_chars, self.tail_of[rows], axis=0)
+        keep[:, 2:] = np.take(self.tail_masks, self.tail_of[rows], axis=0)
+        return chars, keep
