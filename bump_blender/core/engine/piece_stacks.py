@@ -66,7 +66,7 @@ def stack_text(pieces: Sequence[Piece], serial: int, world_of: WorldOf,
     if (not len(cs) > 1 or not np.diff(cs).all() or not np.diff(fs).all()
             or serial + n_used * n_pieces > geometry_text.MAX_NAMES):
         return None
-    xyz = np.concatenate([world_of(p, used) for p in pieces])
+    xyz = _stacked_world(pieces, used, world_of)
     tails = _stacked_tails(pieces, geo, tails_of)
     if tails is None or not np.isfinite(xyz).all():
         return None
@@ -79,18 +79,39 @@ def stack_text(pieces: Sequence[Piece], serial: int, world_of: WorldOf,
     return text.decode("latin-1"), n_used * n_pieces
 
 
+def _stacked_world(pieces: Sequence[Piece], used: np.ndarray, world_of: WorldOf) -> np.ndarray:
+    """The used vertices of every piece in world coordinates, piece after piece: where a
+    piece's matrix only scales and moves, all such pieces at once by the same elementwise
+    products and sums ``world_of`` makes for one (so the same bits), the others by it."""
+    mats = np.stack([p.matrix for p in pieces])
+    scale = np.einsum("kii->ki", mats[:, :3, :3])
+    affine = (mats[:, 3] == (0.0, 0.0, 0.0, 1.0)).all(axis=1)
+    diagonal = ~((mats[:, :3, :3] != 0.0) & ~np.eye(3, dtype=bool)).any(axis=(1, 2))
+    simple = affine & diagonal
+    local = pieces[0].scope.coords[used]
+    with np.errstate(over="ignore", invalid="ignore"):  # (not finite: the slow writer)
+        out = local[None, :, :] * scale[:, None, :] + mats[:, None, :3, 3]
+    for k in np.flatnonzero(~simple).tolist():
+        out[k] = world_of(pieces[k], used)
+    return out.reshape(-1, 3)
+
+
 def _stacked_tails(pieces: Sequence[Piece], geo: Geometry, tails_of: TailsOf
                    ) -> tuple[list[bytes], np.ndarray] | None:
     """The distinct face tails of all the pieces and which each face of each piece has."""
     index: dict[bytes, int] = {}
     of_face = []
+    by_color: dict[int, np.ndarray] = {}  # a piece's tails depend on its inherited colour only
     for p in pieces:
-        got = tails_of(p, geo)
-        if got is None:
-            return None
-        tails, ids = got
-        remap = np.array([index.setdefault(t, len(index)) for t in tails], dtype=np.int64)
-        of_face.append(remap[ids])
+        ids = by_color.get(id(p.inherited))
+        if ids is None:
+            got = tails_of(p, geo)
+            if got is None:
+                return None
+            tails, local = got
+            remap = np.array([index.setdefault(t, len(index)) for t in tails], dtype=np.int64)
+            ids = by_color[id(p.inherited)] = remap[local]
+        of_face.append(ids)
     return list(index), np.concatenate(of_face)
 
 
