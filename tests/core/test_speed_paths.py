@@ -321,3 +321,35 @@ def test_a_row_of_copies_is_written_as_stacks(monkeypatch):
     texts = frame_texts(text, (0.0,))
     assert texts[0] == texts[1]
     assert sizes == [59]
+
+
+# --- an array's copies of a leaf def placed at once (flatten._place_copies) ---------------------
+def placed(text: str, many: int, limits) -> tuple[str, object]:
+    from bump_blender.core.engine import flatten, frame_writer
+
+    saved = flatten._MANY_COPIES
+    flatten._MANY_COPIES = many
+    try:
+        frame = CompiledScene(parse_text(text, "arr.ufo", search_path=[]), limits=limits).frame(1)
+        return "ok", (frame_writer.write_frame(frame),
+                      [(p.flip, p.copies, [i.offset for i in p.path]) for p in frame.pieces])
+    except UfoError as e:
+        return "error", str(e)
+    finally:
+        flatten._MANY_COPIES = saved
+
+
+@FAST
+@given(count=st.integers(0, 40), inner=st.sampled_from(["", "-mx", "-sa 1e150", "-ry 30",
+                                                          "-sa 1e308 -tx 1e308"]),
+       step=st.sampled_from(["-tx 1", "-mz -ty 2", "-sa 1e40", "-sa 1e160 -mx", "-rz 7 -tx 1e300",
+                             "-M4 1 0 0 0 0 1 0 0 0 0 1 0 0 -1 0 1"]),
+       max_faces=st.sampled_from([10, 61, 1000]), nested=st.booleans())
+def test_array_copies_placed_at_once_as_one_by_one(count, inner, step, max_faces, nested):
+    from test_fuzz import SMALL
+
+    limits = SMALL.__class__(**{**vars(SMALL), "max_faces": max_faces})
+    text = CUBE + "c_rgb blue 0 0 1;\nv o 0 0 0;\nf (o o o);\n" + (
+        f"def row;\na (cube blue {inner}) {count} {step};\nend;\ni (row -tz 1);\n" if nested
+        else f"a (cube {inner}) {count} {step};\n")
+    assert placed(text, 1, limits) == placed(text, 10**9, limits)

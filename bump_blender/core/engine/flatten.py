@@ -159,6 +159,10 @@ def flatten(anim: TimedScene, T: float, definition: m.Definition | None = None) 
             count = cast(int, inst.count)  # an array's
             _count(counts, count, limits, inst)
             step, step_flip = compose(st.increment)
+            if count >= _MANY_COPIES and _is_leaf(child) and len(path) < limits.max_nesting:
+                _place_copies(frame, counts, limits, child, _copy_matrices(mtx, base, step, count),
+                              (flip ^ base_flip, step_flip), inner_color, (*path, inst), copies)
+                continue
             acc = base
             for k in range(count):
                 walk(child, mtx @ acc, flip ^ base_flip ^ (step_flip and k % 2 == 1),
@@ -173,6 +177,65 @@ def flatten(anim: TimedScene, T: float, definition: m.Definition | None = None) 
     with np.errstate(all="ignore"):  # an overflow is reported where it shows (_check_finite)
         walk(root, np.eye(4), False, None, (), ())
     return frame
+
+
+_MANY_COPIES = 16  # below this, one walk per copy is as quick as the checks made on all at once
+
+
+def _is_leaf(sc: Scope) -> bool:
+    """A def placing nothing but its own geometry (no instances, no lights)."""
+    return not sc.instances and not sc.lights
+
+
+def _copy_matrices(mtx: np.ndarray, base: np.ndarray, step: np.ndarray, count: int) -> np.ndarray:
+    """The world matrix of each copy of an array, ``mtx @ step^k @ base``, made product by
+    product in the order the walk makes them (so the same bits)."""
+    out = np.empty((count, 4, 4))
+    acc = base
+    for k in range(count):
+        np.matmul(mtx, acc, out=out[k])
+        acc = step @ acc
+    return out
+
+
+def _place_copies(frame: Frame, counts: dict[str, int], limits: Limits, sc: Scope,
+                  mats: np.ndarray, flips: tuple[bool, bool], color: m.Color | None,
+                  path: tuple[m.Instance, ...], copies: tuple[int, ...]) -> None:
+    """The pieces of an array's copies of a leaf def, as the walk would place them one by one
+    (the same checks, the first failing copy's error), with the checks made on all at once."""
+    n = (sc.faces.face_count if sc.faces else 0) + (sc.wires.face_count if sc.wires else 0)
+    if not n or not len(mats):
+        return
+    inst = path[-1]
+    fits = min(len(mats), max(limits.max_faces - counts["faces"], 0) // n)  # copies in limit
+    bad = _first_not_finite(sc, mats[:fits])  # (a copy before the first past the limit)
+    if fits < len(mats) and bad is None:
+        raise LimitError(f"the flattened frame has over {limits.max_faces} faces "
+                         "(max_faces)", *inst.source.where(inst.offset))
+    if bad is not None:
+        raise inst.error(_NOT_FINITE)
+    counts["faces"] += n * len(mats)
+    flip, step_flip = flips
+    odd = flip ^ step_flip
+    frame.pieces.extend(Piece(sc, mats[k], odd if k % 2 else flip, color, path, (*copies, k))
+                        for k in range(len(mats)))
+
+
+def _first_not_finite(sc: Scope, mats: np.ndarray) -> int | None:
+    """The first of ``mats`` :func:`_check_finite` would refuse for ``sc``, or None."""
+    finite = np.isfinite(mats).all(axis=(1, 2))
+    perspective = (mats[:, 3, :3] != 0).any(axis=1) | (mats[:, 3, 3] != 1.0)
+    with np.errstate(all="ignore"):
+        bound = np.abs(mats[:, :3]).sum(axis=(1, 2)) * (_reach(sc) + 1.0)
+    suspect = np.flatnonzero(~finite | perspective | ~(bound < 1e300))
+    for k in suspect.tolist():
+        if not finite[k]:
+            return k
+        with np.errstate(all="ignore"):
+            world = apply(mats[k], sc.coords)
+        if not np.isfinite(world).all():
+            return k
+    return None
 
 
 def mirror_parity(state_of: Callable[[m.Instance], InstanceState],
