@@ -101,10 +101,26 @@ def compose(transforms: Iterable[Transform]) -> tuple[np.ndarray, bool]:
     m = np.eye(4)
     flip = False
     for t in transforms:
-        m = matrix(t) @ m
+        m = _shared_matrix(t) @ m
         if t.op in MIRRORS:
             flip = not flip
     return m, flip
+
+
+_SHARED_LIMIT = 4096  # matrices kept (all let go when full: many lists share a few flags)
+_shared: dict[Transform, np.ndarray] = {}
+
+
+def _shared_matrix(t: Transform) -> np.ndarray:
+    """:func:`matrix` of ``t``, made once for all the lists that hold an equal transformation
+    (``-ry 30`` in 10,000 instances); read-only, as it is shared."""
+    got = _shared.get(t)
+    if got is None:
+        if len(_shared) >= _SHARED_LIMIT:
+            _shared.clear()
+        got = _shared[t] = matrix(t)
+        got.flags.writeable = False
+    return got
 
 
 def apply(m: np.ndarray, points: np.ndarray) -> np.ndarray:
