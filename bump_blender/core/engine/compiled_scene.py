@@ -26,7 +26,7 @@ from .execute import ExecNotAllowed, ExecPolicy, run_command
 from .meval_fast import CoordinateFields, coordinate_fields
 from .motion import MotionTable, Use, Visibility, evaluate_uses
 from .scope import Scope, check_names, declare, resolve
-from .states import CameraState, InstanceState, State
+from .states import CameraState, InstanceState, State, collector_paused
 
 if TYPE_CHECKING:
     from .flatten import Frame
@@ -70,7 +70,8 @@ class CompiledScene:
         self._dynamic_cache: dict[m.Definition | None, tuple[str, Scope]] = {}
         self._frame_cache: dict[m.Definition | None, tuple[float, Scope]] = {}
         self._fast: dict[m.Definition | None, CoordinateFields | None] = {}  # meval_fast.py
-        self.root = self._compile_scope(scene.block, None, None)
+        with collector_paused():
+            self.root = self._compile_scope(scene.block, None, None)
         self._check_cycles()
         self.camera_node = next(iter(self.root.cameras), None)
 

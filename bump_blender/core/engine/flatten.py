@@ -20,7 +20,7 @@ from ..errors import LimitError
 from ..limits import Limits
 from ..ufo import model as m
 from .scope import Geometry, Scope
-from .states import CameraState, InstanceState, TimedScene
+from .states import CameraState, InstanceState, TimedScene, collector_paused
 from .transforms import apply, compose
 
 
@@ -174,7 +174,7 @@ def flatten(anim: TimedScene, T: float, definition: m.Definition | None = None) 
         root = anim.scope_at(anim.root, None, T)
     else:
         root = anim.scope_at(anim.def_scope(definition), definition, T)
-    with np.errstate(all="ignore"):  # an overflow is reported where it shows (_check_finite)
+    with np.errstate(all="ignore"), collector_paused():  # (an overflow: see _check_finite)
         walk(root, np.eye(4), False, None, (), ())
     return frame
 

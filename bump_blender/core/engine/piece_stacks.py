@@ -93,7 +93,8 @@ def _stacked_world(pieces: Sequence[Piece], used: np.ndarray, world_of: WorldOf)
         out = local[None, :, :] * scale[:, None, :] + mats[:, None, :3, 3]
     for k in np.flatnonzero(~simple).tolist():
         out[k] = world_of(pieces[k], used)
-    return out.reshape(-1, 3)
+    rows: np.ndarray = out.reshape(-1, 3)
+    return rows
 
 
 def _stacked_tails(pieces: Sequence[Piece], geo: Geometry, tails_of: TailsOf

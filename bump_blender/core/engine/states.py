@@ -4,6 +4,9 @@ compiled scene implements it; flatten does not import it)."""
 
 from __future__ import annotations
 
+import contextlib
+import gc
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -11,6 +14,20 @@ from ..limits import Limits
 from ..ufo import model as m
 from ..ufo.model import Transform
 from .scope import Scope
+
+
+@contextlib.contextmanager
+def collector_paused() -> Iterator[None]:
+    """The cyclic garbage collector waits for the block: compiling a scene and flattening a
+    frame make objects by the hundred thousand that all stay alive, and each of the
+    collector's passes over them would find nothing (the parser pauses it alike)."""
+    was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was_enabled:
+            gc.enable()
 
 
 @dataclass
