@@ -22,6 +22,37 @@ def yes(flag: bool) -> str:
     return "**met**" if flag else "not met"
 
 
+def kinds_rows(bk: dict) -> list[tuple]:
+    """Issue 21's rows: every statement kind through ``bump -p``, the shapes, the memory."""
+    if not bk:
+        return []
+    load_avg = bk.get("load_average_1min")
+    kinds = bk["kinds"]
+    shown = ", ".join(f"{k} {r['mbps_wall']:.1f} (CPU {r['mbps_cpu']:.1f})"
+                      for k, r in kinds.items())
+    rows = [("every statement kind through `bump FILE 0 1 1 -p` (MB/s, 1 MB each), "
+             "`bench_kinds.py`", shown,
+             f"`bump` on an empty scene {bk['empty_scene']['wall_s']:.2f} s (subtracted)",
+             f"slowest: {bk['worst_kind']}",
+             f"≥ {bk['floor_mbps']:g} MB/s each (issue 21): "
+             f"{yes(bk['worst_mbps_wall'] >= bk['floor_mbps'])}", load_avg)]
+    cpu0 = bk["empty_scene"]["cpu_s"]
+    for name, r in bk["shapes"].items():
+        cpu = (r["cpu_s"] - cpu0) / r["frames"]
+        rows.append((f"{name}, `bump -p` ({r['frames']} frame{'s' * (r['frames'] > 1)}), "
+                     "`bench_kinds.py`", f"{r['seconds_per_frame']:.3f} s a frame "
+                     f"(CPU {cpu:.3f} s)",
+                     "start-up subtracted", "",
+                     f"≤ {r['bound_s_per_frame']:.3g} s a frame: {yes(r['met'])}", load_avg))
+    if bk.get("memory"):
+        worst = max(bk["memory"].items(), key=lambda kv: kv[1]["ratio"])
+        rows.append(("peak RSS of `bump -p` ÷ file size (20 MB of each kind), `bench_kinds.py`",
+                     f"worst {worst[1]['ratio']:.1f}× ({worst[0]})", "", "",
+                     f"≤ {bk['memory_bound']:g}× (issue 21): "
+                     f"{yes(worst[1]['ratio'] <= bk['memory_bound'])}", load_avg))
+    return rows
+
+
 def main() -> int:
     rows = []
     imp = load("bench_import")
@@ -85,6 +116,7 @@ def main() -> int:
                      f"(v {next(r['ratio'] for r in mem['rows'] if r['kind'] == 'v'):.1f}×)",
                      "", "", f"≤ {mem['bound']:g}×: {yes(mem['worst_ratio'] <= mem['bound'])}",
                      None))
+    rows += kinds_rows(load("bench_kinds"))
     rn = load("bench_render")
     if rn:
         scene = rn["results"][0]
