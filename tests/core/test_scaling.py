@@ -83,8 +83,8 @@ def ratios(shape: Callable[[int], str], n: int) -> dict[str, float]:
 
 @pytest.mark.slow
 @pytest.mark.parametrize(("shape", "n"), [
-    (mapplys, 1500), (moves, 1500), (instances, 2000), (array, 4000), (mdefs, 2000),
-    (colours_and_lights, 2000),
+    (mapplys, 4000), (moves, 3000), (instances, 4000), (array, 20000), (mdefs, 4000),
+    (colours_and_lights, 4000),
 ])
 def test_four_times_the_shape_takes_at_most_six_times_as_long(shape, n):
     got = ratios(shape, n)
