@@ -332,7 +332,8 @@ def placed(text: str, many: int, limits) -> tuple[str, object]:
     try:
         frame = CompiledScene(parse_text(text, "arr.ufo", search_path=[]), limits=limits).frame(1)
         return "ok", (frame_writer.write_frame(frame),
-                      [(p.flip, p.copies, [i.offset for i in p.path]) for p in frame.pieces])
+                      [(p.flip, p.copies, [i.offset for i in p.path], p.matrix.tobytes())
+                       for p in frame.pieces])
     except UfoError as e:
         return "error", str(e)
     finally:
