@@ -24,7 +24,7 @@ from .states import CameraState, InstanceState, TimedScene, collector_paused
 from .transforms import apply, compose
 
 
-@dataclass(eq=False)
+@dataclass(eq=False, slots=True)
 class Piece:
     """One placed copy of a def's own geometry."""
 
@@ -47,7 +47,7 @@ class Piece:
         return cast(m.Color | None, self.scope.lookup("colors", name))
 
 
-@dataclass
+@dataclass(slots=True)
 class PlacedLight:
     light: m.Light
     matrix: np.ndarray
