@@ -143,8 +143,8 @@ def write_frame(frame: Frame, header: str | None = None) -> str:
     serial = 0
     pieces = frame.pieces
     for start, stop in piece_stacks.stacks(pieces) if _FAST_WRITER else _one_by_one(pieces):
-        got = (piece_stacks.stack_text(pieces[start:stop], serial, _world_of_used, _face_tails,
-                                       num) if stop - start > 1 else None)
+        got = (piece_stacks.stack_text(pieces[start:stop], serial, _face_tails, num)
+               if stop - start > 1 else None)
         if got is not None:  # many copies of one def at once
             out.append(got[0])
             serial += got[1]

@@ -3,7 +3,7 @@
 A frame of 10,000 copies of a small def is 10,000 pieces; written one at a time, each costs
 the fixed price of some thirty numpy calls, far more than its few lines. Here consecutive
 pieces of the same def are written together: each piece's world coordinates are worked out as
-the piece-at-a-time writer works them out (the same function, so the same bits), and then the
+the piece-at-a-time writer works them out (the same operations, so the same bits), and then the
 text of all their vertices and corners is made in one pass of :mod:`geometry_text` rows, the
 rows of each piece in its order (its vertices, then its faces), and compacted once. The text is
 byte for byte the piece-at-a-time writer's (``tests/core/test_speed_paths.py``).
@@ -19,9 +19,9 @@ from . import geometry_text
 from .flatten import Piece
 from .format_g import compact
 from .scope import Geometry
+from .transforms import apply
 
 STACK_ROWS = geometry_text.BLOCK  # at most about this many rows in one stack
-WorldOf = Callable[[Piece, np.ndarray], np.ndarray]
 TailsOf = Callable[[Piece, Geometry], "tuple[list[bytes], np.ndarray] | None"]
 
 
@@ -50,8 +50,8 @@ def _only_geometry(piece: Piece) -> Geometry | None:
     return faces if has_faces else wires
 
 
-def stack_text(pieces: Sequence[Piece], serial: int, world_of: WorldOf,
-               tails_of: TailsOf, num: Callable[[float], str]) -> tuple[str, int] | None:
+def stack_text(pieces: Sequence[Piece], serial: int, tails_of: TailsOf,
+               num: Callable[[float], str]) -> tuple[str, int] | None:
     """The text of ``pieces`` (two or more of one def, :func:`stacks`) and the names it used,
     or None where the piece-at-a-time writer must write them (what it does not do alike)."""
     geo = _only_geometry(pieces[0])
@@ -66,7 +66,7 @@ def stack_text(pieces: Sequence[Piece], serial: int, world_of: WorldOf,
     if (not len(cs) > 1 or not np.diff(cs).all() or not np.diff(fs).all()
             or serial + n_used * n_pieces > geometry_text.MAX_NAMES):
         return None
-    xyz = _stacked_world(pieces, used, world_of)
+    xyz = _stacked_world(pieces, used)
     tails = _stacked_tails(pieces, geo, tails_of)
     if tails is None or not np.isfinite(xyz).all():
         return None
@@ -79,10 +79,11 @@ def stack_text(pieces: Sequence[Piece], serial: int, world_of: WorldOf,
     return text.decode("latin-1"), n_used * n_pieces
 
 
-def _stacked_world(pieces: Sequence[Piece], used: np.ndarray, world_of: WorldOf) -> np.ndarray:
-    """The used vertices of every piece in world coordinates, piece after piece: where a
-    piece's matrix only scales and moves, all such pieces at once by the same elementwise
-    products and sums ``world_of`` makes for one (so the same bits), the others by it."""
+def _stacked_world(pieces: Sequence[Piece], used: np.ndarray) -> np.ndarray:
+    """The used vertices of every piece in world coordinates, piece after piece, as the piece
+    writer (``frame_writer._world_of_used``) works them out, so the same bits: where a piece's
+    matrix only scales and moves, all such pieces at once by the same elementwise products and
+    sums; the others by :func:`transforms.apply` on all the def's vertices, then the used."""
     mats = np.stack([p.matrix for p in pieces])
     scale = np.einsum("kii->ki", mats[:, :3, :3])
     affine = (mats[:, 3] == (0.0, 0.0, 0.0, 1.0)).all(axis=1)
@@ -91,8 +92,9 @@ def _stacked_world(pieces: Sequence[Piece], used: np.ndarray, world_of: WorldOf)
     local = pieces[0].scope.coords[used]
     with np.errstate(over="ignore", invalid="ignore"):  # (not finite: the slow writer)
         out = local[None, :, :] * scale[:, None, :] + mats[:, None, :3, 3]
-    for k in np.flatnonzero(~simple).tolist():
-        out[k] = world_of(pieces[k], used)
+    coords = pieces[0].scope.coords
+    for k in np.flatnonzero(~simple).tolist():  # (world_of's other branch, without its test)
+        out[k] = apply(pieces[k].matrix, coords)[used]
     rows: np.ndarray = out.reshape(-1, 3)
     return rows
 
