@@ -20,6 +20,8 @@ from ..ufo.model import Transform
 from ..ufo.transform_flags import MIRRORS
 
 _AXES = {"x": 0, "y": 1, "z": 2}
+_IDENTITY = np.eye(4)  # (copied: np.eye itself costs ten times a copy, once per instance)
+_IDENTITY.flags.writeable = False
 
 
 def _unit(v: Sequence[float], op: str) -> np.ndarray:
@@ -37,7 +39,7 @@ def rotation(axis: Sequence[float] | np.ndarray, degrees: float) -> np.ndarray:
     a = math.radians(degrees)
     c, s = math.cos(a), math.sin(a)
     t = 1.0 - c
-    m = np.eye(4)
+    m = _IDENTITY.copy()
     m[:3, :3] = (
         (t * x * x + c, t * x * y - s * z, t * x * z + s * y),
         (t * x * y + s * z, t * y * y + c, t * y * z - s * x),
@@ -49,7 +51,7 @@ def rotation(axis: Sequence[float] | np.ndarray, degrees: float) -> np.ndarray:
 def matrix(t: Transform) -> np.ndarray:
     """The column-vector 4×4 matrix of one transformation."""
     op, a = t.op, t.args
-    m = np.eye(4)
+    m = _IDENTITY.copy()
     kind, axis = op[1], op[2:]
     if op == "-M4":
         return np.array(a, dtype=float).reshape(4, 4).T.copy()
@@ -98,7 +100,7 @@ def matrix(t: Transform) -> np.ndarray:
 
 def compose(transforms: Iterable[Transform]) -> tuple[np.ndarray, bool]:
     """The matrix of a list applied left to right, and whether it flips face winding."""
-    m = np.eye(4)
+    m = _IDENTITY.copy()
     flip = False
     for t in transforms:
         m = _shared_matrix(t) @ m
