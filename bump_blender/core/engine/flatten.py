@@ -169,13 +169,14 @@ def flatten(anim: TimedScene, T: float, definition: m.Definition | None = None) 
                      inner_color, (*path, inst), (*copies, k))
                 acc = step @ acc
 
-    if definition is None:
-        anim.realize_all(T)
-        root = anim.scope_at(anim.root, None, T)
-    else:
-        root = anim.scope_at(anim.def_scope(definition), definition, T)
-    with np.errstate(all="ignore"), collector_paused():  # (an overflow: see _check_finite)
-        walk(root, np.eye(4), False, None, (), ())
+    with collector_paused():
+        if definition is None:
+            anim.realize_all(T)
+            root = anim.scope_at(anim.root, None, T)
+        else:
+            root = anim.scope_at(anim.def_scope(definition), definition, T)
+        with np.errstate(all="ignore"):  # an overflow is reported where it shows (_check_finite)
+            walk(root, np.eye(4), False, None, (), ())
     return frame
 
 

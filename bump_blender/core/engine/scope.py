@@ -50,8 +50,13 @@ class Geometry:
 
     @staticmethod
     def empty(coords: np.ndarray) -> Geometry:
-        z = np.zeros(1, dtype=np.int64)
-        return Geometry(coords, np.zeros(0, dtype=np.int64), z, z.copy(), [], [])
+        """No faces: its index arrays shared by every empty geometry (read-only)."""
+        return Geometry(coords, _NO_LOOPS, _ONE_ZERO, _ONE_ZERO, [], [])
+
+
+_NO_LOOPS = np.zeros(0, dtype=np.int64)
+_ONE_ZERO = np.zeros(1, dtype=np.int64)  # the starts of no contours, of no faces
+_NO_LOOPS.flags.writeable = _ONE_ZERO.flags.writeable = False
 
 
 @dataclass
