@@ -169,3 +169,23 @@ def test_mutants_of_the_seed_agree(text):
 @given(st.lists(st.sampled_from([*WORDS, " ", "\n"]), max_size=40))
 def test_soups_agree(words):
     agree(CUBE + "".join(w if w.isspace() else w + " " for w in words))
+
+
+def test_defs_in_defs_are_not_read_again_per_level(monkeypatch):
+    """A run that stops inside defs it opened (a statement it does not read, at the end) is
+    not read again from each def inside: every colour is read at most twice, whatever the
+    depth (it was once per level)."""
+    from bump_blender.core.ufo import fast_statements
+
+    reads = []
+    real = fast_statements.StatementReader.color
+    monkeypatch.setattr(fast_statements.StatementReader, "color",
+                        lambda self, pos: reads.append(pos) or real(self, pos))
+    monkeypatch.setitem(fast_statements._READERS, "c", fast_statements.StatementReader.color)
+    depth, n = 20, 50
+    text = ("".join(f"def d{k};\n" for k in range(depth)) + "c red 1;\n" * n
+            + "{ not read here } c blue 1;\n" + "end;\n" * depth)
+    assert agree(text, Limits())[0] == "ok"
+    reads.clear()
+    outcome(text, True, Limits())
+    assert n <= len(reads) <= 2 * n + 2

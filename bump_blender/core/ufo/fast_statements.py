@@ -82,6 +82,9 @@ class StatementReader:
         self.limits = limits
         self.budget = budget
         self.pending_keys = 0  # keys of the run not yet counted in the budget
+        # where a run stopped inside a def it had opened: no def before it is opened again,
+        # so that defs in defs are not read once per level (the ordinary path opens them)
+        self.no_defs_before = 0
 
     def read(self, pos: int, open_defs: int) -> tuple[int, list[m.Statement]]:
         """The statements of the run at ``pos`` and where it ends (``pos`` and none if the
@@ -103,6 +106,8 @@ class StatementReader:
                 done_at, done = end, len(out)
                 self.budget.keys += self.pending_keys
                 self.pending_keys = 0
+        if opened:
+            self.no_defs_before = max(self.no_defs_before, end)
         del out[done:]
         return done_at, out
 
@@ -122,7 +127,7 @@ class StatementReader:
                  open_defs: int) -> tuple[int, m.Statement | None] | None:
         """``def name;`` (opens a def) or ``end;`` (closes the last one this run opened)."""
         if (mt := _DEF_RE.match(self.text, pos)) is not None:
-            if open_defs + len(opened) >= self.limits.max_nesting:
+            if open_defs + len(opened) >= self.limits.max_nesting or pos < self.no_defs_before:
                 return None  # (the ordinary path reports the limit)
             opened.append(_OpenDef(mt.group(1), pos, []))
             return mt.end(), None
