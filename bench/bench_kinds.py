@@ -98,6 +98,14 @@ def run_bump(path: Path, out: Path, frames: int = 1) -> dict[str, float]:
             "peak_rss_mb": usage.ru_maxrss / 1024}
 
 
+MIN_WORK_S = 0.01  # less time than this over the empty scene's is not measured
+
+
+def rate(mb: float, seconds: float) -> float | None:
+    """MB/s, or None where the time over the start-up is below what can be measured."""
+    return mb / seconds if seconds >= MIN_WORK_S else None
+
+
 def best(runs: list[dict[str, float]], key: str) -> float:
     return min(r[key] for r in runs)
 
@@ -120,8 +128,8 @@ def measure_kinds(folder: Path, size: int, repeat: int) -> tuple[dict, dict]:
         mb = files[kind].stat().st_size / 1e6
         wall, cpu = best(runs[kind], "wall_s"), best(runs[kind], "cpu_s")
         rows[kind] = {"mb": round(mb, 3), "wall_s": wall, "cpu_s": cpu,
-                      "mbps_wall": mb / max(wall - base["wall_s"], 1e-6),
-                      "mbps_cpu": mb / max(cpu - base["cpu_s"], 1e-6),
+                      "mbps_wall": rate(mb, wall - base["wall_s"]),
+                      "mbps_cpu": rate(mb, cpu - base["cpu_s"]),
                       "all_wall_s": [r["wall_s"] for r in runs[kind]]}
     return base, rows
 
@@ -154,6 +162,10 @@ def measure_memory(folder: Path, size: int) -> dict:
     return rows
 
 
+def shown(mbps: float | None) -> str:
+    return "start-up" if mbps is None else f"{mbps:.1f}"
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--mb", type=float, default=1.0, help="size of each kind's file (speed)")
@@ -174,22 +186,23 @@ def main(argv: list[str] | None = None) -> int:
           f"load average {load_before:.1f} -> {load:.1f}")
     print(f"{'kind':<12}{'MB':>6}{'wall s':>9}{'MB/s wall':>11}{'MB/s CPU':>10}")
     for kind, r in kinds.items():
-        print(f"{kind:<12}{r['mb']:>6.2f}{r['wall_s']:>9.3f}{r['mbps_wall']:>11.1f}"
-              f"{r['mbps_cpu']:>10.1f}")
+        print(f"{kind:<12}{r['mb']:>6.2f}{r['wall_s']:>9.3f}{shown(r['mbps_wall']):>11}"
+              f"{shown(r['mbps_cpu']):>10}")
     for name, r in shapes.items():
         print(f"{name}: {r['seconds_per_frame']:.3f} s a frame (bound {r['bound_s_per_frame']:g} "
               f"s): {'met' if r['met'] else 'NOT met'}")
     for kind, r in memory.items():
         print(f"memory {kind:<10} {r['mb']:.1f} MB: peak RSS {r['peak_rss_mb']:.0f} MB = "
               f"{r['ratio']:.1f}x the file")
-    worst = min(r["mbps_wall"] for r in kinds.values())
+    measured = {k: r["mbps_wall"] for k, r in kinds.items() if r["mbps_wall"] is not None}
+    worst = min(measured.values())
     result = {
         "benchmark": "bench_kinds", "when": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "python": platform.python_version(), "cpus": os.cpu_count(),
         "load_average_1min": round(load, 2), "load_average_before": round(load_before, 2),
         "repeat": args.repeat, "floor_mbps": FLOOR_MBPS, "goal_mbps": GOAL_MBPS,
         "empty_scene": base, "kinds": kinds, "worst_mbps_wall": worst,
-        "worst_kind": min(kinds, key=lambda k: kinds[k]["mbps_wall"]), "shapes": shapes,
+        "worst_kind": min(measured, key=measured.__getitem__), "shapes": shapes,
         "memory_bound": MEMORY_BOUND, "memory_goal": MEMORY_GOAL, "memory": memory,
         "worst_memory_ratio": max((r["ratio"] for r in memory.values()), default=None),
     }

@@ -28,7 +28,10 @@ def kinds_rows(bk: dict) -> list[tuple]:
         return []
     load_avg = bk.get("load_average_1min")
     kinds = bk["kinds"]
-    shown = ", ".join(f"{k} {r['mbps_wall']:.1f} (CPU {r['mbps_cpu']:.1f})"
+    def rate(mbps: float | None) -> str:
+        return "start-up only" if mbps is None else f"{mbps:.1f}"
+
+    shown = ", ".join(f"{k} {rate(r['mbps_wall'])} (CPU {rate(r['mbps_cpu'])})"
                       for k, r in kinds.items())
     rows = [("every statement kind through `bump FILE 0 1 1 -p` (MB/s, 1 MB each), "
              "`bench_kinds.py`", shown,
