@@ -34,8 +34,8 @@ INSTANCE_SEED = CUBE + (
 
 
 def instance_outcome(text: str, fast: bool):
-    saved = lexer._INSTANCE_FAST_PATH
-    lexer._INSTANCE_FAST_PATH = fast
+    saved = lexer._STATEMENT_FAST_PATH
+    lexer._STATEMENT_FAST_PATH = fast
     try:
         with deadline(TIMEOUT_S):
             scene = parse_text(text, "fuzz.ufo", search_path=[], limits=SMALL)
@@ -44,13 +44,13 @@ def instance_outcome(text: str, fast: bool):
     except UfoError as e:
         return "error", str(e)
     finally:
-        lexer._INSTANCE_FAST_PATH = saved
+        lexer._STATEMENT_FAST_PATH = saved
 
 
 def test_seed_parses_and_takes_the_fast_path(monkeypatch):
     calls = []
-    real = lexer._Scanner.instances
-    monkeypatch.setattr(lexer._Scanner, "instances",
+    real = lexer._Scanner.statements
+    monkeypatch.setattr(lexer._Scanner, "statements",
                         lambda self, pos: calls.append(pos) or real(self, pos))
     fast = instance_outcome(INSTANCE_SEED, fast=True)
     assert fast[0] == "ok"
@@ -254,3 +254,103 @@ def test_scale_and_move_without_the_matrix_product(coords, scale, move):
         fast, reference = frame_writer._world_of_used(piece, used), piece.world_coords()
     assert not (piece.matrix[:3, :3] - np.diag(np.diag(piece.matrix[:3, :3]))).any()
     assert np.array_equal(fast, reference, equal_nan=True)
+
+
+# --- many copies of one def written as one stack (engine/piece_stacks.py) ----------------------
+@st.composite
+def copies_scenes(draw) -> str:
+    """A small def (faces or wires, some coloured, holes now and then) placed many times in a
+    row by instances and arrays with mirrors, turns, scales, colours and perspective."""
+    n = draw(st.integers(3, 6))
+    word = draw(st.sampled_from("fw"))
+    verts = "".join(f"v p{k} {k % 3} {k // 3 * 0.5} {-k * 0.25};\n" for k in range(n))
+    shapes = []
+    for _ in range(draw(st.integers(1, 4))):
+        ids = draw(st.lists(st.integers(0, n - 1), min_size=1, max_size=4))
+        hole = draw(st.sampled_from(["", " (p0)", " (p1 p2)"]))
+        color = draw(st.sampled_from(["", " red", " blue"]))
+        shapes.append(f"{word} ({' '.join(f'p{k}' for k in ids)}){hole}{color};\n")
+    tform = st.sampled_from(["", "-tx 1.5", "-ry 30", "-mx", "-sa 2", "-my -tz 3",
+                             "-M4 1 0 0 0 0 1 0 0 0 0 1 0 0 0.5 0 1", "-ra 1 2 3"])
+    colour = st.sampled_from(["", " red", " blue"])
+    placed = []
+    for _ in range(draw(st.integers(1, 6))):
+        if draw(st.booleans()):
+            placed += [f"i (d{draw(colour)} {draw(tform)});\n"] * draw(st.integers(1, 5))
+        else:
+            placed.append(f"a (d{draw(colour)} {draw(tform)}) {draw(st.integers(0, 9))} "
+                          f"{draw(tform)};\n")
+    return ("c red 1;\nc_rgb blue 0 0 1;\n" + f"def d;\n{verts}{''.join(shapes)}end;\n"
+            + "".join(placed))
+
+
+@FAST
+@given(text=copies_scenes())
+def test_stacks_of_copies_write_what_the_piece_writer_writes(text):
+    from bump_blender.core.engine import frame_writer
+
+    try:
+        frame = CompiledScene(parse_text(text, "stack.ufo", search_path=[])).frame(0.0)
+    except UfoError:  # (a contour naming one vertex twice, a perspective w of 0 …)
+        return
+    stacked = frame_writer.write_frame(frame)
+    pieces = frame_writer.piece_stacks
+    saved = pieces.STACK_ROWS
+    pieces.STACK_ROWS = 0  # every piece on its own (by the vectorised piece writer)
+    try:
+        one_by_one = frame_writer.write_frame(frame)
+    finally:
+        pieces.STACK_ROWS = saved
+    frame_writer._FAST_WRITER = False  # the statement-at-a-time reference
+    try:
+        reference = frame_writer.write_frame(frame)
+    finally:
+        frame_writer._FAST_WRITER = True
+    assert stacked == one_by_one == reference
+
+
+def test_a_row_of_copies_is_written_as_stacks(monkeypatch):
+    from bump_blender.core.engine import frame_writer
+
+    sizes = []
+    real = frame_writer.piece_stacks.stack_text
+    monkeypatch.setattr(frame_writer.piece_stacks, "stack_text",
+                        lambda pieces, *a: sizes.append(len(pieces)) or real(pieces, *a))
+    text = (CUBE + "c_rgb blue 0 0 1;\na (cube -ry 30) 50 -tx 2 -mz;\n"
+            + "i (cube blue -sa 2);\n" * 9)
+    texts = frame_texts(text, (0.0,))
+    assert texts[0] == texts[1]
+    assert sizes == [59]
+
+
+# --- an array's copies of a leaf def placed at once (flatten._place_copies) ---------------------
+def placed(text: str, many: int, limits) -> tuple[str, object]:
+    from bump_blender.core.engine import flatten, frame_writer
+
+    saved = flatten._MANY_COPIES
+    flatten._MANY_COPIES = many
+    try:
+        frame = CompiledScene(parse_text(text, "arr.ufo", search_path=[]), limits=limits).frame(1)
+        return "ok", (frame_writer.write_frame(frame),
+                      [(p.flip, p.copies, [i.offset for i in p.path], p.matrix.tobytes())
+                       for p in frame.pieces])
+    except UfoError as e:
+        return "error", str(e)
+    finally:
+        flatten._MANY_COPIES = saved
+
+
+@FAST
+@given(count=st.integers(0, 40), inner=st.sampled_from(["", "-mx", "-sa 1e150", "-ry 30",
+                                                          "-sa 1e308 -tx 1e308"]),
+       step=st.sampled_from(["-tx 1", "-mz -ty 2", "-sa 1e40", "-sa 1e160 -mx", "-rz 7 -tx 1e300",
+                             "-M4 1 0 0 0 0 1 0 0 0 0 1 0 0 -1 0 1"]),
+       max_faces=st.sampled_from([10, 61, 1000]), nested=st.booleans())
+def test_array_copies_placed_at_once_as_one_by_one(count, inner, step, max_faces, nested):
+    from test_fuzz import SMALL
+
+    limits = SMALL.__class__(**{**vars(SMALL), "max_faces": max_faces})
+    text = CUBE + "c_rgb blue 0 0 1;\nv o 0 0 0;\nf (o o o);\n" + (
+        f"def row;\na (cube blue {inner}) {count} {step};\nend;\ni (row -tz 1);\n" if nested
+        else f"a (cube {inner}) {count} {step};\n")
+    assert placed(text, 1, limits) == placed(text, 10**9, limits)
