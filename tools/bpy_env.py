@@ -8,14 +8,16 @@
 * ``.venv-bpy45``: CPython 3.11 + ``bpy==4.5.*`` (the lowest supported LTS)
 * ``.venv-bpy52``: CPython 3.13 + ``bpy==5.2.*`` (the newest LTS; slotted actions only)
 
-Both also get numpy, pytest, hypothesis and distributed (the farm tests' real ``dask``
-scheduler and workers), and nothing of this repository: the Blender tests test the extension
-zip as a user installs it (``bl_ext.<repo>.bump_blender``, with its own lark and pyserial
-wheels), so ``import bump_blender`` must fail in these venvs (a venv where it
-works, e.g. an editable install of an earlier layout, is repaired).  Only the standard library
-is used, so this runs on a fresh machine where just ``python3`` and pip exist.  A venv whose
-interpreter cannot be found is skipped with a message (exit status stays 0); a failed
-install gives exit status 1.
+Each installs exactly its lock, ``requirements/bpy45.txt`` or ``requirements/bpy52.txt``
+(tools/lock.py: bpy, numpy, pytest, hypothesis and distributed — the farm tests' real ``dask``
+scheduler and workers — with every dependency, at fixed versions and hashes; a venv that
+differs from its lock is brought back to it), and nothing of this repository: the Blender
+tests test the extension zip as a user installs it (``bl_ext.<repo>.bump_blender``, with its
+own lark and pyserial wheels), so ``import bump_blender`` must fail in these venvs (a venv
+where it works, e.g. an editable install of an earlier layout, is repaired).  Only the
+standard library is used, so this runs on a fresh machine where just ``python3`` and pip
+exist.  A venv whose interpreter cannot be found is skipped with a message (exit status stays
+0); a failed install gives exit status 1.
 Each bpy wheel is about 900 MB installed.
 """
 
@@ -31,9 +33,10 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import lock
+
 ROOT = Path(__file__).resolve().parent.parent
 # distributed: the farm tests start real `dask scheduler` / `dask worker` processes from here
-COMMON = ["numpy", "pytest", "hypothesis", "distributed==2026.8.0"]
 IMPORTS = ["bpy", "numpy", "pytest", "hypothesis", "distributed"]
 # must NOT be importable there: the checkout, and what the zip's wheels are to provide
 ABSENT = ["bump_blender", "lark", "serial"]
@@ -43,8 +46,20 @@ ABSENT = ["bump_blender", "lark", "serial"]
 class Env:
     key: str
     dirname: str
-    python: tuple[int, int]
-    bpy_spec: str  # e.g. "4.5.*"
+    lock_name: str  # requirements/<lock_name>.txt, and its CPython and bpy in lock.BPY_ENVS
+
+    @property
+    def python(self) -> tuple[int, int]:
+        major, minor = lock.BPY_ENVS[self.lock_name][0].split(".")
+        return int(major), int(minor)
+
+    @property
+    def bpy_spec(self) -> str:  # e.g. "4.5.*"
+        return lock.BPY_ENVS[self.lock_name][1]
+
+    @property
+    def lock_path(self) -> Path:
+        return lock.lock_named(self.lock_name).path
 
     @property
     def path(self) -> Path:
@@ -56,8 +71,8 @@ class Env:
 
 
 ENVS = [
-    Env("45", ".venv-bpy45", (3, 11), "4.5.*"),
-    Env("52", ".venv-bpy52", (3, 13), "5.2.*"),
+    Env("45", ".venv-bpy45", "bpy45"),
+    Env("52", ".venv-bpy52", "bpy52"),
 ]
 
 
@@ -126,6 +141,9 @@ def venv_state(env: Env) -> str | None:
                          text=True, cwd=env.path)
     if out.returncode != 0:
         return "incomplete (" + (out.stderr.strip().splitlines() or ["?"])[-1] + ")"
+    wrong, extra = lock.drift(env.bin_python, lock.lock_named(env.lock_name))
+    if wrong or extra:
+        return f"not as {env.lock_path.name} says (needs {wrong or '-'}; beyond it {extra or '-'})"
     return None
 
 
@@ -154,10 +172,10 @@ def ensure(env: Env, force: bool) -> str:
         shutil.rmtree(env.path)
     if not env.bin_python.exists():
         run([interpreter, "-m", "venv", env.path])
-    pip = [env.bin_python, "-m", "pip"]
-    run([*pip, "install", "--upgrade", "pip"])
-    run([*pip, "install", f"bpy=={env.bpy_spec}", *COMMON])
-    run([*pip, "uninstall", "-y", "bump-blender", "lark", "pyserial"])  # an earlier layout's
+    try:  # exactly the lock: what an earlier layout left (bump-blender, lark, pyserial) goes
+        lock.sync(env.bin_python, lock.lock_named(env.lock_name))
+    except lock.LockError as exc:
+        return f"FAILED ({exc})"
     state = venv_state(env)
     if state is not None:
         say(f"{env.dirname} still {state}")

@@ -4,25 +4,37 @@
     python3 tools/test_all.py            # venv, lint, core tests, both bpy venvs, Blender tests
     python3 tools/test_all.py --core     # only the core (no Blender download)
 
-Steps: ``.venv`` (CPython of ``python3``) with the project and its test extras; ruff; the import
-lints; mypy (its config in ``pyproject.toml``); pytest on ``tests/core``; ``tools/bpy_env.py``
-(bpy 4.5 on CPython 3.11, bpy 5.2 on CPython 3.13 when one is found); pytest on
-``tests/blender`` once per bpy venv. The last line sums every run as ``N passed, N failed, N
+Steps: the locks agree with ``pyproject.toml`` (``tools/lock.py --check``; else one message
+and nothing else runs); ``.venv`` (CPython 3.11, else that of ``python3``) holding exactly
+``requirements/core.txt`` and the project (editable); ruff; the import lints; mypy (its config
+in ``pyproject.toml``); pytest on ``tests/core``; the lowest-versions run (``.venv-lowest``:
+CPython 3.11 with ``requirements/lowest.txt``, the oldest numpy, lark and pyserial that
+pyproject allows, and ``LOWEST_TESTS``); ``tools/bpy_env.py`` (bpy 4.5 on CPython 3.11, bpy 5.2
+on CPython 3.13 when one is found, each from its lock); pytest on ``tests/blender`` once per
+bpy venv. The last line sums every run as ``N passed, N failed, N
 skipped``. Standard library only, so a fresh machine needs nothing but python3 and pip.
 """
 
 from __future__ import annotations
 
 import argparse
+import shutil
 import subprocess
 import sys
 import time
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+import lock
+from bpy_env import find_python, python_version
+
 ROOT = Path(__file__).resolve().parent.parent
 VENV = ROOT / ".venv"
+LOWEST_VENV = ROOT / ".venv-lowest"
 RESULTS = ROOT / "build" / "test-results"
+# the lowest-versions run: the core tests, less the fuzzing and generator runs that test the
+# engine's own logic (not what numpy, lark or pyserial give it) and take most of the time
+LOWEST_TESTS = ["tests/core", "-m", "not slow"]
 
 
 def say(msg: str) -> None:
@@ -34,15 +46,33 @@ def run(cmd: list[str], **kw) -> int:
     return subprocess.call([str(c) for c in cmd], cwd=ROOT, **kw)
 
 
-def setup_core() -> Path:
-    py = VENV / "bin" / "python"
-    if not py.exists():
-        if run([sys.executable, "-m", "venv", VENV]) != 0:
-            sys.exit("cannot create .venv")
-    if run([py, "-m", "pip", "install", "-q", "--upgrade", "pip"]) != 0:
-        sys.exit("pip upgrade failed")
-    if run([py, "-m", "pip", "install", "-q", "-e", ".[test]"]) != 0:
-        sys.exit("installing the project into .venv failed")
+def interpreter(version: str) -> str:
+    """A CPython ``version`` ("3.11") to make a venv with, else this one (said so)."""
+    major, minor = map(int, version.split("."))
+    found = find_python((major, minor))
+    if found is None:
+        say(f"python{version} not found: using {sys.executable} (its lock is for {version})")
+    return found or sys.executable
+
+
+def setup_venv(venv: Path, lock_name: str) -> Path:
+    """``venv`` holding exactly the lock ``lock_name`` and the project, editable (built with
+    the lock's setuptools, no other download)."""
+    locked = lock.lock_named(lock_name)
+    py = venv / "bin" / "python"
+    base = interpreter(locked.python)
+    if py.exists() and python_version(py) != python_version(base):
+        say(f"{venv.name}: another Python than {base}; making it again")
+        shutil.rmtree(venv)
+    if not py.exists() and run([base, "-m", "venv", venv]) != 0:
+        sys.exit(f"cannot create {venv.name}")
+    try:
+        lock.sync(py, locked, keep=("bump-blender",))
+    except (lock.LockError, subprocess.CalledProcessError) as exc:
+        sys.exit(f"installing {locked.path.name} into {venv.name} failed: {exc}")
+    if run([py, "-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation", "-e",
+            "."]) != 0:
+        sys.exit(f"installing the project into {venv.name} failed")
     return py
 
 
@@ -75,7 +105,11 @@ def main() -> int:
     ap.add_argument("--core", action="store_true", help="core only: no bpy venvs")
     args = ap.parse_args()
     start = time.monotonic()
-    py = setup_core()
+    stale = lock.check()
+    if stale:
+        say(f"FAILED: {stale}")
+        return 2
+    py = setup_venv(VENV, "core")
     total = {"passed": 0, "failed": 0, "skipped": 0}
     failures: list[str] = []
     if run([py, "-m", "ruff", "check", "."]) != 0:
@@ -91,6 +125,12 @@ def main() -> int:
         total[k] += counts[k]
     if code != 0:
         failures.append("core tests")
+    lowest = setup_venv(LOWEST_VENV, "lowest")
+    code, counts = pytest(lowest, "lowest", LOWEST_TESTS)
+    for k in total:
+        total[k] += counts[k]
+    if code != 0:
+        failures.append("lowest-versions core tests (requirements/lowest.txt)")
     if not args.core:
         if run([sys.executable, "tools/bpy_env.py"]) != 0:
             failures.append("bpy venvs")

@@ -25,7 +25,11 @@ BUMP = [sys.executable, "-m", "bump_blender.cli.bump"]
 
 
 # In a fresh interpreter, so that nothing an earlier test left behind is counted: each kind's
-# text is parsed once under tracemalloc, and its peak ÷ the text's size printed.
+# text is parsed once under tracemalloc, and its peak ÷ the text's size printed. Each text is
+# big enough that a one-off growth of an interpreter-wide table does not decide the ratio: the
+# parser interns every name, and the interned-strings dict, resized when it fills, added 1 MB to
+# a 82 KB text of 2,000 cameras (31.6x, not 19x) whenever the imports before it (numpy 1.24's,
+# say: the lowest-versions run) had left that dict near its limit.
 MEASURE = r"""
 import json, sys, tracemalloc
 from bump_blender.core.ufo.parser import parse_text
@@ -33,7 +37,7 @@ kinds = {
     "w": (lambda k: f"w (p{k} p{k + 1} p{k + 2});\n", 20_000),
     "c": (lambda k: f"c col{k} 0.5 {k % 360} 0.8;\n", 3_000),
     "l": (lambda k: f"l l{k} 0.5 1 {k % 7} 1;\n", 3_000),
-    "cam": (lambda k: f"cam c{k} -ep 1 2 {k % 100} -vc 0 0 0 -va 30;\n", 2_000),
+    "cam": (lambda k: f"cam c{k} -ep 1 2 {k % 100} -vc 0 0 0 -va 30;\n", 8_000),
     "a": (lambda k: f"a (cube -tx 1) 3 -tx {k % 100};\n", 2_000),
     "def": (lambda k: f"def d{k}; end;\n", 3_000),
     "mdef": (lambda k: f"(mdef m{k} 0 1 (linear -tx (0 0) (1 {k % 10})));\n", 1_000),
