@@ -5,8 +5,9 @@ without bpy every test here is skipped.
 
 * ``BLENDER_USER_RESOURCES`` is pointed at a fresh temporary directory *before* bpy is
   imported, so preferences, extension repositories and the unpacked wheels stay out of ~/.
-* ``extension`` (session): builds the zip with tools/build_extension.py, adds a local
-  extension repository and installs + enables the zip into it.
+* ``extension`` (session): builds the zip with tools/build_extension.py (checked by Blender's
+  own builder here; byte for byte the zip python3 alone builds, test_extension.py), adds a
+  local extension repository and installs + enables the zip into it.
 * The checkout is not importable here (``python -P``, no editable install: tools/bpy_env.py);
   every test reaches the package as ``bl_ext.<repo>.bump_blender``, and child processes run
   it from the same installed files through ``tools/run_installed.py`` (fixture ``installed_run``).

@@ -118,6 +118,20 @@ def test_zip_layout(extension):
     assert extension.source_files <= set(names), extension.source_files - set(names)
 
 
+def test_the_installed_zip_is_the_one_python_alone_builds(extension, tmp_path):
+    """The zip these tests install (built here, checked by Blender's own builder) has the very
+    bytes of the one ``python3 tools/build_extension.py`` makes with no bpy at all: the base
+    interpreter of this venv, without Blender's checks."""
+    base = Path(sys._base_executable)
+    probe = subprocess.run([str(base), "-c", "import importlib.util as u; "
+                            "print(u.find_spec('bpy') is None)"], capture_output=True, text=True)
+    assert probe.stdout.strip() == "True", (base, probe.stderr)  # a Python without bpy
+    plain = tmp_path / "plain.zip"
+    subprocess.run([str(base), str(ROOT / "tools" / "build_extension.py"), "--no-blender",
+                    "--output", str(plain)], check=True, capture_output=True, text=True)
+    assert plain.read_bytes() == extension.zip_path.read_bytes()
+
+
 def test_installed_and_enabled(extension):
     assert extension.module_name in bpy.context.preferences.addons
     _default, loaded = addon_utils.check(extension.module_name)
