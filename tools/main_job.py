@@ -6,8 +6,9 @@
     python3 tools/main_job.py --resume             # keep frames already rendered
 
 1. Sets up ``.venv-bpy45`` (CPython 3.11 + the ``bpy`` 4.5 module from PyPI) with
-   ``tools/bpy_env.py 45``, which does nothing when the venv is already complete, and builds
-   the extension zip (``tools/build_extension.py``).
+   ``tools/bpy_env.py 45`` — exactly ``requirements/bpy45.txt``, every package at its locked
+   version and hash; nothing to do when the venv already holds it — and builds the extension
+   zip (``tools/build_extension.py``, checked by that bpy's own builder).
 2. Installs the zip into a fresh user folder under ``build/main_job/``, as a user would, and
    with its bump-render (``tools/run_installed.py``) renders Appendix A's first scene,
    ``examples/platonic.ufo`` (the box that produces the Platonic solids), at T = 0, 1 … 100,

@@ -100,10 +100,10 @@ def pytest(py: Path, name: str, paths: list[str], isolated: bool = False
     return code, counts
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--core", action="store_true", help="core only: no bpy venvs")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     start = time.monotonic()
     stale = lock.check()
     if stale:

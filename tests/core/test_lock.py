@@ -106,3 +106,16 @@ def test_the_check_command_exits_2_with_its_message(tmp_path, monkeypatch, capsy
     stale_project(tmp_path, monkeypatch, '"numpy>=1.24"', '"numpy>=1.26"')
     assert lock.main(["--check"]) == 2
     assert "requirements/core.txt was not locked from" in capsys.readouterr().out
+
+
+def test_the_test_command_stops_first_with_that_one_message(tmp_path, monkeypatch, capsys):
+    stale_project(tmp_path, monkeypatch, '"lark>=1.2,<2"', '"lark>=1.2.2,<2"')
+    spec = importlib.util.spec_from_file_location("test_all", ROOT / "tools" / "test_all.py")
+    assert spec and spec.loader
+    test_all = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(test_all)
+    monkeypatch.setattr(test_all, "run", lambda *a, **k: pytest.fail(f"ran {a}"))
+    assert test_all.main(["--core"]) == 2
+    out = capsys.readouterr().out.strip().splitlines()
+    assert len(out) == 1 and out[0].startswith("[test_all] FAILED: the locks disagree")
+    assert "requirements/core.txt" in out[0] and "requirements/lowest.txt" in out[0]
