@@ -18,6 +18,7 @@ skipped``. Standard library only, so a fresh machine needs nothing but python3 a
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
 import subprocess
 import sys
@@ -32,9 +33,11 @@ ROOT = Path(__file__).resolve().parent.parent
 VENV = ROOT / ".venv"
 LOWEST_VENV = ROOT / ".venv-lowest"
 RESULTS = ROOT / "build" / "test-results"
-# the lowest-versions run: the core tests, less the fuzzing and generator runs that test the
-# engine's own logic (not what numpy, lark or pyserial give it) and take most of the time
+# the lowest-versions run: the core tests, less the few marked slow, with a tenth of the
+# property tests' examples (tests/core/conftest.py's "brief"): it asks whether the oldest numpy,
+# lark and pyserial allowed work, not the engine's own logic again
 LOWEST_TESTS = ["tests/core", "-m", "not slow"]
+LOWEST_ENV = {"HYPOTHESIS_PROFILE": "brief"}
 
 
 def say(msg: str) -> None:
@@ -76,8 +79,8 @@ def setup_venv(venv: Path, lock_name: str) -> Path:
     return py
 
 
-def pytest(py: Path, name: str, paths: list[str], isolated: bool = False
-           ) -> tuple[int, dict[str, int]]:
+def pytest(py: Path, name: str, paths: list[str], isolated: bool = False,
+           env: dict[str, str] | None = None) -> tuple[int, dict[str, int]]:
     """``isolated``: ``python -P`` (the checkout, the current folder, is not on sys.path), for
     the bpy venvs, where only the installed extension zip may provide the package."""
     RESULTS.mkdir(parents=True, exist_ok=True)
@@ -85,7 +88,7 @@ def pytest(py: Path, name: str, paths: list[str], isolated: bool = False
     xml.unlink(missing_ok=True)
     flags = ["-P"] if isolated else []
     code = run([py, *flags, "-m", "pytest", *paths, "-q", f"--junitxml={xml}",
-                "-p", "no:cacheprovider"])
+                "-p", "no:cacheprovider"], env={**os.environ, **env} if env else None)
     counts = {"passed": 0, "failed": 0, "skipped": 0}
     if xml.exists():
         for suite in ET.parse(xml).getroot().iter("testsuite"):
@@ -126,7 +129,7 @@ def main(argv: list[str] | None = None) -> int:
     if code != 0:
         failures.append("core tests")
     lowest = setup_venv(LOWEST_VENV, "lowest")
-    code, counts = pytest(lowest, "lowest", LOWEST_TESTS)
+    code, counts = pytest(lowest, "lowest", LOWEST_TESTS, env=LOWEST_ENV)
     for k in total:
         total[k] += counts[k]
     if code != 0:
