@@ -36,9 +36,13 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import tomllib
 import zipfile
 from pathlib import Path
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # before Python 3.11
+    raise SystemExit(f"{__file__}: needs Python 3.11 or newer (tomllib)") from None
 
 import lock
 
