@@ -231,15 +231,16 @@ def run(cmd: list[str | Path]) -> None:
 
 
 def uv() -> Path:
-    """uv in the throwaway venv build/lock-tool/, installed from its own lock when there is
-    one (the first refresh takes the newest uv)."""
-    exe = TOOL_VENV / "bin" / "uv"
-    if not exe.exists():
+    """uv in the throwaway venv build/lock-tool/, exactly as its own lock says (the very first
+    refresh, with no such lock yet, takes the newest uv)."""
+    python, tool = TOOL_VENV / "bin" / "python", lock_named("lock-tool")
+    if not python.exists():
         run([sys.executable, "-m", "venv", "--clear", TOOL_VENV])
-        tool_lock = lock_named("lock-tool").path
-        source = ["--require-hashes", "-r", tool_lock] if tool_lock.exists() else ["uv"]
-        run([TOOL_VENV / "bin" / "python", "-m", "pip", "install", "-q", *source])
-    return exe
+    if tool.path.exists():
+        sync(python, tool, keep=("pip", "setuptools"))
+    elif not (TOOL_VENV / "bin" / "uv").exists():
+        run([python, "-m", "pip", "install", "-q", "uv"])
+    return TOOL_VENV / "bin" / "uv"
 
 
 def header(lock: Lock, tool: str) -> str:
