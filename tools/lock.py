@@ -49,6 +49,8 @@ REFRESH = "python3 tools/lock.py"
 PIN = re.compile(r"^(?P<name>[A-Za-z0-9][A-Za-z0-9._-]*)==(?P<version>[^\s;\\]+)")
 HASH = re.compile(r"--hash=sha256:(?P<digest>[0-9a-f]{64})")
 STAMP = re.compile(r"^# inputs-sha256: (?P<digest>[0-9a-f]{64})$", re.M)
+# the last header line: the sha256 of everything after it, so that a hand edit shows
+BODY = re.compile(r"^# body-sha256: (?P<digest>[0-9a-f]{64})\n", re.M)
 NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*")
 # the Blender test venvs (tools/bpy_env.py): lock name -> (CPython, bpy release)
 BPY_ENVS = {"bpy45": ("3.11", "4.5.*"), "bpy52": ("3.13", "5.2.*")}
@@ -170,6 +172,9 @@ def problem(lock: Lock) -> str | None:
     stamp = STAMP.search(text)
     if stamp is None or stamp["digest"] != lock.inputs_digest():
         return f"{rel} was not locked from the requirements pyproject.toml now declares"
+    body = BODY.search(text)
+    if body is None or body["digest"] != sha256_text(text[body.end():]):
+        return f"{rel} was edited by hand (it is not what tools/lock.py wrote)"
     pins = read_pins(lock.path)
     missing = [r for r in lock.requirements if requirement_name(r) not in pins]
     if missing:
@@ -243,7 +248,11 @@ def uv() -> Path:
     return TOOL_VENV / "bin" / "uv"
 
 
-def header(lock: Lock, tool: str) -> str:
+def sha256_text(text: str) -> str:
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def header(lock: Lock, tool: str, body: str) -> str:
     lines = [
         f"# The lock of the {lock.name!r} environment: made by tools/lock.py with {tool}, for "
         f"CPython {lock.python} on {PLATFORM}",
@@ -251,6 +260,7 @@ def header(lock: Lock, tool: str) -> str:
         f"# `{REFRESH}` (`--upgrade` for the newest releases). Resolved from:",
         *(f"#     {r}" for r in lock.requirements),
         f"# inputs-sha256: {lock.inputs_digest()}",
+        f"# body-sha256: {sha256_text(body)}",
     ]
     return "\n".join(lines) + "\n"
 
@@ -275,7 +285,8 @@ def refresh(lock: Lock, upgrade: bool) -> None:
     run(cmd)
     tool = subprocess.run([exe, "--version"], capture_output=True, text=True).stdout.strip()
     LOCKS.mkdir(exist_ok=True)
-    lock.path.write_text(header(lock, tool) + out.read_text(encoding="utf-8"), encoding="utf-8")
+    body = out.read_text(encoding="utf-8")
+    lock.path.write_text(header(lock, tool, body) + body, encoding="utf-8")
     say(f"wrote {lock.path.relative_to(ROOT)} ({len(read_pins(lock.path))} packages)")
 
 

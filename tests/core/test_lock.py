@@ -99,7 +99,19 @@ def test_a_lock_edited_by_hand_is_found(tmp_path, monkeypatch):
     text = path.read_text(encoding="utf-8")
     path.write_text(re.sub(r"(?m)^lark==.*\\\n(    --hash=.*\n)+", "", text), encoding="utf-8")
     message = lock.check()
-    assert message is not None and "requirements/core.txt pins none of lark" in message
+    assert message is not None and "requirements/core.txt was edited by hand" in message
+
+
+def test_a_pin_moved_by_hand_is_found(tmp_path, monkeypatch):
+    locks = tmp_path / "requirements"
+    shutil.copytree(lock.LOCKS, locks)
+    monkeypatch.setattr(lock, "LOCKS", locks)
+    path = locks / "bpy52.txt"
+    text = path.read_text(encoding="utf-8")
+    assert "\nnumpy==" in text
+    path.write_text(text.replace("\nnumpy==", "\nnumpy==1.20.0\nold-numpy=="), encoding="utf-8")
+    message = lock.check()
+    assert message is not None and "requirements/bpy52.txt was edited by hand" in message
 
 
 def test_the_check_command_exits_2_with_its_message(tmp_path, monkeypatch, capsys):
