@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
-"""The README's table of issue 14's rows, printed from ``bench/results/*.json`` (so the table says
-what the last runs measured, nothing typed by hand).
+"""The table of issue 14's rows (docs/benchmarks.md), printed from ``bench/results/*.json``
+(so the table says what the last runs measured, nothing typed by hand).
 
     python3 bench/table.py
 """
