@@ -25,7 +25,11 @@ BUMP = [sys.executable, "-m", "bump_blender.cli.bump"]
 
 
 # In a fresh interpreter, so that nothing an earlier test left behind is counted: each kind's
-# text is parsed once under tracemalloc, and its peak ÷ the text's size printed.
+# text is parsed once under tracemalloc, and its peak ÷ the text's size printed. Each text is
+# big enough that a one-off growth of an interpreter-wide table does not decide the ratio: the
+# parser interns every name, and the interned-strings dict, resized when it fills, added 1 MB to
+# a 82 KB text of 2,000 cameras (31.6x, not 19x) whenever the imports before it (numpy 1.24's,
+# say: the lowest-versions run) had left that dict near its limit.
 MEASURE = r"""
 import json, sys, tracemalloc
 from bump_blender.core.ufo.parser import parse_text
