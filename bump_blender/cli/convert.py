@@ -152,7 +152,8 @@ def _run(bpy, args: argparse.Namespace) -> int:
     try:
         root = importer.import_ug(args.infile, time_initial=initial, time_increment=increment,
                                   frame_count=number, frame_start=args.frame_start,
-                                  fps=args.fps, allow_exec=args.allow_exec, bake_geometry=True)
+                                  frame_rate="CUSTOM", fps=args.fps,
+                                  allow_exec=args.allow_exec, bake_geometry=True)
     except (UfoError, OSError, ValueError) as e:
         print(str(e), file=sys.stderr)
         return 2
