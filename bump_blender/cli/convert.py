@@ -145,6 +145,11 @@ def _run(bpy, args: argparse.Namespace) -> int:
     times = parse_times(args.times)
     assert not isinstance(times, str)  # bad_arguments has said so already
     initial, increment, number = times
+    # the exporters get a two-sided face as its two faces, each with its own colour's material:
+    # merged into one polygon its two-sided material (a Mix Shader on Backfacing) reads back
+    # as neither colour, and USD and Alembic would lose the twin (the .blend renders as
+    # bump-render's, merged)
+    fmt = FORMATS[Path(args.outfile).suffix.lower()]
     start = time.monotonic()
     _register_extension()
     bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
@@ -152,7 +157,9 @@ def _run(bpy, args: argparse.Namespace) -> int:
     try:
         root = importer.import_ug(args.infile, time_initial=initial, time_increment=increment,
                                   frame_count=number, frame_start=args.frame_start,
-                                  fps=args.fps, allow_exec=args.allow_exec, bake_geometry=True)
+                                  frame_rate="CUSTOM", fps=args.fps,  # chosen (§24)
+                                  merge_two_sided=fmt == "blend",  # else both faces (below)
+                                  allow_exec=args.allow_exec, bake_geometry=True)
     except (UfoError, OSError, ValueError) as e:
         print(str(e), file=sys.stderr)
         return 2
@@ -164,7 +171,6 @@ def _run(bpy, args: argparse.Namespace) -> int:
                f"{fps:g} fps, {time.monotonic() - start:.1f} s")
     settings = _render_settings(args, scene)
     _setup(scene, bpy, settings, *SIZE)  # glTF keeps the camera's aspect from it
-    fmt = FORMATS[Path(args.outfile).suffix.lower()]
     if fmt == "blend":
         return _save_blend(bpy, args, settings, root)
     return _export(bpy, args, scene, fmt, start)

@@ -162,6 +162,32 @@ def test_written_scene_reads_back_like_the_engine(name, fmt, extension,
     assert_within_precision(deviations, f"{name} as {fmt}")
 
 
+@pytest.mark.parametrize("fps", [30.0, 25.0])
+def test_the_file_holds_the_frames_at_the_rate_asked(fps, extension, tmp_path):
+    """``--fps`` (default 30) is the rate the file is written at, whatever rate the scene
+    Blender starts with (24): bump-convert chooses it (frame_rate CUSTOM, semantics §24), so
+    frame f of a .gltf is at f / fps seconds. (With the import keeping the scene's rate
+    every read-back at 30 fps was off: leap_and_spin's steps a few frames late.)"""
+    import json
+
+    scene = tmp_path / "tri.ufo"
+    scene.write_text(SCENES["moving_camera_and_matrix"][0])
+    out = tmp_path / "tri.gltf"
+    rate = [] if fps == 30.0 else ["--fps", repr(fps)]
+    code = extension.module("cli.convert").main(
+        [str(scene), str(out), "0", "1", "11", "--quiet", *rate])
+    assert code == 0
+    assert bpy.context.scene.render.fps / bpy.context.scene.render.fps_base == \
+        pytest.approx(fps, rel=1e-6)
+    gltf = json.loads(out.read_text())
+    inputs = {s["input"] for a in gltf["animations"] for s in a["samplers"]}
+    for k in inputs:
+        acc = gltf["accessors"][k]
+        assert acc["count"] == 11
+        assert acc["min"][0] == pytest.approx(1 / fps, rel=1e-5), (fps, acc)
+        assert acc["max"][0] == pytest.approx(11 / fps, rel=1e-5), (fps, acc)
+
+
 @pytest.mark.parametrize("fmt", [f for f in FORMATS if readback.LOSSES[f] & readback.FACE_LOSSES])
 def test_a_named_loss_is_real(fmt, installed_run, extension, tmp_path):
     """What LOSSES forgives is what the format loses: compared without forgiving it, the
