@@ -129,6 +129,11 @@ FILE_EXPORT = {
 }
 
 
+def scene_fps() -> float:
+    render = bpy.context.scene.render
+    return render.fps / render.fps_base
+
+
 @pytest.mark.parametrize("fmt", list(FILE_EXPORT))
 def test_prepare_then_file_export_with_the_exporters_defaults(fmt, extension, tmp_path):
     """In Blender: import, Object ▸ Animation ▸ Prepare UNIGRAFIX for Export, then File ▸
@@ -142,7 +147,9 @@ def test_prepare_then_file_export_with_the_exporters_defaults(fmt, extension, tm
         out = tmp_path / f"{Path(name).stem}{readback.SUFFIX[fmt]}"
         assert FILE_EXPORT[fmt](str(out)) == {"FINISHED"}
         cores = engine_frames(extension, EXAMPLES / name, 0.0, dt, n, False)
-        read = readback.read_back(out, 30.0, 1, n)
+        # at the scene's own rate (the import keeps it, semantics §24: 24 here), the one the
+        # exporters write (glTF and Alembic in seconds): read back at 30, frames came late
+        read = readback.read_back(out, scene_fps(), 1, n)
         deviations = readback.frames_compared(cores, read, readback.LOSSES[fmt])
         bad = {f: d for f, d in deviations.items()
                if not (d[0] <= readback.PRECISION and d[1] <= 1e-5)}
