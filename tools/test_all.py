@@ -9,6 +9,8 @@ lints; mypy (its config in ``pyproject.toml``); pytest on ``tests/core``; ``tool
 (bpy 4.5 on CPython 3.11, bpy 5.2 on CPython 3.13 when one is found); pytest on
 ``tests/blender`` once per bpy venv. The last line sums every run as ``N passed, N failed, N
 skipped``. Standard library only, so a fresh machine needs nothing but python3 and pip.
+``BUMP_CONVERT_ALL=1`` also reads back the examples test_convert.py marks ``slow`` (~5 more
+minutes per Blender version).
 """
 
 from __future__ import annotations

@@ -8,10 +8,13 @@ The scenes: every example (the frames its header gives to ``bump``) and hand-wri
 that mix what the examples do not (two colours in one mesh, a mirrored instance, a scale
 motion with a disappear window on the same object, an array with step and B-spline motions).
 Any scene text works: ``convert_and_compare`` takes the text, so a generated scene plugs in.
+Four examples are read back on every run (:data:`EVERY_RUN`); the other eight are ``slow``,
+skipped unless ``BUMP_CONVERT_ALL=1``.
 """
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
 from pathlib import Path
@@ -138,8 +141,27 @@ def assert_within_precision(deviations: dict[int, tuple[float, float]], label: s
                      f"{dict(list(bad.items())[:6])}")
 
 
+# The examples read back on every run: together they have step, linear and nested motions
+# (leap_and_spin), meval geometry baked to shape keys, appear/disappear, two-sided faces,
+# several colours, sun lights and the camera (platonic), appear/disappear windows on many
+# objects (twinkle), mexecute geometry and a two-sided frame of another colour (octastar):
+# ~65 s a Blender version of the ~400 s all twelve take on bpy 4.5 here (truncate alone
+# ~200 s, robot ~65 s). The others are ``slow``: run with BUMP_CONVERT_ALL=1.
+EVERY_RUN = frozenset({"leap_and_spin.ufo", "platonic.ufo", "twinkle.ufo", "octastar.ufo"})
+ALL_EXAMPLES = os.environ.get("BUMP_CONVERT_ALL") == "1"
+
+
+def example_params() -> list:
+    """Every example; those outside :data:`EVERY_RUN` marked slow and skipped unless
+    BUMP_CONVERT_ALL=1."""
+    slow = [pytest.mark.slow,
+            pytest.mark.skipif(not ALL_EXAMPLES, reason="slow: set BUMP_CONVERT_ALL=1")]
+    return [pytest.param(name, marks=() if name in EVERY_RUN else slow)
+            for name in sorted(p.name for p in EXAMPLES.glob("*.ufo"))]
+
+
 @pytest.mark.parametrize("fmt", FORMATS)
-@pytest.mark.parametrize("name", sorted(p.name for p in EXAMPLES.glob("*.ufo")))
+@pytest.mark.parametrize("name", example_params())
 def test_example_reads_back_like_the_engine(name, fmt, extension, tmp_path):
     for path in EXAMPLES.iterdir():  # the scene with what it includes and runs
         if path.is_file():
