@@ -13,6 +13,8 @@ pyproject allows, and ``LOWEST_TESTS``); ``tools/bpy_env.py`` (bpy 4.5 on CPytho
 on CPython 3.13 when one is found, each from its lock); pytest on ``tests/blender`` once per
 bpy venv. The last line sums every run as ``N passed, N failed, N
 skipped``. Standard library only, so a fresh machine needs nothing but python3 and pip.
+``BUMP_CONVERT_ALL=1`` also reads back the examples test_convert.py marks ``slow`` (~5 more
+minutes per Blender version).
 """
 
 from __future__ import annotations

@@ -8,10 +8,13 @@ The scenes: every example (the frames its header gives to ``bump``) and hand-wri
 that mix what the examples do not (two colours in one mesh, a mirrored instance, a scale
 motion with a disappear window on the same object, an array with step and B-spline motions).
 Any scene text works: ``convert_and_compare`` takes the text, so a generated scene plugs in.
+Four examples are read back on every run (:data:`EVERY_RUN`); the other eight are ``slow``,
+skipped unless ``BUMP_CONVERT_ALL=1``.
 """
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
 from pathlib import Path
@@ -138,8 +141,27 @@ def assert_within_precision(deviations: dict[int, tuple[float, float]], label: s
                      f"{dict(list(bad.items())[:6])}")
 
 
+# The examples read back on every run: together they have step, linear and nested motions
+# (leap_and_spin), meval geometry baked to shape keys, appear/disappear, two-sided faces,
+# several colours, sun lights and the camera (platonic), appear/disappear windows on many
+# objects (twinkle), mexecute geometry and a two-sided frame of another colour (octastar):
+# ~65 s a Blender version of the ~400 s all twelve take on bpy 4.5 here (truncate alone
+# ~200 s, robot ~65 s). The others are ``slow``: run with BUMP_CONVERT_ALL=1.
+EVERY_RUN = frozenset({"leap_and_spin.ufo", "platonic.ufo", "twinkle.ufo", "octastar.ufo"})
+ALL_EXAMPLES = os.environ.get("BUMP_CONVERT_ALL") == "1"
+
+
+def example_params() -> list:
+    """Every example; those outside :data:`EVERY_RUN` marked slow and skipped unless
+    BUMP_CONVERT_ALL=1."""
+    slow = [pytest.mark.slow,
+            pytest.mark.skipif(not ALL_EXAMPLES, reason="slow: set BUMP_CONVERT_ALL=1")]
+    return [pytest.param(name, marks=() if name in EVERY_RUN else slow)
+            for name in sorted(p.name for p in EXAMPLES.glob("*.ufo"))]
+
+
 @pytest.mark.parametrize("fmt", FORMATS)
-@pytest.mark.parametrize("name", sorted(p.name for p in EXAMPLES.glob("*.ufo")))
+@pytest.mark.parametrize("name", example_params())
 def test_example_reads_back_like_the_engine(name, fmt, extension, tmp_path):
     for path in EXAMPLES.iterdir():  # the scene with what it includes and runs
         if path.is_file():
@@ -160,6 +182,32 @@ def test_written_scene_reads_back_like_the_engine(name, fmt, extension,
     scene.write_text(text)
     deviations = convert_and_compare(extension, tmp_path, scene, fmt, t0, dt, n)
     assert_within_precision(deviations, f"{name} as {fmt}")
+
+
+@pytest.mark.parametrize("fps", [30.0, 25.0])
+def test_the_file_holds_the_frames_at_the_rate_asked(fps, extension, tmp_path):
+    """``--fps`` (default 30) is the rate the file is written at, whatever rate the scene
+    Blender starts with (24): bump-convert chooses it (frame_rate CUSTOM, semantics §24), so
+    frame f of a .gltf is at f / fps seconds. (With the import keeping the scene's rate
+    every read-back at 30 fps was off: leap_and_spin's steps a few frames late.)"""
+    import json
+
+    scene = tmp_path / "tri.ufo"
+    scene.write_text(SCENES["moving_camera_and_matrix"][0])
+    out = tmp_path / "tri.gltf"
+    rate = [] if fps == 30.0 else ["--fps", repr(fps)]
+    code = extension.module("cli.convert").main(
+        [str(scene), str(out), "0", "1", "11", "--quiet", *rate])
+    assert code == 0
+    assert bpy.context.scene.render.fps / bpy.context.scene.render.fps_base == \
+        pytest.approx(fps, rel=1e-6)
+    gltf = json.loads(out.read_text())
+    inputs = {s["input"] for a in gltf["animations"] for s in a["samplers"]}
+    for k in inputs:
+        acc = gltf["accessors"][k]
+        assert acc["count"] == 11
+        assert acc["min"][0] == pytest.approx(1 / fps, rel=1e-5), (fps, acc)
+        assert acc["max"][0] == pytest.approx(11 / fps, rel=1e-5), (fps, acc)
 
 
 @pytest.mark.parametrize("fmt", [f for f in FORMATS if readback.LOSSES[f] & readback.FACE_LOSSES])
