@@ -13,6 +13,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from bump_blender.core.plan.array_instances import regular
 from bump_blender.core.plan.import_plan import FilePlan, prepare
 from bump_blender.core.plan.options import ImportOptions
 
@@ -101,13 +102,28 @@ def test_instancers_equal_objects_on_generated_arrays(base, step, outer, count):
         path = Path(tmp) / "row.ufo"
         path.write_text(text)
         objects, instances = plan_of(path, 0), plan_of(path, 1)
-    assert any(p.instances is not None for p in instances.objects), text
     want, got = copies_shown(objects), copies_shown(instances)
     assert sorted(want) == sorted(got) == [("row", k) for k in range(count)]
+    if not any(p.instances is not None for p in instances.objects):
+        # only an array with a singular instance list or increment stays objects
+        assert any(not regular(world) for world, _ in want.values()), text
     for key, (world, flipped) in want.items():
         scale = max(1.0, float(np.abs(world).max()))
         assert np.allclose(got[key][0], world, rtol=0, atol=1e-12 * scale), (key, text)
-        assert got[key][1] == flipped, (key, text)
+        if regular(world):  # a copy flattened to a plane has no face side to compare
+            assert got[key][1] == flipped, (key, text)
+
+
+def test_an_array_flattened_by_a_singular_matrix_stays_objects(tmp_path):
+    """Found by the differential test: a -M4 whose 3x3 part is singular flattens every copy
+    (its face side is rounding: objects said reversed, the instancer not); it stays objects."""
+    path = tmp_path / "flat.ufo"
+    shear = "-M4 1 -1.0 0 0  0 1 {} 0  -1.0 0 1 0  0.5 -1 0.25 1 -rx -90"
+    for b, instanced in (("-1.0", False), ("-0.5", True)):
+        path.write_text(TRI + f"def rows; a row (tri {shear.format(b)}) 3 -mx; end;\n"
+                        "i all (rows);\n")
+        made = any(p.instances is not None for p in plan_of(path, 1).objects)
+        assert made == instanced, b
 
 
 def test_a_bad_threshold_names_the_option():

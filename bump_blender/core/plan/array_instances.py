@@ -6,7 +6,8 @@ increment list, semantics §14: a motion of the whole array moves a parent objec
 least ``threshold`` copies, and its def is one static mesh (its own faces and wires: no
 instances, lights or meval/mexecute of its own). Each copy keeps its full 4×4 matrix (the
 instance list, then the increment k times: semantics §4), so mirrors and shears stay exact;
-an array whose copies' matrices are not affine (a perspective ``-M4``) stays objects.
+an array whose copies' matrices are not affine (a perspective ``-M4``) or singular (a copy
+flattened to a plane or a line) stays objects.
 
 A copy shows its faces' front as the file says (semantics §2): where a copy's determinant and
 its mirror parity disagree Blender needs the def's reversed mesh. All copies share one side
@@ -25,7 +26,7 @@ from ..engine.scope import Scope
 from ..engine.transforms import compose
 from ..ufo import model as m
 
-__all__ = ["DEFAULT_THRESHOLD", "copy_groups", "copy_matrices", "instanceable"]
+__all__ = ["DEFAULT_THRESHOLD", "copy_groups", "copy_matrices", "instanceable", "regular"]
 
 DEFAULT_THRESHOLD = 1000  # copies; the import option ``array_instances`` (0: never)
 
@@ -38,14 +39,27 @@ def instanceable(inst: m.Instance, scope: Scope, threshold: int) -> bool:
     if scope.is_dynamic or scope.instances or scope.lights:
         return False
     has_geometry = any(g is not None and g.face_count for g in (scope.faces, scope.wires))
-    return has_geometry and _affine(inst)
+    return has_geometry and _affine_and_regular(inst)
 
 
-def _affine(inst: m.Instance) -> bool:
+def _affine_and_regular(inst: m.Instance) -> bool:
+    """Whether the copies' matrices are affine and keep volume: a singular one flattens its
+    copy, whose face side is then a matter of rounding that the objects' import and the
+    instancer could read differently, so such an array stays objects."""
     base, _ = compose(inst.transforms)
     step, _ = compose(inst.increment)
     affine = np.array([0.0, 0.0, 0.0, 1.0])
-    return bool(np.array_equal(base[3], affine) and np.array_equal(step[3], affine))
+    if not (np.array_equal(base[3], affine) and np.array_equal(step[3], affine)):
+        return False
+    return regular(base) and (inst.count == 1 or regular(step))
+
+
+def regular(matrix: np.ndarray) -> bool:
+    """Whether a matrix's 3×3 part keeps volume: its determinant is not zero up to rounding
+    (1e-9 of the largest entry cubed)."""
+    a = matrix[:3, :3]
+    size = float(np.abs(a).max())
+    return size > 0.0 and abs(float(np.linalg.det(a))) > 1e-9 * size ** 3
 
 
 def copy_matrices(inst: m.Instance) -> np.ndarray:
