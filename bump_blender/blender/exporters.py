@@ -72,11 +72,24 @@ def operator(path: str) -> Any:
     return getattr(getattr(bpy.ops, group), name)
 
 
-def enable_addon(fmt: str) -> None:
-    """Enable the bundled add-on the format's exporter or importer is in (no-op for USD and
-    Alembic, which are built in)."""
-    if fmt in ADDONS:  # addon_utils: Blender's own module, importable once bpy is
-        importlib.import_module("addon_utils").enable(ADDONS[fmt], default_set=True)
+@contextlib.contextmanager
+def addon_enabled(fmt: str) -> Iterator[None]:
+    """The bundled add-on the format's exporter or importer is in, enabled while inside (USD
+    and Alembic are built in). One this enabled is disabled again on the way out: an add-on
+    left enabled keeps its Python handlers registered, and bpy as a module (4.5) then never
+    exits."""
+    if fmt not in ADDONS:
+        yield
+        return
+    addon_utils = importlib.import_module("addon_utils")  # Blender's own, once bpy is there
+    was_enabled = addon_utils.check(ADDONS[fmt])[1]
+    if not was_enabled:
+        addon_utils.enable(ADDONS[fmt], default_set=True)
+    try:
+        yield
+    finally:
+        if not was_enabled:
+            addon_utils.disable(ADDONS[fmt], default_set=True)
 
 
 def supported(op: Any, options: dict[str, Any]) -> dict[str, Any]:
@@ -106,10 +119,9 @@ def _lamps_by_strength(scene: bpy.types.Scene, fmt: str) -> Iterator[None]:
 def export(fmt: str, path: str, scene: bpy.types.Scene) -> None:
     """Write ``scene`` to ``path`` with Blender's exporter for ``fmt`` (gltf, fbx, usd, abc).
     Raises RuntimeError when the exporter reports a failure."""
-    enable_addon(fmt)
     name, options = _EXPORTERS[fmt]
-    op = operator(name)
-    with _lamps_by_strength(scene, fmt):
+    with addon_enabled(fmt), _lamps_by_strength(scene, fmt):
+        op = operator(name)
         result = op(**supported(op, options(path, scene)))
     if result != {"FINISHED"}:
         raise RuntimeError(f"Blender's {name} exporter did not finish ({', '.join(result)})")
