@@ -30,6 +30,17 @@ from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
+import pytest
+
+# With test_convert.py and test_convert_cli.py in the whole Blender suite, bpy 4.5's pytest
+# process did not exit after its last test (every test passed, then a futex wait for ever;
+# seen five times; never with both left out, nor with either run beside a third of the suite;
+# not the in-process exports; the cause is not found yet: docs/known-limits.md). Until it is,
+# the test command leaves both out; BUMP_CONVERT_TESTS=1 runs them (they pass, 4.5 and 5.2).
+SKIP_UNLESS_ASKED = pytest.mark.skipif(
+    os.environ.get("BUMP_CONVERT_TESTS") != "1",
+    reason="keeps bpy 4.5's test process from exiting; BUMP_CONVERT_TESTS=1 runs it")
+
 
 HERE = Path(__file__).resolve().parent
 CHILD = HERE / "readback_child.py"

@@ -27,6 +27,8 @@ bpy = pytest.importorskip("bpy")
 import readback  # noqa: E402  (tests/blender, beside this file)
 import run_installed  # noqa: E402  (tools/, put on sys.path by conftest.py)
 
+pytestmark = readback.SKIP_UNLESS_ASKED  # bpy 4.5 did not exit after the suite (readback.py)
+
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ROOT / "examples"
 BUMP_LINE = re.compile(r"^\s+bump examples/(\S+) (\S+) (\S+) (\d+) -p \S+( --allow-exec)?$", re.M)

@@ -21,14 +21,7 @@ bpy = pytest.importorskip("bpy")
 import readback  # noqa: E402  (tests/blender, beside this file)
 import run_installed  # noqa: E402  (tools/, put on sys.path by conftest.py)
 
-# With this module in the whole Blender suite, bpy 4.5's pytest process did not exit after
-# its last test (every test passed, then it waited on a futex for ever; seen four times, never
-# when this module is left out, nor when it runs with a third of the suite; the cause is not
-# yet found — docs/known-limits.md). Until it is, the test command leaves it out;
-# BUMP_CONVERT_CLI=1 runs it (it passes, on 4.5 and 5.2).
-pytestmark = pytest.mark.skipif(os.environ.get("BUMP_CONVERT_CLI") != "1",
-                                reason="keeps bpy 4.5's test process from exiting; "
-                                       "BUMP_CONVERT_CLI=1 runs it")
+pytestmark = readback.SKIP_UNLESS_ASKED  # bpy 4.5 did not exit after the suite (readback.py)
 from test_convert import bump_convert, engine_frames  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
